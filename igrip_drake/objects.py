@@ -78,3 +78,24 @@ class PlacedObject:
     def X_WO(self) -> np.ndarray:
         """The pose of the source mesh frame O, as recordings store it."""
         return self.X_WR @ np.linalg.inv(self.model.X_OR)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackedObject:
+    """An object as registered in a SceneGraph, for the systems that query it.
+
+    Attributes:
+      model: the ObjectModel (grip zones, cylinder).
+      frame_id: the GeometryFrame of the object's frame R.
+      proximity_geometry_ids: geometries with the proximity role (distances).
+      render_label: the integer value of its RenderLabel (ray cones).
+    """
+
+    model: ObjectModel
+    frame_id: object
+    proximity_geometry_ids: tuple
+    render_label: int
+
+    @property
+    def name(self) -> str:
+        return self.model.name

@@ -1,0 +1,49 @@
+"""Geometry of a cone of rays cast as a small camera (plain numpy).
+
+A cone of rays from a point along a direction is exactly a pinhole camera at
+that point looking along the direction, whose field of view is the cone's
+aperture; each pixel inside the inscribed circle is one ray. Drake's camera
+frame C has +z along the optical axis, +x right and +y down in the image.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def ConeCameraRotation(direction_W: np.ndarray) -> np.ndarray:
+    """R_WC (3×3) of a camera looking along `direction_W` (need not be unit).
+
+    The roll is fixed, not random: the image's +y points as close to world
+    −z (down) as possible, falling back to world −y for vertical directions,
+    so the same motion always casts the same rays.
+    """
+    z = np.asarray(direction_W, dtype=float)
+    z = z / np.linalg.norm(z)
+    down = np.array([0.0, 0.0, -1.0])
+    if abs(z @ down) > 0.99:
+        down = np.array([0.0, -1.0, 0.0])
+    y = down - (down @ z) * z
+    y /= np.linalg.norm(y)
+    x = np.cross(y, z)
+    return np.column_stack([x, y, z])
+
+
+def ConeMask(width: int, height: int) -> np.ndarray:
+    """(height, width) bool: the pixels whose centres lie in the inscribed
+    circle of the image, i.e. the rays of the cone."""
+    v, u = np.mgrid[0:height, 0:width]
+    cu, cv = (width - 1) / 2.0, (height - 1) / 2.0
+    radius = min(width, height) / 2.0
+    return (u - cu) ** 2 + (v - cv) ** 2 <= radius**2
+
+
+def PixelRays_C(width: int, height: int, fov_y: float) -> np.ndarray:
+    """(height, width, 3) un-normalised ray directions in C with unit z, so
+    that a depth image d gives the impact points d[..., None] * rays."""
+    focal = (height / 2.0) / np.tan(fov_y / 2.0)
+    v, u = np.mgrid[0:height, 0:width]
+    # Drake's CameraInfo puts the principal point at the image centre.
+    x = (u + 0.5 - width / 2.0) / focal
+    y = (v + 0.5 - height / 2.0) / focal
+    return np.stack([x, y, np.ones_like(x)], axis=-1)

@@ -1,0 +1,75 @@
+"""The hand's motion model: constant acceleration driven by white-noise jerk.
+
+State x = [p_WH (3), v_WH (3), a_WH (3)] in W (m, m/s, m/s²). Plain numpy,
+used by HandStateEstimator (filtering) and TrajectoryPredictor (prediction).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+STATE_SIZE = 9
+
+H_POSITION = np.hstack([np.eye(3), np.zeros((3, 6))])
+"""Measurement matrix: the camera sees the hand's position only."""
+
+
+def TransitionMatrix(dt: float) -> np.ndarray:
+    """F(dt) of the constant-acceleration model (9×9)."""
+    block = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    return np.kron(block, np.eye(3))
+
+
+def ProcessNoise(dt: float, jerk_psd: float) -> np.ndarray:
+    """Q(dt) for white-noise jerk of spectral density `jerk_psd` (m²/s⁵)."""
+    dt2, dt3 = dt * dt, dt * dt * dt
+    block = np.array(
+        [
+            [dt3 * dt2 / 20.0, dt2 * dt2 / 8.0, dt3 / 6.0],
+            [dt2 * dt2 / 8.0, dt3 / 3.0, dt2 / 2.0],
+            [dt3 / 6.0, dt2 / 2.0, dt],
+        ]
+    )
+    return jerk_psd * np.kron(block, np.eye(3))
+
+
+def ExtrapolateMotion(
+    x: np.ndarray, times: np.ndarray, acceleration_decay: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Propagates the state to future `times` (s, ≥ 0, increasing).
+
+    The acceleration decays exponentially with time constant
+    `acceleration_decay` (s): a constant-acceleration extrapolation of a
+    decelerating hand would turn it around, which hands reaching for an
+    object do not do. For the same reason each point stops where its velocity
+    would turn against the current velocity.
+
+    Returns:
+      (p, v): arrays (len(times), 3), the future positions and velocities.
+    """
+    p0, v0, a0 = x[0:3], x[3:6], x[6:9]
+    tau = acceleration_decay
+    t = np.asarray(times, dtype=float)[:, None]
+    decay = np.exp(-t / tau)
+    v = v0 + a0 * tau * (1.0 - decay)
+    p = p0 + v0 * t + a0 * tau * (t - tau * (1.0 - decay))
+    # Stop at the first time the velocity turns against the initial one.
+    turned = (v @ v0) <= 0.0
+    if np.dot(v0, v0) > 0.0 and turned.any():
+        t_stop = _StopTime(v0, a0, tau, float(t[-1, 0]))
+        p_stop = (
+            p0 + v0 * t_stop + a0 * tau * (t_stop - tau * (1.0 - np.exp(-t_stop / tau)))
+        )
+        p[turned] = p_stop
+        v[turned] = 0.0
+    return p, v
+
+
+def _StopTime(v0: np.ndarray, a0: np.ndarray, tau: float, t_max: float) -> float:
+    """The time at which v(t)·v0 = 0 (closed form), at most t_max."""
+    speed0 = float(v0 @ v0)
+    along = float(a0 @ v0) * tau  # v(t)·v0 = speed0 + along·(1 − e^{−t/τ})
+    ratio = -speed0 / along  # 1 − e^{−t/τ} at the stop; along < 0 here
+    if ratio >= 1.0:
+        return t_max
+    return min(t_max, -tau * np.log(1.0 - ratio))
