@@ -2,16 +2,32 @@
 
 In memory a Recording is always in SI units (m, s) and in the world frame W
 (table frame, z up); files declare their own units and frame in their header
-and are converted once, on load. The file format is documented in README.md.
+and are converted once, on load (`ReadRecording`). The file format (JSON
+Lines, versioned) is documented in docs/recording-format.md.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
 HANDS = ("left", "right")
+
+FORMAT_NAME = "igrip-recording"
+FORMAT_VERSION = 1
+LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
+"""Length unit name -> metres per unit."""
+TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+"""Time unit name -> seconds per unit."""
+GRIP_NAMES = ("palmar", "pinch")
+TRIAL_KINDS = ("reach", "rest", "manipulation", "empty_reach")
+IDLE_KINDS = ("rest", "manipulation", "empty_reach")
+CAMERA_SIDES = ("left", "right")
 
 
 @dataclasses.dataclass
@@ -83,3 +99,691 @@ class Recording:
     @property
     def duration(self) -> float:
         return float(self.times[-1] - self.times[0]) if len(self.times) else 0.0
+
+    @property
+    def num_frames(self) -> int:
+        return len(self.times)
+
+
+class RecordingError(ValueError):
+    """A recording file that does not follow the format.
+
+    The message is one line: `file:line: field: what was expected, got what`.
+    """
+
+
+# --- Quaternion helpers (w, x, y, z), vectorised over leading axes. ---
+
+
+def _QuaternionProduct(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = np.moveaxis(np.asarray(q1, dtype=float), -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(np.asarray(q2, dtype=float), -1, 0)
+    return np.stack(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ],
+        axis=-1,
+    )
+
+
+def _RotationMatrixFromQuaternion(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+# --- Reading. ---
+
+
+def _Describe(value) -> str:
+    """A short description of a JSON value, for error messages."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)
+    if isinstance(value, str):
+        text = value if len(value) <= 30 else value[:27] + "..."
+        return json.dumps(text)
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    return "an object"
+
+
+def _IsNumber(value) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+class _LineParser:
+    """Validates the JSON values of one line; errors name file, line, field."""
+
+    def __init__(self, label: str, line_number: int):
+        self.label = label
+        self.line_number = line_number
+
+    def Fail(self, field: str, message: str) -> RecordingError:
+        prefix = f"{self.label}:{self.line_number}: "
+        return RecordingError(prefix + (f"{field}: " if field else "") + message)
+
+    def Object(
+        self,
+        value,
+        field: str,
+        required: tuple[str, ...] = (),
+        optional: tuple[str, ...] = (),
+    ) -> dict:
+        if not isinstance(value, dict):
+            raise self.Fail(field, f"expected an object, got {_Describe(value)}")
+        for key in value:
+            if key not in required and key not in optional:
+                allowed = ", ".join(required + optional)
+                raise self.Fail(
+                    f"{field}.{key}" if field else key,
+                    f"unknown key (expected one of: {allowed})",
+                )
+        for key in required:
+            if key not in value:
+                raise self.Fail(f"{field}.{key}" if field else key, "missing")
+        return value
+
+    def Number(self, value, field: str) -> float:
+        if not _IsNumber(value):
+            raise self.Fail(field, f"expected a number, got {_Describe(value)}")
+        return float(value)
+
+    def Vector(self, value, size: int, field: str) -> list[float]:
+        if not isinstance(value, list):
+            raise self.Fail(field, f"expected {size} numbers, got {_Describe(value)}")
+        if len(value) != size:
+            raise self.Fail(field, f"expected {size} numbers, got {len(value)}")
+        for i, item in enumerate(value):
+            if not _IsNumber(item):
+                raise self.Fail(
+                    f"{field}[{i}]", f"expected a number, got {_Describe(item)}"
+                )
+        return [float(item) for item in value]
+
+    def Quaternion(self, value, field: str) -> list[float]:
+        q = self.Vector(value, 4, field)
+        norm = math.sqrt(sum(c * c for c in q))
+        if not norm > 1e-9:
+            raise self.Fail(field, "expected a non-zero quaternion (w, x, y, z)")
+        return [c / norm for c in q]
+
+    def String(self, value, field: str) -> str:
+        if not isinstance(value, str) or not value:
+            raise self.Fail(
+                field, f"expected a non-empty string, got {_Describe(value)}"
+            )
+        return value
+
+    def Choice(self, value, choices, field: str, nullable: bool = False):
+        if value is None and nullable:
+            return None
+        if value not in choices or not isinstance(value, str):
+            expected = " or ".join(json.dumps(c) for c in choices)
+            if nullable:
+                expected += " or null"
+            raise self.Fail(field, f"expected {expected}, got {_Describe(value)}")
+        return value
+
+
+def _RejectConstant(name: str):
+    raise ValueError(f"{name} is not allowed (write null for a missing value)")
+
+
+def _UniqueKeys(pairs: list[tuple[str, object]]) -> dict:
+    result = {}
+    for key, value in pairs:
+        if key in result:
+            raise ValueError(f"duplicate key {json.dumps(key)}")
+        result[key] = value
+    return result
+
+
+def _ParseJson(parser: _LineParser, text: str):
+    try:
+        return json.loads(
+            text, parse_constant=_RejectConstant, object_pairs_hook=_UniqueKeys
+        )
+    except json.JSONDecodeError as e:
+        raise parser.Fail("", f"invalid JSON: {e.msg} (column {e.colno})") from None
+    except ValueError as e:
+        raise parser.Fail("", f"invalid JSON: {e}") from None
+
+
+@dataclasses.dataclass
+class _Header:
+    length_scale: float
+    time_scale: float
+    R_WF: np.ndarray
+    p_WF: np.ndarray  # in the file's length unit
+    q_WF: np.ndarray
+    hands: list[str]
+    objects: list[str]
+    metadata: dict
+
+
+def _ParseHeader(parser: _LineParser, value) -> _Header:
+    if not isinstance(value, dict) or value.get("type") != "header":
+        got = value.get("type") if isinstance(value, dict) else value
+        raise parser.Fail(
+            "type", f'expected "header" (the header is line 1), got {_Describe(got)}'
+        )
+    parser.Object(
+        value,
+        "header",
+        required=("type", "format", "version", "units", "hands", "objects"),
+        optional=("frame", "metadata"),
+    )
+    if value["format"] != FORMAT_NAME:
+        raise parser.Fail(
+            "header.format",
+            f'expected "{FORMAT_NAME}", got {_Describe(value["format"])}',
+        )
+    version = value["version"]
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise parser.Fail(
+            "header.version", f"expected an integer, got {_Describe(version)}"
+        )
+    if version != FORMAT_VERSION:
+        raise parser.Fail(
+            "header.version",
+            f"unsupported version {version} (this reader supports {FORMAT_VERSION})",
+        )
+    units = parser.Object(value["units"], "header.units", required=("length", "time"))
+    length = parser.Choice(units["length"], tuple(LENGTH_UNITS), "header.units.length")
+    time = parser.Choice(units["time"], tuple(TIME_UNITS), "header.units.time")
+
+    p_WF = np.zeros(3)
+    q_WF = np.array([1.0, 0.0, 0.0, 0.0])
+    if "frame" in value:
+        frame = parser.Object(value["frame"], "header.frame", optional=("name", "X_WF"))
+        if "name" in frame:
+            parser.String(frame["name"], "header.frame.name")
+        if "X_WF" in frame:
+            X_WF = parser.Object(
+                frame["X_WF"],
+                "header.frame.X_WF",
+                required=("translation", "quaternion_wxyz"),
+            )
+            p_WF = np.array(
+                parser.Vector(X_WF["translation"], 3, "header.frame.X_WF.translation")
+            )
+            q_WF = np.array(
+                parser.Quaternion(
+                    X_WF["quaternion_wxyz"], "header.frame.X_WF.quaternion_wxyz"
+                )
+            )
+
+    hands = value["hands"]
+    if not isinstance(hands, list) or not hands:
+        raise parser.Fail(
+            "header.hands",
+            f'expected a non-empty list of "left"/"right", got {_Describe(hands)}',
+        )
+    for i, hand in enumerate(hands):
+        parser.Choice(hand, HANDS, f"header.hands[{i}]")
+        if hand in hands[:i]:
+            raise parser.Fail(f"header.hands[{i}]", f"duplicate hand {_Describe(hand)}")
+    objects = value["objects"]
+    if not isinstance(objects, list):
+        raise parser.Fail(
+            "header.objects",
+            f"expected a list of object names, got {_Describe(objects)}",
+        )
+    for i, name in enumerate(objects):
+        parser.String(name, f"header.objects[{i}]")
+        if name in objects[:i]:
+            raise parser.Fail(
+                f"header.objects[{i}]", f"duplicate object {_Describe(name)}"
+            )
+    metadata = value.get("metadata", {})
+    if not isinstance(metadata, dict):
+        raise parser.Fail(
+            "header.metadata", f"expected an object, got {_Describe(metadata)}"
+        )
+    return _Header(
+        length_scale=LENGTH_UNITS[length],
+        time_scale=TIME_UNITS[time],
+        R_WF=_RotationMatrixFromQuaternion(q_WF),
+        p_WF=p_WF,
+        q_WF=q_WF,
+        hands=list(hands),
+        objects=list(objects),
+        metadata=metadata,
+    )
+
+
+class _FrameBuffer:
+    """Accumulates the parsed frames in file units and frame F."""
+
+    def __init__(self, header: _Header):
+        self.header = header
+        self.hand_index = {h: i for i, h in enumerate(header.hands)}
+        self.object_index = {o: j for j, o in enumerate(header.objects)}
+        self.times: list[float] = []
+        self.received: list[float] = []
+        # Sparse entries: (frame, hand/object index, values...).
+        self.hand_rows: list[tuple[int, int, list[float], float]] = []
+        self.object_rows: list[tuple[int, int, list[float], list[float]]] = []
+
+    def Add(self, parser: _LineParser, value: dict) -> None:
+        parser.Object(
+            value,
+            "frames",
+            required=("type", "t"),
+            optional=("received", "hands", "objects"),
+        )
+        t = parser.Number(value["t"], "frames.t")
+        if self.times and not t > self.times[-1]:
+            raise parser.Fail(
+                "frames.t",
+                f"expected a time after the previous frame's ({self.times[-1]:g}),"
+                f" got {t:g}",
+            )
+        received = t
+        if "received" in value:
+            received = parser.Number(value["received"], "frames.received")
+            if received < t:
+                raise parser.Fail(
+                    "frames.received",
+                    f"expected a time >= t ({t:g}), got {received:g}",
+                )
+        k = len(self.times)
+        self.times.append(t)
+        self.received.append(received)
+
+        hands = value.get("hands", {})
+        if not isinstance(hands, dict):
+            raise parser.Fail(
+                "frames.hands", f"expected an object, got {_Describe(hands)}"
+            )
+        for hand, entry in hands.items():
+            field = f"frames.hands.{hand}"
+            if hand not in self.hand_index:
+                raise parser.Fail(
+                    field,
+                    "unknown hand (the header lists "
+                    + ", ".join(self.header.hands)
+                    + ")",
+                )
+            if entry is None:
+                continue
+            parser.Object(entry, field, required=("p",), optional=("confidence",))
+            p = parser.Vector(entry["p"], 3, f"{field}.p")
+            confidence = 1.0
+            if "confidence" in entry:
+                confidence = parser.Number(entry["confidence"], f"{field}.confidence")
+                if not 0.0 <= confidence <= 1.0:
+                    raise parser.Fail(
+                        f"{field}.confidence",
+                        f"expected a number in [0, 1], got {confidence:g}",
+                    )
+            self.hand_rows.append((k, self.hand_index[hand], p, confidence))
+
+        objects = value.get("objects", {})
+        if not isinstance(objects, dict):
+            raise parser.Fail(
+                "frames.objects", f"expected an object, got {_Describe(objects)}"
+            )
+        for name, entry in objects.items():
+            field = f"frames.objects.{name}"
+            if name not in self.object_index:
+                raise parser.Fail(field, "unknown object (not in the header's objects)")
+            if entry is None:
+                continue
+            parser.Object(entry, field, optional=("p", "q", "detected"))
+            detected = entry.get("detected", True)
+            if not isinstance(detected, bool):
+                raise parser.Fail(
+                    f"{field}.detected",
+                    f"expected true or false, got {_Describe(detected)}",
+                )
+            if detected:
+                for key in ("p", "q"):
+                    if key not in entry:
+                        raise parser.Fail(
+                            f"{field}.{key}", "missing (required when detected)"
+                        )
+            p = parser.Vector(entry["p"], 3, f"{field}.p") if "p" in entry else None
+            q = parser.Quaternion(entry["q"], f"{field}.q") if "q" in entry else None
+            if detected:
+                self.object_rows.append((k, self.object_index[name], p, q))
+
+    def ToRecording(self, trials: list[Trial]) -> Recording:
+        header = self.header
+        s = header.length_scale
+        n, m = len(self.times), len(header.objects)
+        times = np.array(self.times) * header.time_scale
+        received = np.array(self.received) * header.time_scale
+
+        hands = {}
+        confidence = {}
+        p_FH = np.full((len(header.hands), n, 3), np.nan)
+        c = np.full((len(header.hands), n), np.nan)
+        if self.hand_rows:
+            k, i, p, conf = zip(*self.hand_rows, strict=True)
+            p_FH[list(i), list(k)] = p
+            c[list(i), list(k)] = conf
+        p_WH = s * (p_FH @ header.R_WF.T + header.p_WF)
+        for i, hand in enumerate(header.hands):
+            hands[hand] = p_WH[i]
+            confidence[hand] = c[i]
+
+        positions = np.full((n, m, 3), np.nan)
+        quaternions = np.full((n, m, 4), np.nan)
+        detected = np.zeros((n, m), dtype=bool)
+        if self.object_rows:
+            k, j, p, q = zip(*self.object_rows, strict=True)
+            k, j = list(k), list(j)
+            positions[k, j] = s * (np.array(p) @ header.R_WF.T + header.p_WF)
+            quaternions[k, j] = _QuaternionProduct(header.q_WF, np.array(q))
+            detected[k, j] = True
+        return Recording(
+            times=times,
+            received_times=received,
+            hands=hands,
+            hand_confidence=confidence,
+            object_names=list(header.objects),
+            object_positions=positions,
+            object_quaternions=quaternions,
+            object_detected=detected,
+            trials=trials,
+            metadata=header.metadata,
+        )
+
+
+_TRIAL_TIMES = (
+    ("start", "start_time"),
+    ("onset", "onset_time"),
+    ("contact", "contact_time"),
+    ("end", "end_time"),
+)
+
+
+def _ParseTrial(parser: _LineParser, value: dict, header: _Header) -> Trial:
+    parser.Object(
+        value,
+        "trials",
+        required=("type", "hand", "start", "onset", "contact", "end"),
+        optional=(
+            "target",
+            "grip",
+            "executed",
+            "kind",
+            "camera_side",
+            "participant",
+        ),
+    )
+    hand = parser.Choice(value["hand"], tuple(header.hands), "trials.hand")
+    kind = parser.Choice(value.get("kind", "reach"), TRIAL_KINDS, "trials.kind")
+    target = value.get("target")
+    if target is not None and target not in header.objects:
+        raise parser.Fail(
+            "trials.target",
+            f"expected one of the header's objects or null, got {_Describe(target)}",
+        )
+    grip = parser.Choice(value.get("grip"), GRIP_NAMES, "trials.grip", nullable=True)
+    if kind == "reach" and target is None:
+        raise parser.Fail("trials.target", 'expected an object name for kind "reach"')
+    if kind in IDLE_KINDS:
+        for key, got in (("target", target), ("grip", grip)):
+            if got is not None:
+                raise parser.Fail(
+                    f"trials.{key}",
+                    f'expected null for kind "{kind}", got {_Describe(got)}',
+                )
+    executed = value.get("executed")
+    if executed is not None and not isinstance(executed, bool):
+        raise parser.Fail(
+            "trials.executed",
+            f"expected true, false or null, got {_Describe(executed)}",
+        )
+    camera_side = parser.Choice(
+        value.get("camera_side"), CAMERA_SIDES, "trials.camera_side", nullable=True
+    )
+    participant = value.get("participant")
+    if participant is not None:
+        parser.String(participant, "trials.participant")
+    times = {}
+    previous = None
+    for key, attribute in _TRIAL_TIMES:
+        times[attribute] = parser.Number(value[key], f"trials.{key}")
+        if previous is not None and times[attribute] < times[previous[1]]:
+            raise parser.Fail(
+                f"trials.{key}",
+                f"expected a time >= {previous[0]} ({value[previous[0]]:g}),"
+                f" got {times[attribute]:g}",
+            )
+        previous = (key, attribute)
+    return Trial(
+        hand=hand,
+        target=target,
+        grip=grip,
+        executed=executed,
+        kind=kind,
+        camera_side=camera_side,
+        participant=participant,
+        **{k: v * header.time_scale for k, v in times.items()},
+    )
+
+
+def ReadRecording(path: str | Path) -> Recording:
+    """Reads a recording file, converting it to SI units and the world frame.
+
+    Args:
+      path: a JSON Lines recording (format in docs/recording-format.md).
+
+    Raises:
+      RecordingError: on any departure from the format, with a one-line
+        message naming the file, the line and the field.
+      OSError: when the file cannot be read.
+    """
+    label = str(path)
+    with open(path, "rb") as f:
+        lines = f.read().split(b"\n")
+    header: _Header | None = None
+    frames: _FrameBuffer | None = None
+    trials: list[Trial] = []
+    last_line = 0
+    for line_number, raw in enumerate(lines, start=1):
+        parser = _LineParser(label, line_number)
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise parser.Fail("", "invalid UTF-8") from None
+        if not text.strip():
+            if header is None:
+                raise parser.Fail("", 'expected the header ({"type": "header", ...})')
+            continue
+        last_line = line_number
+        value = _ParseJson(parser, text)
+        if header is None:
+            header = _ParseHeader(parser, value)
+            frames = _FrameBuffer(header)
+            continue
+        if not isinstance(value, dict):
+            raise parser.Fail("", f"expected an object, got {_Describe(value)}")
+        kind = value.get("type")
+        if kind == "frame":
+            frames.Add(parser, value)
+        elif kind == "trial":
+            trials.append(_ParseTrial(parser, value, header))
+        elif kind == "header":
+            raise parser.Fail("type", "a second header (only line 1 holds the header)")
+        else:
+            raise parser.Fail(
+                "type", f'expected "frame" or "trial", got {_Describe(kind)}'
+            )
+    if not frames.times:
+        raise _LineParser(label, last_line).Fail(
+            "", "the recording holds no frames (expected at least one frame line)"
+        )
+    return frames.ToRecording(trials)
+
+
+# --- Writing. ---
+
+_LENGTH_DECIMALS = {"m": 7, "cm": 5, "mm": 4}
+_TIME_DECIMALS = {"s": 6, "ms": 3}
+
+
+def _Rounder(decimals: int) -> Callable[[np.ndarray], list]:
+    def Round(values) -> list:
+        return [round(float(v), decimals) for v in np.atleast_1d(values)]
+
+    return Round
+
+
+def _CheckRecording(recording: Recording) -> None:
+    n = len(recording.times)
+    m = len(recording.object_names)
+    times = np.asarray(recording.times, dtype=float)
+    if times.shape != (n,) or n == 0:
+        raise ValueError("Recording.times must be a non-empty (N,) array")
+    if not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
+        raise ValueError("Recording.times must be finite and strictly increasing")
+    if np.shape(recording.received_times) != (n,):
+        raise ValueError("Recording.received_times must have shape (N,)")
+    for hand, p in recording.hands.items():
+        if hand not in HANDS:
+            raise ValueError(f"unknown hand {hand!r} (expected one of {HANDS})")
+        if np.shape(p) != (n, 3):
+            raise ValueError(f"Recording.hands[{hand!r}] must have shape (N, 3)")
+        if np.shape(recording.hand_confidence.get(hand, np.ones(n))) != (n,):
+            raise ValueError(f"Recording.hand_confidence[{hand!r}] must be (N,)")
+    for name, shape in (
+        ("object_positions", (n, m, 3)),
+        ("object_quaternions", (n, m, 4)),
+        ("object_detected", (n, m)),
+    ):
+        if np.shape(getattr(recording, name)) != shape:
+            raise ValueError(f"Recording.{name} must have shape {shape}")
+    for trial in recording.trials:
+        if trial.hand not in recording.hands:
+            raise ValueError(f"trial hand {trial.hand!r} is not among the hands")
+        if trial.target is not None and trial.target not in recording.object_names:
+            raise ValueError(f"trial target {trial.target!r} is not among the objects")
+
+
+def WriteRecording(
+    recording: Recording,
+    path: str | Path,
+    *,
+    length_unit: str = "m",
+    time_unit: str = "s",
+) -> None:
+    """Writes a recording as JSON Lines (format in docs/recording-format.md).
+
+    The file's frame is the world frame (identity X_WF). NaN hand rows are
+    written as null, undetected objects are left out of their frame, and
+    numbers are rounded (1e-7 m, 1e-6 s, 1e-9 for quaternions).
+
+    Args:
+      recording: the recording (SI, world frame).
+      path: the file to write.
+      length_unit: "m", "cm" or "mm".
+      time_unit: "s" or "ms".
+    """
+    if length_unit not in LENGTH_UNITS:
+        raise ValueError(f"length_unit must be one of {tuple(LENGTH_UNITS)}")
+    if time_unit not in TIME_UNITS:
+        raise ValueError(f"time_unit must be one of {tuple(TIME_UNITS)}")
+    _CheckRecording(recording)
+    length = _Rounder(_LENGTH_DECIMALS[length_unit])
+    time = _Rounder(_TIME_DECIMALS[time_unit])
+    unit = _Rounder(9)
+    to_length = 1.0 / LENGTH_UNITS[length_unit]
+    to_time = 1.0 / TIME_UNITS[time_unit]
+
+    hands = [h for h in HANDS if h in recording.hands]
+    header = {
+        "type": "header",
+        "format": FORMAT_NAME,
+        "version": FORMAT_VERSION,
+        "units": {"length": length_unit, "time": time_unit},
+        "frame": {
+            "name": "world",
+            "X_WF": {"translation": [0.0, 0.0, 0.0], "quaternion_wxyz": [1.0, 0, 0, 0]},
+        },
+        "hands": hands,
+        "objects": list(recording.object_names),
+        "metadata": recording.metadata,
+    }
+
+    def Dump(value: dict) -> str:
+        return json.dumps(value, allow_nan=False, separators=(",", ":")) + "\n"
+
+    times = time(np.asarray(recording.times) * to_time)
+    received = time(np.asarray(recording.received_times) * to_time)
+    p_H = {h: np.asarray(recording.hands[h]) * to_length for h in hands}
+    confidence = {
+        h: np.asarray(recording.hand_confidence.get(h, np.ones(len(times))))
+        for h in hands
+    }
+    p_O = np.asarray(recording.object_positions) * to_length
+    q_O = np.asarray(recording.object_quaternions)
+    detected = np.asarray(recording.object_detected, dtype=bool)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(json.dumps(header, allow_nan=False) + "\n")
+        for k, t in enumerate(times):
+            frame = {"type": "frame", "t": t}
+            if received[k] != t:
+                frame["received"] = received[k]
+            frame_hands = {}
+            for h in hands:
+                p = p_H[h][k]
+                if np.all(np.isfinite(p)):
+                    entry = {"p": length(p)}
+                    c = confidence[h][k]
+                    if np.isfinite(c) and c != 1.0:
+                        entry["confidence"] = round(float(c), 6)
+                    frame_hands[h] = entry
+                else:
+                    frame_hands[h] = None
+            frame["hands"] = frame_hands
+            frame_objects = {}
+            for j in np.flatnonzero(detected[k]):
+                if not (
+                    np.all(np.isfinite(p_O[k, j])) and np.all(np.isfinite(q_O[k, j]))
+                ):
+                    raise ValueError(
+                        f"object {recording.object_names[j]!r} is detected at frame"
+                        f" {k} but its pose is not finite"
+                    )
+                frame_objects[recording.object_names[j]] = {
+                    "p": length(p_O[k, j]),
+                    "q": unit(q_O[k, j]),
+                }
+            if frame_objects:
+                frame["objects"] = frame_objects
+            f.write(Dump(frame))
+        for trial in recording.trials:
+            f.write(
+                Dump(
+                    {
+                        "type": "trial",
+                        "hand": trial.hand,
+                        "target": trial.target,
+                        "grip": trial.grip,
+                        "executed": trial.executed,
+                        "start": time(trial.start_time * to_time)[0],
+                        "onset": time(trial.onset_time * to_time)[0],
+                        "contact": time(trial.contact_time * to_time)[0],
+                        "end": time(trial.end_time * to_time)[0],
+                        "kind": trial.kind,
+                        "camera_side": trial.camera_side,
+                        "participant": trial.participant,
+                    }
+                )
+            )
