@@ -39,8 +39,11 @@ from igrip_drake.objects import GripZones, ObjectModel
 
 _logger = logging.getLogger(__name__)
 
-PIPELINE_VERSION = 1
+PIPELINE_VERSION = 2
 """Bump whenever the processing changes: it is part of the cache key."""
+
+AXIS_SNAP_DEG = 10.0
+"""The long axis snaps to an axis of the source frame O within this angle."""
 
 PROXIMITY_MODES = ("auto", "mesh", "convex_hull")
 MESH_SUFFIXES = (".obj", ".stl", ".ply")
@@ -452,6 +455,12 @@ def _ObjectFrame(
     spans = np.ptp((visual.vertices - p_OR) @ axes.T, axis=0)
     z = axes[int(np.argmax(spans))]
     z = z / np.linalg.norm(z)
+    # Meshes are authored axis-aligned: a handle or a nozzle tilts the inertia
+    # axis a few degrees off the bottle's revolution axis (4° for the bleach
+    # cleanser), so an axis of O that close is the true long axis.
+    nearest = int(np.argmax(np.abs(z)))
+    if np.degrees(np.arccos(min(1.0, abs(z[nearest])))) <= AXIS_SNAP_DEG:
+        z = np.sign(z[nearest]) * np.eye(3)[nearest]
     # Sign: z_R . z_O > 0; fall back on x_O, y_O when z_R lies in the xy plane.
     for sign_axis in (2, 0, 1):
         if abs(z[sign_axis]) > 1e-6:

@@ -51,7 +51,7 @@ class ObjectModel:
     name: str
     visual_mesh: Path
     proximity_mesh: Path
-    X_OR: np.ndarray
+    X_OR: np.ndarray = dataclasses.field(compare=False)
     radius: float
     z_min_R: float
     z_max_R: float

@@ -71,6 +71,7 @@ class TargetSelector(LeafSystem):
         - object_confidences
         - target_probabilities
         - metric_confidences
+        - last_intent_metrics
 
     Each tick: every metric becomes a confidence in [0, 1] per object
     (confidence.MetricConfidences); a velocity-dependent weighted sum of them
@@ -89,6 +90,8 @@ class TargetSelector(LeafSystem):
       object_confidences: integrated c_glob per object, in [0, 1] (N).
       target_probabilities: N + 1 probabilities, the last for no target.
       metric_confidences: the (4, N) per-metric confidences, row-major.
+      last_intent_metrics: the (4, N) metrics of the last update, as held in
+        the state (logging them costs no new ray casts).
 
     Args:
       num_objects: N.
@@ -110,8 +113,9 @@ class TargetSelector(LeafSystem):
             "estimated_hand_state", STATE_SIZE
         )
         self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
-        # State: [integrated confidences (N), target (1), metric confidences (4N)].
-        initial = np.zeros(num_objects + 1 + NUM_METRICS * num_objects)
+        # State: [integrated confidences (N), target (1), metric confidences
+        # (4N), metrics (4N)].
+        initial = np.zeros(num_objects + 1 + 2 * NUM_METRICS * num_objects)
         initial[num_objects] = NO_TARGET
         self._state = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(
@@ -146,7 +150,13 @@ class TargetSelector(LeafSystem):
         self._metric_confidences = self.DeclareVectorOutputPort(
             "metric_confidences",
             NUM_METRICS * n,
-            lambda c, o: o.SetFromVector(self._State(c)[n + 1 :]),
+            lambda c, o: o.SetFromVector(self._State(c)[n + 1 : 5 * n + 1]),
+            prerequisites_of_calc=state_ticket,
+        )
+        self._last_metrics = self.DeclareVectorOutputPort(
+            "last_intent_metrics",
+            NUM_METRICS * n,
+            lambda c, o: o.SetFromVector(self._State(c)[5 * n + 1 :]),
             prerequisites_of_calc=state_ticket,
         )
 
@@ -174,6 +184,9 @@ class TargetSelector(LeafSystem):
     def get_metric_confidences_output_port(self):
         return self._metric_confidences
 
+    def get_last_intent_metrics_output_port(self):
+        return self._last_metrics
+
     def _State(self, context: Context) -> np.ndarray:
         return context.get_discrete_state(self._state).get_value()
 
@@ -184,12 +197,15 @@ class TargetSelector(LeafSystem):
         alpha = 1.0 - np.exp(-self._update_period / p.time_constant)
         if self._tracking.Eval(context)[0] < 0.5:
             per_metric = np.zeros((NUM_METRICS, n))
+            metrics = np.zeros((NUM_METRICS, n))
+            metrics[2:] = np.inf
             smoothed *= 1.0 - alpha
             target = NO_TARGET
         else:
             speed = float(np.linalg.norm(self._state_input.Eval(context)[3:6]))
+            metrics = self._metrics.Eval(context).reshape(NUM_METRICS, n)
             per_metric = confidence.MetricConfidences(
-                self._metrics.Eval(context).reshape(NUM_METRICS, n),
+                metrics,
                 speed,
                 rays_saturation=p.rays_saturation,
                 approach_speed_floor=p.approach_speed_floor,
@@ -213,7 +229,8 @@ class TargetSelector(LeafSystem):
                 switch_margin=p.switch_margin,
             )
         discrete_state.set_value(
-            self._state, np.concatenate([smoothed, [target], per_metric.ravel()])
+            self._state,
+            np.concatenate([smoothed, [target], per_metric.ravel(), metrics.ravel()]),
         )
 
     def CalcTargetConfidence(self, context: Context, output: BasicVector) -> None:

@@ -1,0 +1,205 @@
+"""The `igrip` command line."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from igrip_drake.models import ModelError
+from igrip_drake.recording import RecordingError
+from igrip_drake.scenario import (
+    DEFAULT_SCENARIO_FILE,
+    LoadScenario,
+    Recorded,
+    Scenario,
+    ScenarioError,
+    Simulated,
+)
+
+USER_ERRORS = (ScenarioError, RecordingError, ModelError)
+
+
+def _Scenario(args: argparse.Namespace) -> Scenario:
+    """The scenario named by the arguments (the default one if none)."""
+    if args.scenario_file is None:
+        scenario = LoadScenario(
+            filename=DEFAULT_SCENARIO_FILE,
+            scenario_name=args.scenario_name or "default",
+        )
+    else:
+        scenario = LoadScenario(
+            filename=args.scenario_file, scenario_name=args.scenario_name
+        )
+    if getattr(args, "recording", None):
+        scenario.source = Recorded(file=str(Path(args.recording).resolve()))
+        if args.scenario_file is None:
+            scenario.objects = []  # take the recording's objects
+    if getattr(args, "seed", None) is not None:
+        if not isinstance(scenario.source, Simulated):
+            raise ScenarioError("--seed applies to simulated sources only")
+        scenario.source = dataclasses.replace(scenario.source, seed=args.seed)
+    if getattr(args, "duration", None) is not None:
+        scenario.duration = args.duration
+    return scenario
+
+
+def _Progress(enabled: bool):
+    if not enabled or not sys.stderr.isatty():
+        return None
+
+    def report(t: float, end: float) -> None:
+        done = int(30 * t / end)
+        sys.stderr.write(f"\r  [{'#' * done}{'.' * (30 - done)}] {t:6.1f}/{end:.1f} s")
+        if t >= end:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return report
+
+
+def _Run(args: argparse.Namespace) -> int:
+    from igrip_drake.runner import FormatTimeline, RunScenario, WriteLog
+    from igrip_drake.scenario import LoadScenarioInputs
+
+    scenario = _Scenario(args)
+    inputs = LoadScenarioInputs(scenario)
+    if args.write_recording:
+        from igrip_drake.recording import WriteRecording
+
+        WriteRecording(inputs.recording, Path(args.write_recording))
+    kind = "recording" if isinstance(scenario.source, Recorded) else "simulated"
+    print(
+        f"igrip: {kind} scene, {len(inputs.objects)} objects, hands"
+        f" {', '.join(scenario.hands)}, {inputs.recording.duration:.1f} s"
+        f" of data, {len(inputs.recording.trials)} ground-truth trial(s)"
+    )
+    result = RunScenario(scenario, inputs=inputs, progress=_Progress(not args.quiet))
+    print(FormatTimeline(result))
+    print(
+        f"igrip: {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s"
+        f" (real-time factor {result.simulated_time / result.wall_time:.1f})"
+    )
+    if args.log_file:
+        WriteLog(result, Path(args.log_file))
+        print(f"igrip: per-frame log written to {args.log_file}")
+    if args.write_recording:
+        print(f"igrip: input recording written to {args.write_recording}")
+    return 0
+
+
+def _Simulate(args: argparse.Namespace) -> int:
+    from igrip_drake.recording import WriteRecording
+    from igrip_drake.scenario import LoadScenarioInputs
+
+    scenario = _Scenario(args)
+    if not isinstance(scenario.source, Simulated):
+        raise ScenarioError("igrip simulate needs a scenario with a !Simulated source")
+    inputs = LoadScenarioInputs(scenario)
+    WriteRecording(inputs.recording, Path(args.output))
+    print(
+        f"igrip: wrote {args.output}: {len(inputs.recording.times)} frames,"
+        f" {inputs.recording.duration:.1f} s, {len(inputs.recording.trials)} trial(s)"
+    )
+    return 0
+
+
+def _Models(args: argparse.Namespace) -> int:
+    from igrip_drake.models import LoadCatalogue, PrepareObjectModel
+
+    names = args.names or list(LoadCatalogue())
+    print(f"{'object':22} {'height':>7} {'radius':>7}  palmar z (m)     pinch z (m)")
+    for name in names:
+        m = PrepareObjectModel(name)
+        palmar = "[{:+.3f}, {:+.3f}]".format(*m.grip_zones.palmar)
+        pinch = "[{:+.3f}, {:+.3f}]".format(*m.grip_zones.pinch)
+        print(f"{m.name:22} {m.height:7.3f} {m.radius:7.3f}  {palmar:16} {pinch}")
+    return 0
+
+
+def _Parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="igrip",
+        description="i-GRIP: which object a hand reaches for, and with which grip.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    def scenario_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--scenario_file",
+            metavar="PATH",
+            help="scenario YAML (default: the embedded simulated scene)",
+        )
+        p.add_argument(
+            "--scenario_name",
+            metavar="NAME",
+            help="top-level key of the scenario in the file"
+            " (the embedded file has 'default' and 'mustard_pinch')",
+        )
+
+    run = commands.add_parser(
+        "run",
+        help="run the estimator on a scenario or a recording",
+        description="Runs the estimator and prints, per hand, when target and grip"
+        " were decided, against ground truth when the input has it. With no"
+        " arguments: the default simulated scene.",
+    )
+    scenario_options(run)
+    run.add_argument(
+        "--recording",
+        metavar="PATH",
+        help="play this recording (JSON Lines, see README) instead of the"
+        " scenario's source",
+    )
+    run.add_argument("--seed", type=int, help="seed of a simulated source")
+    run.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    run.add_argument(
+        "--log_file", metavar="PATH", help="write a per-frame CSV log here"
+    )
+    run.add_argument(
+        "--write_recording",
+        metavar="PATH",
+        help="also write the input streams (e.g. the simulated ones) as a recording",
+    )
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(handler=_Run)
+
+    simulate = commands.add_parser(
+        "simulate",
+        help="write a simulated session as a recording",
+        description="Simulates the scenario's reaches and writes them, with ground"
+        " truth, as a recording file.",
+    )
+    scenario_options(simulate)
+    simulate.add_argument("--seed", type=int, help="seed of the simulation")
+    simulate.add_argument(
+        "--output", "-o", required=True, metavar="PATH", help="recording to write"
+    )
+    simulate.set_defaults(handler=_Simulate)
+
+    models = commands.add_parser(
+        "models",
+        help="prepare the object models and show their cylinders and grip zones",
+    )
+    models.add_argument("names", nargs="*", help="catalogue names (default: all)")
+    models.set_defaults(handler=_Models)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of `igrip`; returns the exit status."""
+    args = _Parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except USER_ERRORS as e:
+        print(f"igrip: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("igrip: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

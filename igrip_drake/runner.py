@@ -1,0 +1,265 @@
+"""Runs a scenario through the estimator diagram and collects its outputs."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from igrip_drake.diagrams.igrip_diagram import MakeIgripDiagram
+from igrip_drake.evaluation import EvaluateTrial, TrialOutcome
+from igrip_drake.objects import GRIPS
+from igrip_drake.scenario import LoadScenarioInputs, Scenario, ScenarioInputs
+from igrip_drake.systems.intent_metrics import METRIC_NAMES, NUM_METRICS
+
+LOGGED_OUTPUTS = (
+    "estimated_hand_state",
+    "hand_tracking",
+    "target_object_index",
+    "target_confidence",
+    "object_confidences",
+    "target_probabilities",
+    "metric_confidences",
+    "last_intent_metrics",
+    "grip",
+    "object_grips",
+    "hand_heights",
+)
+"""Hand outputs logged each tick: all read the systems' state, so logging
+them casts no extra rays."""
+
+
+@dataclasses.dataclass
+class HandLog:
+    """One hand's logged outputs: name -> (T, size) array, at `times`."""
+
+    times: np.ndarray
+    outputs: dict[str, np.ndarray]
+
+    def target_names(self, object_names: list[str]) -> np.ndarray:
+        index = self.outputs["target_object_index"][:, 0].astype(int)
+        return np.array([object_names[i] if i >= 0 else None for i in index])
+
+    def grip_names(self) -> np.ndarray:
+        codes = self.outputs["grip"][:, 0].astype(int)
+        return np.array([GRIPS[c - 1] if c > 0 else None for c in codes])
+
+
+@dataclasses.dataclass
+class RunResult:
+    """A run's inputs, logs and timing."""
+
+    scenario: Scenario
+    inputs: ScenarioInputs
+    hands: dict[str, HandLog]
+    simulated_time: float
+    wall_time: float
+
+    @property
+    def object_names(self) -> list[str]:
+        return [o.name for o in self.inputs.objects]
+
+    def Outcomes(self) -> list[TrialOutcome]:
+        """The ground-truth trials of the hands that were estimated, scored."""
+        names = self.object_names
+        outcomes = []
+        for trial in self.inputs.recording.trials:
+            log = self.hands.get(trial.hand)
+            if log is not None:
+                outcomes.append(
+                    EvaluateTrial(
+                        trial, log.times, log.target_names(names), log.grip_names()
+                    )
+                )
+        return outcomes
+
+
+def RunScenario(
+    scenario: Scenario,
+    *,
+    inputs: ScenarioInputs | None = None,
+    meshcat: Meshcat | None = None,
+    realtime_rate: float = 0.0,
+    progress: Callable[[float, float], None] | None = None,
+) -> RunResult:
+    """Simulates the estimator diagram over the scenario's source.
+
+    Args:
+      scenario: what to run.
+      inputs: already prepared inputs (LoadScenarioInputs), if any.
+      meshcat: drawn into when given (the caller starts it).
+      realtime_rate: 1 paces the run at real time (for live viewing).
+      progress: called with (simulated time, total) about once a second.
+    """
+    if inputs is None:
+        inputs = LoadScenarioInputs(scenario)
+    builder = DiagramBuilder()
+    igrip = builder.AddNamedSystem(
+        "igrip", MakeIgripDiagram(scenario, meshcat, inputs=inputs)
+    )
+    period = scenario.estimator.update_period
+    loggers = {
+        hand: {
+            name: LogVectorOutput(
+                igrip.GetOutputPort(f"{hand}/{name}"), builder, publish_period=period
+            )
+            for name in LOGGED_OUTPUTS
+        }
+        for hand in scenario.hands
+    }
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.set_target_realtime_rate(realtime_rate)
+    recording = inputs.recording
+    end = scenario.duration or float(recording.received_times[-1]) + period
+    start_wall = time.perf_counter()
+    simulator.Initialize()
+    step = 1.0
+    t = 0.0
+    while t < end:
+        t = min(end, t + step)
+        simulator.AdvanceTo(t)
+        if progress is not None:
+            progress(t, end)
+    wall = time.perf_counter() - start_wall
+    context = simulator.get_context()
+    hands = {}
+    for hand, by_name in loggers.items():
+        logs = {name: lg.FindLog(context) for name, lg in by_name.items()}
+        times = logs["grip"].sample_times()
+        hands[hand] = HandLog(times, {n: log.data().T for n, log in logs.items()})
+    return RunResult(scenario, inputs, hands, end, wall)
+
+
+def WriteLog(result: RunResult, path: Path) -> None:
+    """Writes the per-frame CSV: one row per hand and tick.
+
+    Columns: time, hand, tracked, target, target_confidence, grip, p_none,
+    then per object <name>: confidence, probability, each metric and its
+    confidence, grip and hand height in the object frame; then the hand's
+    estimated position and velocity.
+    """
+    names = result.object_names
+    n = len(names)
+    header = ["time", "hand", "tracked", "target", "target_confidence", "grip"]
+    header += ["p_none"]
+    for name in names:
+        header += [f"confidence:{name}", f"p:{name}"]
+        header += [f"{m}:{name}" for m in METRIC_NAMES]
+        header += [f"{m}_confidence:{name}" for m in METRIC_NAMES]
+        header += [f"grip:{name}", f"height:{name}"]
+    header += ["px", "py", "pz", "vx", "vy", "vz"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for hand, log in result.hands.items():
+        o = log.outputs
+        targets = log.target_names(names)
+        grips = log.grip_names()
+        metrics = o["last_intent_metrics"].reshape(-1, NUM_METRICS, n)
+        metric_conf = o["metric_confidences"].reshape(-1, NUM_METRICS, n)
+        for k, t in enumerate(log.times):
+            row = [f"{t:.4f}", hand, int(o["hand_tracking"][k, 0])]
+            row += [targets[k] or "", f"{o['target_confidence'][k, 0]:.4f}"]
+            row += [grips[k] or "", f"{o['target_probabilities'][k, n]:.4f}"]
+            for j in range(n):
+                row += [
+                    f"{o['object_confidences'][k, j]:.4f}",
+                    f"{o['target_probabilities'][k, j]:.4f}",
+                ]
+                row += [f"{v:.5g}" for v in metrics[k, :, j]]
+                row += [f"{v:.4f}" for v in metric_conf[k, :, j]]
+                code = int(o["object_grips"][k, j])
+                row += [GRIPS[code - 1] if code > 0 else ""]
+                row += [f"{o['hand_heights'][k, j]:.4f}"]
+            row += [f"{v:.4f}" for v in o["estimated_hand_state"][k, :6]]
+            rows.append(row)
+    rows.sort(key=lambda r: (float(r[0]), r[1]))
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def FormatTimeline(result: RunResult) -> str:
+    """A readable per-hand account: decisions over time, then each trial
+    against ground truth, then how many were right."""
+    names = result.object_names
+    lines = []
+    for hand, log in result.hands.items():
+        lines.append(f"{hand} hand: decisions")
+        targets, grips = log.target_names(names), log.grip_names()
+        previous = (None, None)
+        changes = 0
+        for t, target, grip in zip(log.times, targets, grips, strict=True):
+            if (target, grip) != previous:
+                what = f"target {target}, grip {grip}" if target else "no target"
+                lines.append(f"  {t:7.2f} s  {what}")
+                previous = (target, grip)
+                changes += 1
+        if changes == 0:
+            lines.append("  (no decision)")
+    outcomes = result.Outcomes()
+    if not outcomes:
+        return "\n".join(lines)
+    lines.append("")
+    lines.append("trials against ground truth (times relative to movement onset):")
+    lines.append(
+        f"  {'#':>2} {'hand':5} {'target':22} {'grip':7} {'exec':4}"
+        f" {'contact':>7}  {'target decided':22} {'grip decided':22}"
+    )
+    for i, outcome in enumerate(outcomes, 1):
+        lines.append(_TrialLine(i, outcome))
+    reaches = [o for o in outcomes if o.is_reach]
+    with_grip = [o for o in reaches if o.trial.grip is not None]
+    idle = [o for o in outcomes if not o.is_reach]
+    lines.append("")
+    lines.append(
+        f"identified before contact: target {sum(o.target_identified for o in reaches)}"
+        f"/{len(reaches)} reaches, grip {sum(o.grip_identified for o in with_grip)}"
+        f"/{len(with_grip)}"
+        + (
+            f"; false activations {sum(o.false_activations for o in idle)}"
+            f" in {len(idle)} idle segment(s)"
+            if idle
+            else ""
+        )
+    )
+    return "\n".join(lines)
+
+
+def _TrialLine(i: int, outcome: TrialOutcome) -> str:
+    trial = outcome.trial
+    onset = trial.onset_time
+    executed = {True: "yes", False: "sim", None: "?"}[trial.executed]
+
+    def decided(t: float | None, identified: bool) -> str:
+        if t is None:
+            return "wrong at contact"
+        lead = trial.contact_time - t
+        mark = "ok" if identified else "late"
+        return f"{mark} {t - onset:+.2f} s ({lead:.2f} s lead)"
+
+    if trial.target is None:
+        return (
+            f"  {i:>2} {trial.hand:5} {'(idle: ' + trial.kind + ')':22} {'':7}"
+            f" {'':4} {trial.contact_time - onset:7.2f}"
+            f"  {outcome.false_activations} false activation(s)"
+        )
+    grip = trial.grip or "?"
+    grip_text = (
+        decided(outcome.grip_time, outcome.grip_identified) if trial.grip else ""
+    )
+    return (
+        f"  {i:>2} {trial.hand:5} {trial.target:22} {grip:7} {executed:4}"
+        f" {trial.contact_time - onset:7.2f}"
+        f"  {decided(outcome.target_time, outcome.target_identified):22}"
+        f" {grip_text:22}"
+    )
