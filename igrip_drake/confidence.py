@@ -1,8 +1,51 @@
 """From metrics to confidences: the math of TargetSelector (plain numpy)."""
 
-from __future__ import annotations
+import dataclasses
 
 import numpy as np
+
+NO_TARGET = -1
+
+
+@dataclasses.dataclass
+class TargetSelectorParams:
+    """Parameters of TargetSelector.
+
+    Attributes:
+      rays_saturation: ray-hit fraction that counts as full confidence.
+      approach_speed_floor: speed (m/s) below which the approach rate is
+        measured against this floor instead (a still hand approaches nothing).
+      distance_scale: distance (m) at which the distance confidence is 1/e.
+      future_distance_scale: the same for the future distance (m).
+      transport_speed: speed (m/s) at which rays and distance derivative
+        start to dominate (the blend's centre).
+      speed_width: width of the blend (m/s).
+      fast_weights, slow_weights: weights of [rays, distance derivative,
+        distance, future distance] in transport and when slow or close.
+      time_constant: of the confidences' exponential integration (s).
+      commit_threshold, release_threshold, commit_margin, switch_margin:
+        the hysteresis on the argmax (see confidence.NextTarget).
+      none_confidence: pseudo-confidence of "no target" in the probabilities.
+    """
+
+    rays_saturation: float = 0.5
+    approach_speed_floor: float = 0.15
+    distance_scale: float = 0.06
+    future_distance_scale: float = 0.06
+    transport_speed: float = 0.25
+    speed_width: float = 0.06
+    fast_weights: list[float] = dataclasses.field(
+        default_factory=lambda: [0.5, 0.3, 0.05, 0.15]
+    )
+    slow_weights: list[float] = dataclasses.field(
+        default_factory=lambda: [0.1, 0.1, 0.5, 0.3]
+    )
+    time_constant: float = 0.1
+    commit_threshold: float = 0.4
+    release_threshold: float = 0.25
+    commit_margin: float = 0.1
+    switch_margin: float = 0.1
+    none_confidence: float = 0.3
 
 
 def MetricConfidences(
@@ -89,3 +132,82 @@ def NextTarget(
     if best != current and confidences[best] >= confidences[current] + switch_margin:
         return best
     return current
+
+
+def SelectorStep(
+    params: TargetSelectorParams,
+    period: float,
+    smoothed: np.ndarray,
+    target: int,
+    metrics: np.ndarray,
+    speed: float,
+    tracked: bool,
+) -> tuple[np.ndarray, int, np.ndarray]:
+    """One tick of TargetSelector: (confidences, target, metric confidences).
+
+    Args:
+      params: TargetSelectorParams.
+      period: time since the previous tick (s).
+      smoothed: (N,) the integrated confidences so far.
+      target: the current target index (NO_TARGET for none).
+      metrics: (4, N) this tick's metrics.
+      speed: the hand's speed (m/s).
+      tracked: False while the hand is lost: confidences decay, no target.
+    """
+    p = params
+    alpha = 1.0 - np.exp(-period / p.time_constant)
+    if not tracked:
+        return smoothed * (1.0 - alpha), NO_TARGET, np.zeros_like(metrics)
+    per_metric = MetricConfidences(
+        metrics,
+        speed,
+        rays_saturation=p.rays_saturation,
+        approach_speed_floor=p.approach_speed_floor,
+        distance_scale=p.distance_scale,
+        future_distance_scale=p.future_distance_scale,
+    )
+    weights = SpeedWeights(
+        speed,
+        transport_speed=p.transport_speed,
+        speed_width=p.speed_width,
+        fast_weights=np.array(p.fast_weights),
+        slow_weights=np.array(p.slow_weights),
+    )
+    smoothed = smoothed + alpha * (weights @ per_metric - smoothed)
+    target = NextTarget(
+        target,
+        smoothed,
+        commit_threshold=p.commit_threshold,
+        release_threshold=p.release_threshold,
+        commit_margin=p.commit_margin,
+        switch_margin=p.switch_margin,
+    )
+    return smoothed, target, per_metric
+
+
+def ReplaySelector(
+    params: TargetSelectorParams,
+    period: float,
+    metrics: np.ndarray,
+    speeds: np.ndarray,
+    tracked: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Runs SelectorStep over a logged sequence, e.g. to tune or ablate the
+    selector without casting the rays again.
+
+    Args:
+      metrics: (T, 4, N) per-tick metrics; speeds: (T,); tracked: (T,) bool.
+
+    Returns:
+      (targets (T,) int, confidences (T, N)).
+    """
+    steps, n = len(speeds), metrics.shape[-1]
+    targets = np.empty(steps, dtype=int)
+    confidences = np.empty((steps, n))
+    smoothed, target = np.zeros(n), NO_TARGET
+    for k in range(steps):
+        smoothed, target, _ = SelectorStep(
+            params, period, smoothed, target, metrics[k], speeds[k], bool(tracked[k])
+        )
+        targets[k], confidences[k] = target, smoothed
+    return targets, confidences

@@ -199,6 +199,7 @@ def FormatTimeline(result: RunResult) -> str:
         previous = (None, None)
         changes = 0
         for t, target, grip in zip(log.times, targets, grips, strict=True):
+            grip = grip if target else None
             if (target, grip) != previous:
                 what = f"target {target}, grip {grip}" if target else "no target"
                 lines.append(f"  {t:7.2f} s  {what}")

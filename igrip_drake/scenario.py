@@ -5,8 +5,6 @@ dataclasses below (a misspelt key is an error). The source is a tagged union:
 ``source: !Simulated {...}`` or ``source: !Recorded {file: ...}``.
 """
 
-from __future__ import annotations
-
 import dataclasses
 from pathlib import Path
 
@@ -182,7 +180,7 @@ def LoadScenario(
             data=data,
             child_name=scenario_name,
         )
-    except (RuntimeError, KeyError, ValueError, TypeError) as e:
+    except (RuntimeError, KeyError, ValueError, TypeError, AssertionError) as e:
         message = str(e).strip().splitlines()[0] if str(e).strip() else repr(e)
         if scenario_name is not None and isinstance(e, KeyError):
             message = f"no scenario named {scenario_name!r}"

@@ -1,7 +1,5 @@
 """One hand's grip (palmar or pinch) from its height in each object's frame."""
 
-from __future__ import annotations
-
 import dataclasses
 from collections.abc import Sequence
 
@@ -17,7 +15,7 @@ NO_GRIP = 0
 PALMAR = 1 + GRIPS.index("palmar")
 PINCH = 1 + GRIPS.index("pinch")
 
-REFERENCE_POINTS = ("hand", "future_mean", "future_end")
+REFERENCE_POINTS = ("heading", "hand", "future_mean", "future_end")
 
 
 @dataclasses.dataclass
@@ -25,12 +23,46 @@ class GripSelectorParams:
     """Parameters of GripSelector.
 
     Attributes:
-      reference_point: which point's height decides: "hand" (the estimate),
-        "future_mean" (barycentre of the future points) or "future_end" (the
-        farthest future point: the grip shows early as the hand rises).
+      reference_point: whose height decides: "heading" (where the hand's
+        current heading meets each object's cylinder, see ArrivalHeight: the
+        grip shows early, as the hand starts rising toward a cap), "hand"
+        (the estimate), "future_mean" (barycentre of the future points) or
+        "future_end" (the farthest future point).
+      approach_clearance: for "heading", how far outside the cylinder (m)
+        the tracked hand point stops (the palm is not the fingertips).
+      max_lookahead: for "heading", the farthest ahead (s) it extrapolates.
+      time_constant: of the first-order smoothing of the heights (s).
     """
 
-    reference_point: str = "future_end"
+    reference_point: str = "heading"
+    approach_clearance: float = 0.04
+    max_lookahead: float = 0.4
+    time_constant: float = 0.1
+
+
+def ArrivalHeight(
+    p_RH: np.ndarray,
+    v_RH: np.ndarray,
+    radius: float,
+    clearance: float,
+    max_lookahead: float,
+) -> float:
+    """The height z (in R) at which the hand, keeping its current velocity,
+    comes within radius + clearance of the object's axis.
+
+    Reaching paths are close to straight from start to grasp, so the heading
+    tells early where the hand will meet the object: above its top for a
+    pinch, at its body for a palmar grasp. Extrapolates at most
+    `max_lookahead` seconds; a hand not approaching the axis keeps its height.
+    """
+    horizontal = np.hypot(p_RH[0], p_RH[1])
+    if horizontal < 1e-9:
+        return float(p_RH[2])
+    approach_speed = -(p_RH[0] * v_RH[0] + p_RH[1] * v_RH[1]) / horizontal
+    gap = horizontal - (radius + clearance)
+    if approach_speed <= 1e-3 or gap <= 0.0:
+        return float(p_RH[2])
+    return float(p_RH[2] + v_RH[2] * min(gap / approach_speed, max_lookahead))
 
 
 def ClassifyGrip(z: float, previous: int, palmar, pinch) -> int:
@@ -66,9 +98,11 @@ class GripSelector(LeafSystem):
         - object_grips
         - hand_heights
 
-    For each object o^j, the reference point's position in o^j's cylinder
-    frame R^j (from SceneGraph's pose of R^j); its z against the object's
-    grip zones (ClassifyGrip) gives grip(h|o^j). grip(h) = grip(h|target).
+    For each object o^j, the reference height in o^j's cylinder frame R^j
+    (from SceneGraph's pose of R^j; by default ArrivalHeight, where the
+    hand's heading meets the cylinder), smoothed over time; against the
+    object's grip zones (ClassifyGrip) it gives grip(h|o^j). The output
+    grip(h) = grip(h|target) follows the target input at once.
 
     Ports:
       target_object_index: from TargetSelector (-1 = none).
@@ -78,7 +112,7 @@ class GripSelector(LeafSystem):
       query_object: SceneGraph's QueryObject.
       grip: the target's grip: 0 none, 1 palmar, 2 pinch.
       object_grips: grip(h|o^j) per object (N), same codes.
-      hand_heights: z of the reference point in each R^j (m, N).
+      hand_heights: the smoothed reference height in each R^j (m, N).
 
     Args:
       objects: the tracked objects, in the order of the target indices.
@@ -105,6 +139,8 @@ class GripSelector(LeafSystem):
         self._num_points = num_future_points
         self._frame_ids = [o.frame_id for o in objects]
         self._zones = [o.model.grip_zones for o in objects]
+        self._radii = [o.model.radius for o in objects]
+        self._update_period = update_period
         self._target = self.DeclareVectorInputPort("target_object_index", 1)
         self._trajectory = self.DeclareVectorInputPort(
             "future_trajectory", 6 * num_future_points
@@ -116,8 +152,8 @@ class GripSelector(LeafSystem):
         self._query = self.DeclareAbstractInputPort(
             "query_object", AbstractValue.Make(QueryObject())
         )
-        # State: [grip (1), object grips (N), hand heights (N)].
-        self._state = self.DeclareDiscreteState(np.zeros(1 + 2 * self._n))
+        # State: [object grips (N), smoothed heights (N), heights valid (1)].
+        self._state = self.DeclareDiscreteState(np.zeros(2 * self._n + 1))
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
@@ -126,19 +162,19 @@ class GripSelector(LeafSystem):
         self._grip = self.DeclareVectorOutputPort(
             "grip",
             1,
-            lambda c, o: o.SetFromVector(self._State(c)[:1]),
-            prerequisites_of_calc=ticket,
+            self.CalcGrip,
+            prerequisites_of_calc=ticket | {self._target.ticket()},
         )
         self._object_grips = self.DeclareVectorOutputPort(
             "object_grips",
             n,
-            lambda c, o: o.SetFromVector(self._State(c)[1 : 1 + n]),
+            lambda c, o: o.SetFromVector(self._State(c)[:n]),
             prerequisites_of_calc=ticket,
         )
         self._heights = self.DeclareVectorOutputPort(
             "hand_heights",
             n,
-            lambda c, o: o.SetFromVector(self._State(c)[1 + n :]),
+            lambda c, o: o.SetFromVector(self._State(c)[n : 2 * n]),
             prerequisites_of_calc=ticket,
         )
 
@@ -169,34 +205,53 @@ class GripSelector(LeafSystem):
     def _State(self, context: Context) -> np.ndarray:
         return context.get_discrete_state(self._state).get_value()
 
-    def _ReferencePoint(self, context: Context) -> np.ndarray:
-        reference = self._params.reference_point
-        if reference == "hand":
-            return self._state_input.Eval(context)[:3]
-        future = self._trajectory.Eval(context).reshape(self._num_points, 6)[:, :3]
-        return future[-1] if reference == "future_end" else future.mean(axis=0)
+    def _Heights(self, context: Context) -> np.ndarray:
+        """The reference height in every object frame (unsmoothed)."""
+        query: QueryObject = self._query.Eval(context)
+        X_RW = [query.GetPoseInWorld(f).inverse() for f in self._frame_ids]
+        x = self._state_input.Eval(context)
+        p = self._params
+        if p.reference_point == "heading":
+            return np.array(
+                [
+                    ArrivalHeight(
+                        X.multiply(x[:3]),
+                        X.rotation().multiply(x[3:6]),
+                        radius,
+                        p.approach_clearance,
+                        p.max_lookahead,
+                    )
+                    for X, radius in zip(X_RW, self._radii, strict=True)
+                ]
+            )
+        if p.reference_point == "hand":
+            p_WQ = x[:3]
+        else:
+            future = self._trajectory.Eval(context).reshape(self._num_points, 6)
+            last = p.reference_point == "future_end"
+            p_WQ = future[-1, :3] if last else future[:, :3].mean(axis=0)
+        return np.array([X.multiply(p_WQ)[2] for X in X_RW])
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
         n = self._n
         s = self._State(context)
-        previous = s[1 : 1 + n].astype(int)
         if self._tracking.Eval(context)[0] < 0.5:
-            discrete_state.set_value(self._state, np.zeros(1 + 2 * n))
+            discrete_state.set_value(self._state, np.zeros(2 * n + 1))
             return
-        query: QueryObject = self._query.Eval(context)
-        p_WQ = self._ReferencePoint(context)
-        heights = np.array(
-            [
-                query.GetPoseInWorld(frame_id).inverse().multiply(p_WQ)[2]
-                for frame_id in self._frame_ids
-            ]
-        )
+        previous, smoothed = s[:n].astype(int), s[n : 2 * n]
+        heights = self._Heights(context)
+        if s[2 * n] > 0.5:
+            alpha = 1.0 - np.exp(-self._update_period / self._params.time_constant)
+            heights = smoothed + alpha * (heights - smoothed)
         grips = np.array(
             [
                 ClassifyGrip(z, g, zones.palmar, zones.pinch)
                 for z, g, zones in zip(heights, previous, self._zones, strict=True)
             ]
         )
+        discrete_state.set_value(self._state, np.concatenate([grips, heights, [1.0]]))
+
+    def CalcGrip(self, context: Context, output) -> None:
         target = int(self._target.Eval(context)[0])
-        grip = grips[target] if 0 <= target < n else NO_GRIP
-        discrete_state.set_value(self._state, np.concatenate([[grip], grips, heights]))
+        grips = self._State(context)[: self._n]
+        output.SetFromVector([grips[target] if 0 <= target < self._n else NO_GRIP])

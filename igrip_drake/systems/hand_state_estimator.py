@@ -1,7 +1,5 @@
 """Kalman filter of one hand's position, velocity and acceleration."""
 
-from __future__ import annotations
-
 import dataclasses
 
 import numpy as np
@@ -37,7 +35,7 @@ class HandStateEstimatorParams:
     """
 
     measurement_noise: float = 0.012
-    jerk_psd: float = 300.0
+    jerk_psd: float = 30.0
     initial_velocity_std: float = 0.3
     initial_acceleration_std: float = 2.0
     gate_chi2: float = 16.27

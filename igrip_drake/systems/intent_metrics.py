@@ -1,7 +1,5 @@
 """The four i-GRIP metrics of one hand against every object, from SceneGraph."""
 
-from __future__ import annotations
-
 import dataclasses
 from collections.abc import Sequence
 
@@ -45,8 +43,8 @@ class IntentMetricsParams:
       renderer_name: the SceneGraph renderer that casts the rays.
     """
 
-    cone_angle_deg: float = 30.0
-    rays_across: int = 12
+    cone_angle_deg: float = 40.0
+    rays_across: int = 16
     max_range: float = 0.5
     min_speed: float = 0.05
     compute_impacts: bool = True
@@ -76,7 +74,7 @@ class IntentMetricsResult:
     impact_objects: list[np.ndarray]
 
     @staticmethod
-    def Empty(num_objects: int) -> IntentMetricsResult:
+    def Empty(num_objects: int) -> "IntentMetricsResult":
         metrics = np.zeros((NUM_METRICS, num_objects))
         metrics[2:] = np.inf
         return IntentMetricsResult(metrics, np.zeros((0, 3)), [], [])

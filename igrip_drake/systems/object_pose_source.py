@@ -1,7 +1,5 @@
 """The objects in SceneGraph: their geometry, and their poses from detections."""
 
-from __future__ import annotations
-
 import dataclasses
 from collections.abc import Sequence
 

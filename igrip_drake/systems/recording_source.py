@@ -1,7 +1,5 @@
 """Plays a Recording back as the estimator's input streams."""
 
-from __future__ import annotations
-
 from collections.abc import Sequence
 
 import numpy as np

@@ -1,58 +1,14 @@
 """One hand's target object: confidences, weighted sum, integration, hysteresis."""
 
-from __future__ import annotations
-
-import dataclasses
-
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from igrip_drake import confidence
+from igrip_drake.confidence import NO_TARGET, TargetSelectorParams
 from igrip_drake.motion_model import STATE_SIZE
 from igrip_drake.systems.intent_metrics import NUM_METRICS
 
-NO_TARGET = -1
-
-
-@dataclasses.dataclass
-class TargetSelectorParams:
-    """Parameters of TargetSelector.
-
-    Attributes:
-      rays_saturation: ray-hit fraction that counts as full confidence.
-      approach_speed_floor: speed (m/s) below which the approach rate is
-        measured against this floor instead (a still hand approaches nothing).
-      distance_scale: distance (m) at which the distance confidence is 1/e.
-      future_distance_scale: the same for the future distance (m).
-      transport_speed: speed (m/s) at which rays and distance derivative
-        start to dominate (the blend's centre).
-      speed_width: width of the blend (m/s).
-      fast_weights, slow_weights: weights of [rays, distance derivative,
-        distance, future distance] in transport and when slow or close.
-      time_constant: of the confidences' exponential integration (s).
-      commit_threshold, release_threshold, commit_margin, switch_margin:
-        the hysteresis on the argmax (see confidence.NextTarget).
-      none_confidence: pseudo-confidence of "no target" in the probabilities.
-    """
-
-    rays_saturation: float = 0.5
-    approach_speed_floor: float = 0.15
-    distance_scale: float = 0.06
-    future_distance_scale: float = 0.06
-    transport_speed: float = 0.25
-    speed_width: float = 0.06
-    fast_weights: list[float] = dataclasses.field(
-        default_factory=lambda: [0.5, 0.3, 0.05, 0.15]
-    )
-    slow_weights: list[float] = dataclasses.field(
-        default_factory=lambda: [0.1, 0.1, 0.5, 0.3]
-    )
-    time_constant: float = 0.1
-    commit_threshold: float = 0.4
-    release_threshold: float = 0.25
-    commit_margin: float = 0.1
-    switch_margin: float = 0.1
-    none_confidence: float = 0.3
+__all__ = ["NO_TARGET", "TargetSelector", "TargetSelectorParams"]
 
 
 class TargetSelector(LeafSystem):
@@ -191,43 +147,23 @@ class TargetSelector(LeafSystem):
         return context.get_discrete_state(self._state).get_value()
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
-        p, n = self._params, self._n
+        n = self._n
         s = self._State(context)
-        smoothed, target = s[:n].copy(), int(s[n])
-        alpha = 1.0 - np.exp(-self._update_period / p.time_constant)
-        if self._tracking.Eval(context)[0] < 0.5:
-            per_metric = np.zeros((NUM_METRICS, n))
+        tracked = self._tracking.Eval(context)[0] > 0.5
+        metrics = self._metrics.Eval(context).reshape(NUM_METRICS, n)
+        speed = float(np.linalg.norm(self._state_input.Eval(context)[3:6]))
+        smoothed, target, per_metric = confidence.SelectorStep(
+            self._params,
+            self._update_period,
+            s[:n],
+            int(s[n]),
+            metrics,
+            speed,
+            tracked,
+        )
+        if not tracked:
             metrics = np.zeros((NUM_METRICS, n))
             metrics[2:] = np.inf
-            smoothed *= 1.0 - alpha
-            target = NO_TARGET
-        else:
-            speed = float(np.linalg.norm(self._state_input.Eval(context)[3:6]))
-            metrics = self._metrics.Eval(context).reshape(NUM_METRICS, n)
-            per_metric = confidence.MetricConfidences(
-                metrics,
-                speed,
-                rays_saturation=p.rays_saturation,
-                approach_speed_floor=p.approach_speed_floor,
-                distance_scale=p.distance_scale,
-                future_distance_scale=p.future_distance_scale,
-            )
-            weights = confidence.SpeedWeights(
-                speed,
-                transport_speed=p.transport_speed,
-                speed_width=p.speed_width,
-                fast_weights=np.array(p.fast_weights),
-                slow_weights=np.array(p.slow_weights),
-            )
-            smoothed += alpha * (weights @ per_metric - smoothed)
-            target = confidence.NextTarget(
-                target,
-                smoothed,
-                commit_threshold=p.commit_threshold,
-                release_threshold=p.release_threshold,
-                commit_margin=p.commit_margin,
-                switch_margin=p.switch_margin,
-            )
         discrete_state.set_value(
             self._state,
             np.concatenate([smoothed, [target], per_metric.ravel(), metrics.ravel()]),

@@ -1,7 +1,5 @@
 """Near-future points of one hand's trajectory, with their tangents."""
 
-from __future__ import annotations
-
 import dataclasses
 
 import numpy as np

@@ -3,6 +3,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from igrip_drake.systems.grip_selector import (
+    ArrivalHeight,
     NO_GRIP,
     PALMAR,
     PINCH,
@@ -27,18 +28,17 @@ def test_classify_grip_zones_and_gap():
 
 @pytest.fixture
 def grip_scene(make_scene):
-    def make(reference="hand"):
-        return make_scene(
-            lambda objects: GripSelector(
-                objects, K, GripSelectorParams(reference_point=reference), 1 / 30
-            )
+    def make(reference="hand", time_constant=1e-6):
+        params = GripSelectorParams(
+            reference_point=reference, time_constant=time_constant
         )
+        return make_scene(lambda objects: GripSelector(objects, K, params, 1 / 30))
 
     return make
 
 
-def Step(scene, p_WH, target, future=None):
-    scene.Fix("estimated_hand_state", np.concatenate([p_WH, np.zeros(6)]))
+def Step(scene, p_WH, target, future=None, v_WH=(0, 0, 0)):
+    scene.Fix("estimated_hand_state", np.concatenate([p_WH, v_WH, np.zeros(3)]))
     scene.Fix("hand_tracking", [1.0, 0.0])
     scene.Fix("target_object_index", [target])
     if future is None:
@@ -80,3 +80,36 @@ def test_future_end_reference(grip_scene, scene_objects):
     high = mustard.X_WR[:3, 3] + [0.05, 0, mustard.model.z_max_R]
     future = np.concatenate([low, np.zeros(3), high, np.zeros(3)])
     assert Step(scene, low, target=0, future=future)[0] == PINCH
+
+
+def test_grip_follows_the_target_input_at_once(grip_scene, scene_objects):
+    scene = grip_scene()
+    p = scene_objects[0].X_WR[:3, 3] + [0.05, 0, scene_objects[0].model.z_max_R]
+    Step(scene, p, target=-1)
+    scene.Fix("target_object_index", [0])
+    assert int(scene.Output("grip")[0]) == PINCH  # no tick needed
+
+
+def test_arrival_height_follows_the_heading():
+    # 0.3 m from the axis, rising 1 m per 2 m of approach.
+    p_RH, v_RH = np.array([0.3, 0.0, 0.0]), np.array([-0.5, 0.0, 0.25])
+    z = ArrivalHeight(p_RH, v_RH, radius=0.05, clearance=0.05, max_lookahead=1.0)
+    assert_allclose(z, 0.1)
+    capped = ArrivalHeight(p_RH, v_RH, radius=0.05, clearance=0.05, max_lookahead=0.2)
+    assert_allclose(capped, 0.05)
+    leaving = ArrivalHeight(p_RH, -v_RH, radius=0.05, clearance=0.05, max_lookahead=1)
+    assert leaving == 0.0
+
+
+def test_heading_predicts_a_pinch_while_still_low(grip_scene, scene_objects):
+    scene = grip_scene("heading")
+    mustard = scene_objects[0]
+    c = mustard.X_WR[:3, 3]
+    p_WH = c + [0.0, -0.25, -0.02]  # below mid-height, 25 cm in front
+    rising = np.array([0.0, 0.5, 0.5 * 0.14 / 0.16])  # heading above the top
+    grip, grips, heights = Step(scene, p_WH, target=0, v_WH=rising)
+    assert grip == PINCH
+    assert heights[0] > mustard.model.grip_zones.pinch[0]
+    level = np.array([0.0, 0.5, 0.0])
+    scene2 = grip_scene("heading")
+    assert Step(scene2, p_WH, target=0, v_WH=level)[0] == PALMAR

@@ -1,0 +1,84 @@
+import csv
+import subprocess
+import sys
+
+import pytest
+
+from igrip_drake.cli import main
+
+
+@pytest.fixture(scope="module")
+def mustard_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("cli")
+    log = folder / "log.csv"
+    recording = folder / "input.jsonl"
+    status = main(
+        [
+            "run",
+            "--scenario_name",
+            "mustard_pinch",
+            "--log_file",
+            str(log),
+            "--write_recording",
+            str(recording),
+            "--quiet",
+        ]
+    )
+    return status, log, recording
+
+
+def test_run_writes_the_log(mustard_run, capsys):
+    status, log, _ = mustard_run
+    assert status == 0
+    with open(log) as f:
+        rows = list(csv.DictReader(f))
+    assert {"time", "hand", "target", "grip"} <= set(rows[0])
+    for name in ("006_mustard_bottle", "003_cracker_box"):
+        for column in ("confidence", "rays", "distance", "future_distance"):
+            assert f"{column}:{name}" in rows[0]
+    assert {r["hand"] for r in rows} == {"left", "right"}
+    right = [r for r in rows if r["hand"] == "right"]
+    assert any(r["target"] == "006_mustard_bottle" for r in right)
+    assert any(r["grip"] == "pinch" for r in right)
+
+
+def test_run_on_the_written_recording(mustard_run, capsys):
+    _, _, recording = mustard_run
+    assert main(["run", "--recording", str(recording), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "recording scene" in out
+    assert "identified before contact: target 1/1" in out
+
+
+def test_simulate_writes_a_recording(tmp_path, capsys):
+    path = tmp_path / "sim.jsonl"
+    assert main(["simulate", "--scenario_name", "mustard_pinch", "-o", str(path)]) == 0
+    assert path.read_text().startswith('{"type": "header"') or path.stat().st_size
+
+
+def test_bad_scenario_is_one_line_and_exit_2(tmp_path, capsys):
+    path = tmp_path / "bad.yaml"
+    path.write_text("hands: [left]\nestimator: {grip_selektor: {}}\n")
+    assert main(["run", "--scenario_file", str(path), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("igrip: error: ") and str(path) in err
+    assert "grip_selektor" in err and "\n" not in err
+
+
+def test_bad_recording_is_one_line_and_exit_2(tmp_path, capsys):
+    path = tmp_path / "bad.jsonl"
+    path.write_text('{"type": "header", "format": "igrip-recording"}\n{oops\n')
+    assert main(["run", "--recording", str(path), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("igrip: error: ") and "bad.jsonl" in err
+    assert "\n" not in err
+
+
+def test_console_script_help():
+    result = subprocess.run(
+        [sys.executable, "-m", "igrip_drake.cli", "run", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "--scenario_file" in result.stdout and "--log_file" in result.stdout
