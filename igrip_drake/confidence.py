@@ -17,9 +17,16 @@ class TargetSelectorParams:
         measured against this floor instead (a still hand approaches nothing).
       distance_scale: distance (m) at which the distance confidence is 1/e.
       future_distance_scale: the same for the future distance (m).
+      approach_sharpness: exponent k of the approach confidence
+        (−ḋ/|v|)^k = cos^k of the angle between the hand's velocity and the
+        direction to the object: objects 20° apart must not score alike.
       transport_speed: speed (m/s) at which rays and distance derivative
         start to dominate (the blend's centre).
       speed_width: width of the blend (m/s).
+      close_distance: distance (m) to the nearest object under which the
+        distances dominate whatever the speed (a noisy speed estimate near
+        the object must not hand the decision to the rays).
+      close_width: width of that blend (m).
       fast_weights, slow_weights: weights of [rays, distance derivative,
         distance, future distance] in transport and when slow or close.
       time_constant: of the confidences' exponential integration (s).
@@ -30,17 +37,20 @@ class TargetSelectorParams:
 
     rays_saturation: float = 0.5
     approach_speed_floor: float = 0.15
-    distance_scale: float = 0.06
-    future_distance_scale: float = 0.06
+    approach_sharpness: float = 1.0
+    distance_scale: float = 0.1
+    future_distance_scale: float = 0.1
     transport_speed: float = 0.25
     speed_width: float = 0.06
+    close_distance: float = 0.1
+    close_width: float = 0.02
     fast_weights: list[float] = dataclasses.field(
-        default_factory=lambda: [0.5, 0.3, 0.05, 0.15]
+        default_factory=lambda: [0.4, 0.4, 0.0, 0.2]
     )
     slow_weights: list[float] = dataclasses.field(
-        default_factory=lambda: [0.1, 0.1, 0.5, 0.3]
+        default_factory=lambda: [0.0, 0.2, 0.5, 0.3]
     )
-    time_constant: float = 0.1
+    time_constant: float = 0.15
     commit_threshold: float = 0.4
     release_threshold: float = 0.25
     commit_margin: float = 0.1
@@ -54,6 +64,7 @@ def MetricConfidences(
     *,
     rays_saturation: float,
     approach_speed_floor: float,
+    approach_sharpness: float,
     distance_scale: float,
     future_distance_scale: float,
 ) -> np.ndarray:
@@ -62,7 +73,8 @@ def MetricConfidences(
     - rays: the hit fraction, saturating at `rays_saturation` (a cone that
       puts that share of its rays on an object is as sure as it gets);
     - distance derivative: the approach rate −ḋ relative to the hand's speed
-      (1 when heading straight at the object's centre), clipped to [0, 1];
+      (1 when heading straight at the object's centre, the cosine of the
+      heading error), clipped to [0, 1] and raised to `approach_sharpness`;
       the speed floor keeps a hand at rest from pointing anywhere;
     - distance and future distance: exp(−d / scale), 1 at contact.
     """
@@ -70,27 +82,39 @@ def MetricConfidences(
     out = np.empty_like(metrics, dtype=float)
     out[0] = np.clip(rays / rays_saturation, 0.0, 1.0)
     out[1] = np.clip(-ddot / max(speed, approach_speed_floor), 0.0, 1.0)
+    out[1] **= approach_sharpness
     out[2] = np.exp(-np.maximum(distance, 0.0) / distance_scale)
     out[3] = np.exp(-np.maximum(future, 0.0) / future_distance_scale)
     return out
 
 
+def _Logistic(x: float) -> float:
+    return 0.5 * (1.0 + np.tanh(0.5 * x))
+
+
 def SpeedWeights(
     speed: float,
+    nearest_distance: float,
     *,
     transport_speed: float,
     speed_width: float,
+    close_distance: float,
+    close_width: float,
     fast_weights: np.ndarray,
     slow_weights: np.ndarray,
 ) -> np.ndarray:
     """The velocity-dependent weights of the four metrics, summing to 1.
 
-    A smooth blend (logistic in speed, centred on `transport_speed` with
-    width `speed_width`) from `slow_weights` (close, slow: distances) to
+    A smooth blend from `slow_weights` (slow or close: distances) to
     `fast_weights` (transport: rays and distance derivative), instead of a
-    hard switch that would make the confidences jump.
+    hard switch that would make the confidences jump: the transport share is
+    logistic in speed (centre `transport_speed`, width `speed_width`) times
+    logistic in the distance to the nearest object (centre
+    `close_distance`, width `close_width`).
     """
-    fast = 1.0 / (1.0 + np.exp(-(speed - transport_speed) / speed_width))
+    fast = _Logistic((speed - transport_speed) / speed_width)
+    if np.isfinite(nearest_distance):
+        fast *= _Logistic((nearest_distance - close_distance) / close_width)
     weights = fast * np.asarray(fast_weights) + (1.0 - fast) * np.asarray(slow_weights)
     return weights / weights.sum()
 
@@ -163,13 +187,17 @@ def SelectorStep(
         speed,
         rays_saturation=p.rays_saturation,
         approach_speed_floor=p.approach_speed_floor,
+        approach_sharpness=p.approach_sharpness,
         distance_scale=p.distance_scale,
         future_distance_scale=p.future_distance_scale,
     )
     weights = SpeedWeights(
         speed,
+        float(np.min(metrics[2], initial=np.inf)),
         transport_speed=p.transport_speed,
         speed_width=p.speed_width,
+        close_distance=p.close_distance,
+        close_width=p.close_width,
         fast_weights=np.array(p.fast_weights),
         slow_weights=np.array(p.slow_weights),
     )

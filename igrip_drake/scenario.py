@@ -22,7 +22,7 @@ from igrip_drake.simulator import (
     SimulateSession,
     TrialSpec,
 )
-from igrip_drake.systems.grip_selector import GripSelectorParams
+from igrip_drake.systems.grip_selector import REFERENCE_POINTS, GripSelectorParams
 from igrip_drake.systems.hand_state_estimator import HandStateEstimatorParams
 from igrip_drake.systems.intent_metrics import IntentMetricsParams
 from igrip_drake.systems.object_pose_source import ObjectPoseSourceParams
@@ -250,10 +250,10 @@ def _Validate(scenario: Scenario, where: str) -> None:
     if estimator.intent_metrics.rays_across < 2:
         fail("estimator.intent_metrics.rays_across", "expected at least 2")
     reference = estimator.grip_selector.reference_point
-    if reference not in ("hand", "future_mean", "future_end"):
+    if reference not in REFERENCE_POINTS:
         fail(
             "estimator.grip_selector.reference_point",
-            f"expected 'hand', 'future_mean' or 'future_end', got {reference!r}",
+            f"expected one of {', '.join(REFERENCE_POINTS)}, got {reference!r}",
         )
     if scenario.duration < 0:
         fail("duration", "expected a non-negative duration (s)")

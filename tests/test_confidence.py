@@ -17,6 +17,7 @@ def test_metric_confidences_ranges():
         0.5,
         rays_saturation=0.5,
         approach_speed_floor=0.1,
+        approach_sharpness=1.0,
         distance_scale=0.06,
         future_distance_scale=0.06,
     )
@@ -28,15 +29,35 @@ def test_metric_confidences_ranges():
 
 def test_speed_weights_blend_from_slow_to_fast():
     fast, slow = np.array([0.5, 0.5, 0, 0]), np.array([0, 0, 0.5, 0.5])
-    kw = dict(transport_speed=0.25, speed_width=0.05, fast_weights=fast)
-    assert_allclose(
-        confidence.SpeedWeights(2.0, slow_weights=slow, **kw), fast, atol=1e-12
+    kw = dict(
+        transport_speed=0.25,
+        speed_width=0.05,
+        close_distance=0.08,
+        close_width=0.01,
+        fast_weights=fast,
+        slow_weights=slow,
     )
-    assert_allclose(
-        confidence.SpeedWeights(0.0, slow_weights=slow, **kw), slow, atol=1e-2
+    far = 1.0
+    assert_allclose(confidence.SpeedWeights(2.0, far, **kw), fast, atol=1e-12)
+    assert_allclose(confidence.SpeedWeights(0.0, far, **kw), slow, atol=1e-2)
+    assert_allclose(confidence.SpeedWeights(0.25, far, **kw), [0.25] * 4)
+    # Close to an object the distances dominate even when fast.
+    assert_allclose(confidence.SpeedWeights(2.0, 0.02, **kw), slow, atol=1e-2)
+    # No object known (infinite distance): speed alone decides.
+    assert_allclose(confidence.SpeedWeights(2.0, np.inf, **kw), fast, atol=1e-12)
+
+
+def test_approach_sharpness_separates_headings():
+    c = confidence.MetricConfidences(
+        np.array([[0.0, 0.0], [-np.cos(0.3), -np.cos(0.7)], [1, 1], [1, 1]]),
+        1.0,
+        rays_saturation=0.5,
+        approach_speed_floor=0.1,
+        approach_sharpness=4.0,
+        distance_scale=0.06,
+        future_distance_scale=0.06,
     )
-    middle = confidence.SpeedWeights(0.25, slow_weights=slow, **kw)
-    assert_allclose(middle, [0.25] * 4)
+    assert_allclose(c[1], [np.cos(0.3) ** 4, np.cos(0.7) ** 4])
 
 
 def test_probabilities_sum_to_one():

@@ -3,10 +3,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 from igrip_drake.systems.grip_selector import (
-    ArrivalHeight,
     NO_GRIP,
     PALMAR,
     PINCH,
+    ArrivalHeight,
     ClassifyGrip,
     GripSelector,
     GripSelectorParams,
