@@ -28,6 +28,7 @@ from igrip_drake.systems.hand_state_estimator import HandStateEstimator
 from igrip_drake.systems.intent_metrics import IntentMetrics
 from igrip_drake.systems.object_pose_source import ObjectPoseSource
 from igrip_drake.systems.recording_source import RecordingSource
+from igrip_drake.systems.target_distance import TargetDistance
 from igrip_drake.systems.target_selector import TargetSelector
 from igrip_drake.systems.trajectory_predictor import TrajectoryPredictor
 
@@ -48,6 +49,8 @@ HAND_OUTPUTS = (
     "grip",
     "object_grips",
     "hand_heights",
+    "target_distance",
+    "object_distances",
 )
 """The outputs of one hand's estimator chain, exported as "<hand>/<name>"."""
 
@@ -104,7 +107,9 @@ def AddIgripEstimator(
     Returns:
       The per-hand ports; systems are named "<hand>/hand_state_estimator",
       "<hand>/trajectory_predictor", "<hand>/intent_metrics",
-      "<hand>/target_selector", "<hand>/grip_selector".
+      "<hand>/target_selector", "<hand>/grip_selector" and
+      "<hand>/target_distance" (the hand-to-object distances a device
+      needs, as their own outputs).
     """
     renderer = params.intent_metrics.renderer_name
     if not scene_graph.HasRenderer(renderer):
@@ -134,6 +139,9 @@ def AddIgripEstimator(
             f"{hand}/grip_selector",
             GripSelector(objects, num_points, params.grip_selector, period),
         )
+        distance = builder.AddNamedSystem(
+            f"{hand}/target_distance", TargetDistance(len(objects))
+        )
         state = estimator.get_estimated_hand_state_output_port()
         tracking = estimator.get_hand_tracking_output_port()
         trajectory = predictor.get_future_trajectory_output_port()
@@ -151,8 +159,16 @@ def AddIgripEstimator(
             target.get_target_object_index_output_port(),
             grip.get_target_object_index_input_port(),
         )
+        builder.Connect(
+            target.get_target_object_index_output_port(),
+            distance.get_target_object_index_input_port(),
+        )
+        builder.Connect(
+            target.get_last_intent_metrics_output_port(),
+            distance.get_last_intent_metrics_input_port(),
+        )
         outputs = {}
-        for system in (estimator, predictor, metrics, target, grip):
+        for system in (estimator, predictor, metrics, target, grip, distance):
             for i in range(system.num_output_ports()):
                 port = system.get_output_port(i)
                 outputs[port.get_name()] = port
