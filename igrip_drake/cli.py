@@ -22,12 +22,13 @@ from igrip_drake.scenario import (
 USER_ERRORS = (ScenarioError, RecordingError, ModelError)
 
 
-def _Scenario(args: argparse.Namespace) -> Scenario:
-    """The scenario named by the arguments (the default one if none)."""
+def _Scenario(args: argparse.Namespace, default_name: str = "default") -> Scenario:
+    """The scenario named by the arguments (`default_name` of the embedded
+    file if none)."""
     if args.scenario_file is None:
         scenario = LoadScenario(
             filename=DEFAULT_SCENARIO_FILE,
-            scenario_name=args.scenario_name or "default",
+            scenario_name=args.scenario_name or default_name,
         )
     else:
         scenario = LoadScenario(
@@ -106,6 +107,48 @@ def _Simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _DeviceDemo(args: argparse.Namespace) -> int:
+    from igrip_drake.device_runner import FormatDeviceReport, RunDeviceDemo
+    from igrip_drake.scenario import LoadScenarioInputs
+
+    scenario = _Scenario(args, default_name="device_demo")
+    inputs = LoadScenarioInputs(scenario)
+    print(
+        f"igrip: device demo, {len(inputs.objects)} objects, an assistive hand on"
+        f" the {' and '.join(scenario.hands)} hand(s), {inputs.recording.duration:.1f}"
+        f" s of data, {len(inputs.recording.trials)} ground-truth trial(s)"
+    )
+    meshcat = None
+    if args.meshcat or args.html:
+        from pydrake.geometry import Meshcat
+
+        meshcat = Meshcat()
+        if args.meshcat:
+            print(f"igrip: Meshcat at {meshcat.web_url()} (running at real time)")
+        if args.html:
+            meshcat.StartRecording(set_visualizations_while_recording=args.meshcat)
+    result = RunDeviceDemo(
+        scenario,
+        inputs=inputs,
+        meshcat=meshcat,
+        realtime_rate=1.0 if args.meshcat else 0.0,
+        progress=_Progress(not args.quiet),
+    )
+    print(FormatDeviceReport(result))
+    print(
+        f"igrip: {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s"
+        f" (real-time factor {result.simulated_time / result.wall_time:.1f})"
+    )
+    if args.html:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        path = Path(args.html)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(meshcat.StaticHtml())
+        print(f"igrip: replay written to {path} (open it in a browser)")
+    return 0
+
+
 def _Models(args: argparse.Namespace) -> int:
     from igrip_drake.models import LoadCatalogue, PrepareObjectModel
 
@@ -136,7 +179,7 @@ def _Parser() -> argparse.ArgumentParser:
             "--scenario_name",
             metavar="NAME",
             help="top-level key of the scenario in the file"
-            " (the embedded file has 'default' and 'mustard_pinch')",
+            " (the embedded file has 'default', 'mustard_pinch' and 'device_demo')",
         )
 
     run = commands.add_parser(
@@ -178,6 +221,32 @@ def _Parser() -> argparse.ArgumentParser:
         "--output", "-o", required=True, metavar="PATH", help="recording to write"
     )
     simulate.set_defaults(handler=_Simulate)
+
+    device = commands.add_parser(
+        "device-demo",
+        help="i-GRIP driving a simulated assistive hand",
+        description="Runs the estimator composed with a Drake model of an assistive"
+        " hand (models/assistive_hand.sdf) that pre-shapes for the decided grip,"
+        " closes at contact and opens when the hand leaves; prints, per trial, when"
+        " it pre-shaped and closed relative to contact. With no arguments: the"
+        " embedded 'device_demo' scenario (reaches of both grips with both hands,"
+        " a rest and reaches past the objects).",
+    )
+    scenario_options(device)
+    device.add_argument("--seed", type=int, help="seed of a simulated source")
+    device.add_argument(
+        "--duration", type=float, metavar="S", help="stop after S seconds"
+    )
+    device.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="draw the scene in Meshcat (prints its URL) and run at real time",
+    )
+    device.add_argument(
+        "--html", metavar="PATH", help="write a self-contained HTML replay here"
+    )
+    device.add_argument("--quiet", action="store_true", help="no progress bar")
+    device.set_defaults(handler=_DeviceDemo)
 
     models = commands.add_parser(
         "models",

@@ -22,6 +22,7 @@ from igrip_drake.simulator import (
     SimulateSession,
     TrialSpec,
 )
+from igrip_drake.systems.device_intent import DeviceIntentParams
 from igrip_drake.systems.grip_selector import REFERENCE_POINTS, GripSelectorParams
 from igrip_drake.systems.hand_state_estimator import HandStateEstimatorParams
 from igrip_drake.systems.intent_metrics import IntentMetricsParams
@@ -109,6 +110,25 @@ class EstimatorParams:
     )
 
 
+@dataclasses.dataclass
+class DeviceParams:
+    """The assistive hand that `igrip device-demo` drives
+    (igrip_drake/diagrams/device_demo.py).
+
+    Attributes:
+      time_step: the MultibodyPlant's discrete time step (s).
+      carrier_stiffness, carrier_damping: gains (N/m, N·s/m) of the PD
+        actuators on the three prismatic joints that carry the hand model
+        along with the tracked hand.
+      intent: the DeviceIntent state machine and the digits' postures.
+    """
+
+    time_step: float = 0.005
+    carrier_stiffness: float = 2000.0
+    carrier_damping: float = 80.0
+    intent: DeviceIntentParams = dataclasses.field(default_factory=DeviceIntentParams)
+
+
 def _DefaultObjects() -> list[ObjectPlacement]:
     names = [
         "003_cracker_box",
@@ -134,6 +154,7 @@ class Scenario:
       hands: the hands to estimate.
       source: !Simulated or !Recorded.
       estimator: the estimator's parameters.
+      device: the assistive hand of `igrip device-demo`.
       duration: simulated time (s); 0 plays the whole source.
       base_dir: the folder relative paths are resolved against (set by
         LoadScenario to the scenario file's folder).
@@ -143,6 +164,7 @@ class Scenario:
     hands: list[str] = dataclasses.field(default_factory=lambda: list(HANDS))
     source: Recorded | Simulated = dataclasses.field(default_factory=Simulated)
     estimator: EstimatorParams = dataclasses.field(default_factory=EstimatorParams)
+    device: DeviceParams = dataclasses.field(default_factory=DeviceParams)
     duration: float = 0.0
     base_dir: str = ""
 
@@ -257,6 +279,12 @@ def _Validate(scenario: Scenario, where: str) -> None:
         )
     if scenario.duration < 0:
         fail("duration", "expected a non-negative duration (s)")
+    if not scenario.device.time_step > 0:
+        fail("device.time_step", "expected a positive time step (s)")
+    try:
+        scenario.device.intent.Check()
+    except ValueError as e:
+        fail("device.intent", str(e))
 
 
 @dataclasses.dataclass

@@ -1,4 +1,6 @@
+import base64
 import csv
+import re
 import subprocess
 import sys
 
@@ -82,3 +84,26 @@ def test_console_script_help():
         check=True,
     )
     assert "--scenario_file" in result.stdout and "--log_file" in result.stdout
+
+
+def test_device_demo_reports_device_events(capsys):
+    assert main(["device-demo", "--duration", "3", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "device demo" in out
+    assert "device events per trial (times relative to contact" in out
+    first = next(line for line in out.splitlines() if line.startswith("   1 right"))
+    assert "006_mustard_bottle" in first and "pinch" in first
+    assert "device: pre-shaped for the right grip before contact in" in out
+
+
+def test_device_demo_writes_an_html_replay(tmp_path, capsys):
+    path = tmp_path / "demo.html"
+    assert main(["device-demo", "--duration", "1", "--quiet", "--html", str(path)]) == 0
+    html = path.read_text()
+    assert html.lstrip().startswith("<!DOCTYPE html>")
+    # The scene and its animation are embedded as base64 msgpack commands.
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    commands = b"".join(base64.b64decode(blob) for blob in blobs)
+    assert b"/drake/device_demo/right/assistive_hand/index_distal" in commands
+    assert b"/drake/device_demo/006_mustard_bottle" in commands
+    assert b"animation" in commands

@@ -27,3 +27,27 @@ mustard_pinch:
     seed: 1
     trials:
     - {hand: right, target: 006_mustard_bottle, grip: pinch, executed: true}
+
+# `igrip device-demo`: the estimator driving a simulated assistive hand
+# (models/assistive_hand.sdf) on each hand. Reaches of both grips with both
+# hands, a rest, and a reach past the objects with each hand (the device must
+# never close in those).
+device_demo:
+  objects:
+  - {name: 003_cracker_box, position: [-0.24, 0.18, 0.0]}
+  - {name: 021_bleach_cleanser, position: [-0.08, 0.18, 0.0]}
+  - {name: 006_mustard_bottle, position: [0.08, 0.18, 0.0]}
+  - {name: 005_tomato_soup_can, position: [0.24, 0.18, 0.0]}
+  hands: [left, right]
+  source: !Simulated
+    seed: 0
+    trials:
+    - {hand: right, target: 006_mustard_bottle, grip: pinch}
+    - {hand: left, target: 003_cracker_box, grip: palmar}
+    - {hand: right, kind: rest}
+    - {hand: right, target: 005_tomato_soup_can, grip: palmar}
+    - {hand: left, target: 021_bleach_cleanser, grip: pinch}
+    - {hand: right, kind: empty_reach}
+    - {hand: left, kind: empty_reach}
+    - {hand: right, target: 003_cracker_box, grip: pinch}
+    - {hand: left, target: 006_mustard_bottle, grip: palmar}

@@ -1,0 +1,334 @@
+"""i-GRIP driving a Drake model of an assistive hand, through the public
+builder (AddIgripEstimator) and its exported ports only."""
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.geometry import (
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Role,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import (
+    ModelInstanceIndex,
+    PdControllerGains,
+    PrismaticJoint,
+    SpatialInertia,
+)
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import MatrixGain
+
+from igrip_drake.diagrams.igrip_diagram import AddIgripEstimator, HandEstimatorPorts
+from igrip_drake.models import ModelsDir
+from igrip_drake.recording import Recording
+from igrip_drake.scenario import (
+    DeviceParams,
+    LoadScenarioInputs,
+    Scenario,
+    ScenarioError,
+    ScenarioInputs,
+)
+from igrip_drake.systems.device_intent import DeviceIntent
+from igrip_drake.systems.hand_follower import HandFollower
+from igrip_drake.systems.object_pose_source import ObjectPoseSource
+from igrip_drake.systems.recording_source import RecordingSource
+
+HAND_MODEL_URL = "package://igrip_drake_models/assistive_hand.sdf"
+DIGIT_JOINTS = (
+    "thumb_cmc",
+    "thumb_ip",
+    "index_mcp",
+    "index_pip",
+    "middle_mcp",
+    "middle_pip",
+)
+"""The hand model's actuated joints, in actuator (desired-state) order."""
+
+DEVICE_OUTPUTS = (
+    "device_state",
+    "device_object",
+    "digit_command",
+    "digit_state",
+    "carrier_state",
+)
+"""Per-hand outputs of the device demo, exported as "<hand>/<name>", beside
+the estimator's (HAND_OUTPUTS)."""
+
+
+def R_WP(hand: str) -> RotationMatrix:
+    """The hand model's palm frame P in W, held fixed: the palm faces the
+    objects (z_P = +y_W), the fingers point to the body's midline (y_P =
+    −x_W for the right hand, +x_W for the left)."""
+    y_P = np.array([-1.0, 0.0, 0.0]) if hand == "right" else np.array([1.0, 0, 0])
+    z_P = np.array([0.0, 1.0, 0.0])
+    return RotationMatrix(np.column_stack([np.cross(y_P, z_P), y_P, z_P]))
+
+
+@dataclasses.dataclass
+class AssistiveHandModel:
+    """One assistive hand in a MultibodyPlant (AddAssistiveHandModel).
+
+    Attributes:
+      hand: "left" or "right".
+      instance: the hand model (palm and digits, DIGIT_JOINTS actuated).
+      carrier: the three prismatic joints from W to the palm, actuated.
+    """
+
+    hand: str
+    instance: ModelInstanceIndex
+    carrier: ModelInstanceIndex
+
+
+def AddAssistiveHandModel(
+    plant: MultibodyPlant,
+    hand: str,
+    params: DeviceParams,
+    initial_position: Sequence[float],
+) -> AssistiveHandModel:
+    """Adds models/assistive_hand.sdf to `plant`, carried by the hand.
+
+    The palm rides on three prismatic joints along W's axes (model instance
+    "<hand>::carrier"), whose PD-controlled actuators track a desired
+    [p, v]: a MultibodyPlant body cannot be posed kinematically during a
+    simulation, but joints driven by the plant's implicit PD (stable at a
+    coarse time step) follow the tracked hand within a few millimetres. The
+    palm's orientation is fixed (R_WP). Gravity is off for the device: the
+    wearer's arm carries it. The hand model has no collision geometry and no
+    perception role, so it neither pushes the objects nor blocks the
+    estimator's rays.
+
+    Args:
+      plant: not finalized yet.
+      hand: "left" or "right"; model names are scoped "<hand>::...".
+      params: the carrier's gains and the digits' open posture.
+      initial_position: the carrier's default position (m, W), e.g. the
+        hand's first measured position.
+    """
+    parser = Parser(plant, hand)
+    parser.package_map().AddPackageXml(str(ModelsDir() / "package.xml"))
+    (instance,) = parser.AddModels(url=HAND_MODEL_URL)
+    carrier = plant.AddModelInstance(f"{hand}::carrier")
+    gains = PdControllerGains(p=params.carrier_stiffness, d=params.carrier_damping)
+    parent = plant.world_frame()
+    for axis, name in enumerate("xyz"):
+        body = plant.AddRigidBody(
+            f"carrier_{name}",
+            carrier,
+            SpatialInertia.SolidSphereWithMass(0.05, 0.01),
+        )
+        joint = plant.AddJoint(
+            PrismaticJoint(
+                f"carrier_{name}",
+                parent,
+                body.body_frame(),
+                np.eye(3)[axis],
+                damping=0.0,
+            )
+        )
+        joint.set_default_translation(float(initial_position[axis]))
+        actuator = plant.AddJointActuator(f"carrier_{name}", joint)
+        actuator.set_controller_gains(gains)
+        parent = body.body_frame()
+    plant.WeldFrames(
+        parent, plant.GetFrameByName("palm", instance), RigidTransform(R_WP(hand))
+    )
+    for name, angle in zip(DIGIT_JOINTS, params.intent.open_posture, strict=True):
+        plant.GetJointByName(name, instance).set_default_angle(angle)
+    plant.set_gravity_enabled(instance, False)
+    plant.set_gravity_enabled(carrier, False)
+    return AssistiveHandModel(hand, instance, carrier)
+
+
+def AddDeviceController(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    model: AssistiveHandModel,
+    estimator: HandEstimatorPorts,
+    num_objects: int,
+    params: DeviceParams,
+    update_period: float,
+    initial_position: Sequence[float],
+) -> DeviceIntent:
+    """Wires one hand's estimator outputs to its device in `plant`.
+
+    Adds "<hand>/device_intent" (DeviceIntent: target, grip, confidence,
+    object distances and hand speed → digit command), "<hand>/digit_desired_state"
+    (MatrixGain: command → desired digit state [q, 0] for the plant's PD
+    actuators) and "<hand>/hand_follower" (HandFollower: estimated hand
+    state → the carrier's desired state). Uses the estimator's exported
+    ports only.
+
+    Args:
+      plant: finalized, holding `model`.
+      estimator: the hand's ports, from AddIgripEstimator.
+      num_objects: N, as in the estimator.
+      update_period: the estimator's tick (s).
+      initial_position: where the carrier waits until the hand is tracked.
+    """
+    hand = model.hand
+    actuated = [
+        plant.get_joint_actuator(a).joint().name()
+        for a in plant.GetJointActuatorIndices(model.instance)
+    ]
+    if tuple(actuated) != DIGIT_JOINTS:
+        raise ValueError(f"{HAND_MODEL_URL}: actuators {actuated} != {DIGIT_JOINTS}")
+    device = builder.AddNamedSystem(
+        f"{hand}/device_intent",
+        DeviceIntent(num_objects, params.intent, update_period),
+    )
+    k = device.num_digit_joints
+    if k != len(DIGIT_JOINTS):
+        raise ScenarioError(
+            f"device.intent: postures of {k} positions, but the hand model has"
+            f" {len(DIGIT_JOINTS)} digit joints"
+        )
+    for name in ("target_object_index", "grip", "target_confidence"):
+        builder.Connect(estimator.outputs[name], device.GetInputPort(name))
+    builder.Connect(
+        estimator.object_distances, device.get_object_distances_input_port()
+    )
+    builder.Connect(
+        estimator.estimated_hand_state, device.get_estimated_hand_state_input_port()
+    )
+    desired = builder.AddNamedSystem(
+        f"{hand}/digit_desired_state",
+        MatrixGain(np.vstack([np.eye(k), np.zeros((k, k))])),
+    )
+    builder.Connect(device.get_digit_command_output_port(), desired.get_input_port())
+    builder.Connect(
+        desired.get_output_port(), plant.get_desired_state_input_port(model.instance)
+    )
+    follower = builder.AddNamedSystem(
+        f"{hand}/hand_follower", HandFollower(initial_position, update_period)
+    )
+    builder.Connect(
+        estimator.estimated_hand_state,
+        follower.get_estimated_hand_state_input_port(),
+    )
+    builder.Connect(estimator.hand_tracking, follower.get_hand_tracking_input_port())
+    builder.Connect(
+        follower.get_desired_state_output_port(),
+        plant.get_desired_state_input_port(model.carrier),
+    )
+    return device
+
+
+def FirstHandPosition(recording: Recording, hand: str) -> np.ndarray:
+    """The hand's first measured position (m, W); zeros if never seen."""
+    p = np.asarray(recording.hands[hand], dtype=float)
+    seen = np.flatnonzero(np.all(np.isfinite(p), axis=1))
+    return p[seen[0]] if len(seen) else np.zeros(3)
+
+
+def MakeDeviceDemoDiagram(
+    scenario: Scenario,
+    meshcat: Meshcat | None = None,
+    *,
+    inputs: ScenarioInputs | None = None,
+) -> Diagram:
+    """The estimator driving one assistive hand per estimated hand.
+
+    A MultibodyPlant (discrete, ``scenario.device.time_step``) holds the
+    hand models (AddAssistiveHandModel); its SceneGraph also holds the
+    objects (ObjectPoseSource), which the estimator (AddIgripEstimator)
+    reads. Per hand: RecordingSource → estimator → DeviceIntent → the
+    plant's PD-controlled digit actuators, and estimator → HandFollower →
+    the carrier's actuators. The loop closes through the plant's state
+    and the estimator's state only: no algebraic loop.
+
+    Exports, per hand, the estimator's outputs and DEVICE_OUTPUTS as
+    "<hand>/<name>" ("digit_state" is the hand model's [q, v] from the
+    plant, "carrier_state" the carrier's [p_WP, v_WP]), and "object_poses".
+    With `meshcat`, the illustration geometry (objects and hands) is drawn
+    there under "device_demo".
+
+    Args:
+      scenario: objects, hands, source, estimator and device parameters.
+      meshcat: an optional Meshcat, started by the caller.
+      inputs: the scenario's prepared inputs (LoadScenarioInputs), if any.
+    """
+    if inputs is None:
+        inputs = LoadScenarioInputs(scenario)
+    recording, objects = inputs.recording, inputs.objects
+    device = scenario.device
+    period = scenario.estimator.update_period
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=device.time_step, discrete_contact_approximation="sap"
+        ),
+        builder,
+    )
+    start = {h: FirstHandPosition(recording, h) for h in scenario.hands}
+    models = {
+        h: AddAssistiveHandModel(plant, h, device, start[h]) for h in scenario.hands
+    }
+    plant.Finalize()
+    source = builder.AddNamedSystem(
+        "recording_source", RecordingSource(recording, scenario.hands)
+    )
+    poses = builder.AddNamedSystem(
+        "object_pose_source",
+        ObjectPoseSource(
+            scene_graph, objects, scenario.estimator.object_pose_source, period
+        ),
+    )
+    builder.Connect(
+        source.get_object_observations_output_port(),
+        poses.get_object_observations_input_port(),
+    )
+    builder.Connect(
+        poses.get_geometry_pose_output_port(),
+        scene_graph.get_source_pose_port(poses.get_source_id()),
+    )
+    builder.ExportOutput(poses.get_object_poses_output_port(), "object_poses")
+    estimator = AddIgripEstimator(
+        builder,
+        scene_graph,
+        poses.tracked_objects(),
+        scenario.estimator,
+        scenario.hands,
+    )
+    for hand, ports in estimator.hands.items():
+        builder.Connect(
+            source.get_measurements_output_port(hand), ports.hand_measurements
+        )
+        intent = AddDeviceController(
+            builder,
+            plant,
+            models[hand],
+            ports,
+            len(objects),
+            device,
+            period,
+            start[hand],
+        )
+        for name, port in ports.outputs.items():
+            builder.ExportOutput(port, f"{hand}/{name}")
+        for name in ("device_state", "device_object", "digit_command"):
+            builder.ExportOutput(intent.GetOutputPort(name), f"{hand}/{name}")
+        builder.ExportOutput(
+            plant.get_state_output_port(models[hand].instance), f"{hand}/digit_state"
+        )
+        builder.ExportOutput(
+            plant.get_state_output_port(models[hand].carrier), f"{hand}/carrier_state"
+        )
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(
+            builder,
+            scene_graph,
+            meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, prefix="device_demo"),
+        )
+    diagram = builder.Build()
+    diagram.set_name("igrip_device_demo")
+    return diagram
