@@ -274,4 +274,4 @@ def FormatDeviceReport(result: DeviceDemoResult) -> str:
             " segment(s)"
         )
     lines.append(summary)
-    return "\n".join(lines)
+    return "\n".join(line.rstrip() for line in lines)

@@ -81,11 +81,13 @@ class AssistiveHandModel:
       hand: "left" or "right".
       instance: the hand model (palm and digits, DIGIT_JOINTS actuated).
       carrier: the three prismatic joints from W to the palm, actuated.
+      initial_position: the carrier's default position (m, W).
     """
 
     hand: str
     instance: ModelInstanceIndex
     carrier: ModelInstanceIndex
+    initial_position: np.ndarray
 
 
 def AddAssistiveHandModel(
@@ -145,7 +147,9 @@ def AddAssistiveHandModel(
         plant.GetJointByName(name, instance).set_default_angle(angle)
     plant.set_gravity_enabled(instance, False)
     plant.set_gravity_enabled(carrier, False)
-    return AssistiveHandModel(hand, instance, carrier)
+    return AssistiveHandModel(
+        hand, instance, carrier, np.array(initial_position, dtype=float)
+    )
 
 
 def AddDeviceController(
@@ -153,26 +157,25 @@ def AddDeviceController(
     plant: MultibodyPlant,
     model: AssistiveHandModel,
     estimator: HandEstimatorPorts,
-    num_objects: int,
     params: DeviceParams,
     update_period: float,
-    initial_position: Sequence[float],
 ) -> DeviceIntent:
     """Wires one hand's estimator outputs to its device in `plant`.
 
     Adds "<hand>/device_intent" (DeviceIntent: target, grip, confidence,
-    object distances and hand speed → digit command), "<hand>/digit_desired_state"
-    (MatrixGain: command → desired digit state [q, 0] for the plant's PD
-    actuators) and "<hand>/hand_follower" (HandFollower: estimated hand
-    state → the carrier's desired state). Uses the estimator's exported
-    ports only.
+    object distances and hand speed → digit command),
+    "<hand>/digit_desired_state" (MatrixGain: command → desired digit state
+    [q, 0] for the plant's PD actuators) and "<hand>/hand_follower"
+    (HandFollower: estimated hand state → the carrier's desired state,
+    waiting at `model.initial_position` until the hand is tracked). Uses
+    the estimator's exported ports only.
 
     Args:
       plant: finalized, holding `model`.
+      model: from AddAssistiveHandModel.
       estimator: the hand's ports, from AddIgripEstimator.
-      num_objects: N, as in the estimator.
+      params: the device's parameters (DeviceIntent's in `params.intent`).
       update_period: the estimator's tick (s).
-      initial_position: where the carrier waits until the hand is tracked.
     """
     hand = model.hand
     actuated = [
@@ -183,7 +186,7 @@ def AddDeviceController(
         raise ValueError(f"{HAND_MODEL_URL}: actuators {actuated} != {DIGIT_JOINTS}")
     device = builder.AddNamedSystem(
         f"{hand}/device_intent",
-        DeviceIntent(num_objects, params.intent, update_period),
+        DeviceIntent(estimator.object_distances.size(), params.intent, update_period),
     )
     k = device.num_digit_joints
     if k != len(DIGIT_JOINTS):
@@ -208,7 +211,7 @@ def AddDeviceController(
         desired.get_output_port(), plant.get_desired_state_input_port(model.instance)
     )
     follower = builder.AddNamedSystem(
-        f"{hand}/hand_follower", HandFollower(initial_position, update_period)
+        f"{hand}/hand_follower", HandFollower(model.initial_position, update_period)
     )
     builder.Connect(
         estimator.estimated_hand_state,
@@ -303,14 +306,7 @@ def MakeDeviceDemoDiagram(
             source.get_measurements_output_port(hand), ports.hand_measurements
         )
         intent = AddDeviceController(
-            builder,
-            plant,
-            models[hand],
-            ports,
-            len(objects),
-            device,
-            period,
-            start[hand],
+            builder, plant, models[hand], ports, device, period
         )
         for name, port in ports.outputs.items():
             builder.ExportOutput(port, f"{hand}/{name}")
