@@ -42,6 +42,21 @@ def test_estimator_params_override():
     assert scenario.estimator.trajectory_predictor.num_points == 3
 
 
+def test_device_params_and_the_device_demo_scenario():
+    scenario = LoadScenario(
+        data="device: {time_step: 0.002, intent: {dwell_time: 0.1,"
+        " pinch_preshape: [2, 0.5, 1, 0.6, 1.5, 1.6]}}"
+    )
+    assert scenario.device.time_step == 0.002
+    assert scenario.device.intent.dwell_time == 0.1
+    assert scenario.device.intent.pinch_preshape[0] == 2
+    demo = LoadScenario(filename=DEFAULT_SCENARIO_FILE, scenario_name="device_demo")
+    trials = demo.source.trials
+    reaches = {(t.hand, t.grip) for t in trials if t.kind == "reach"}
+    assert reaches == {(h, g) for h in ("left", "right") for g in ("palmar", "pinch")}
+    assert {t.kind for t in trials} >= {"rest", "empty_reach"}
+
+
 @pytest.mark.parametrize(
     "text, message",
     [
@@ -56,6 +71,10 @@ def test_estimator_params_override():
         ("estimator: {target_selector: {fast_weights: [1, 2]}}", "fast_weights"),
         ("estimator: {update_period: 0}", "update_period"),
         ("duration: [1]", "duration"),
+        ("device: {intent: {dwel_time: 0.1}}", "dwel_time"),
+        ("device: {time_step: 0}", "device.time_step"),
+        ("device: {intent: {release_distance: 0.05}}", "device.intent"),
+        ("device: {intent: {pinch_closed: [1, 2]}}", "device.intent"),
     ],
 )
 def test_bad_scenarios_name_the_field(tmp_path, text, message):

@@ -108,6 +108,9 @@ def AddAssistiveHandModel(
     perception role, so it neither pushes the objects nor blocks the
     estimator's rays.
 
+    Raises:
+      ScenarioError: when the postures do not fit the model's digit joints.
+
     Args:
       plant: not finalized yet.
       hand: "left" or "right"; model names are scoped "<hand>::...".
@@ -115,6 +118,12 @@ def AddAssistiveHandModel(
       initial_position: the carrier's default position (m, W), e.g. the
         hand's first measured position.
     """
+    k = len(params.intent.open_posture)
+    if k != len(DIGIT_JOINTS):
+        raise ScenarioError(
+            f"device.intent: postures of {k} positions, but {HAND_MODEL_URL} has"
+            f" {len(DIGIT_JOINTS)} digit joints {DIGIT_JOINTS}"
+        )
     parser = Parser(plant, hand)
     parser.package_map().AddPackageXml(str(ModelsDir() / "package.xml"))
     (instance,) = parser.AddModels(url=HAND_MODEL_URL)
@@ -189,11 +198,6 @@ def AddDeviceController(
         DeviceIntent(estimator.object_distances.size(), params.intent, update_period),
     )
     k = device.num_digit_joints
-    if k != len(DIGIT_JOINTS):
-        raise ScenarioError(
-            f"device.intent: postures of {k} positions, but the hand model has"
-            f" {len(DIGIT_JOINTS)} digit joints"
-        )
     for name in ("target_object_index", "grip", "target_confidence"):
         builder.Connect(estimator.outputs[name], device.GetInputPort(name))
     builder.Connect(

@@ -9,7 +9,7 @@ from igrip_drake.diagrams.device_demo import (
     MakeDeviceDemoDiagram,
 )
 from igrip_drake.diagrams.igrip_diagram import HAND_OUTPUTS
-from igrip_drake.scenario import LoadScenario, LoadScenarioInputs
+from igrip_drake.scenario import LoadScenario, LoadScenarioInputs, ScenarioError
 
 # A right-hand pinch of the mustard bottle's cap, a rest, and a reach to
 # empty table space past the objects (idle segments shortened for speed).
@@ -126,3 +126,18 @@ def test_carrier_follows_the_tracked_hand(demo_run):
         axis=1,
     )
     assert np.median(error) < 0.01
+
+
+def test_postures_that_do_not_fit_the_model_are_a_scenario_error(scenario_inputs):
+    _, inputs = scenario_inputs
+    postures = (
+        "open_posture",
+        "palmar_preshape",
+        "pinch_preshape",
+        "palmar_closed",
+        "pinch_closed",
+    )
+    two_joints = ", ".join(f"{name}: [0, 0]" for name in postures)
+    bad = LoadScenario(data=SCENARIO + f"device: {{intent: {{{two_joints}}}}}\n")
+    with pytest.raises(ScenarioError, match="6 digit joints"):
+        MakeDeviceDemoDiagram(bad, inputs=inputs)
