@@ -18,15 +18,22 @@ def ConeCameraRotation(direction_W: np.ndarray) -> np.ndarray:
     −z (down) as possible, falling back to world −y for vertical directions,
     so the same motion always casts the same rays.
     """
-    z = np.asarray(direction_W, dtype=float)
-    z = z / np.linalg.norm(z)
-    down = np.array([0.0, 0.0, -1.0])
-    if abs(z @ down) > 0.99:
-        down = np.array([0.0, -1.0, 0.0])
-    y = down - (down @ z) * z
-    y /= np.linalg.norm(y)
-    x = np.cross(y, z)
-    return np.column_stack([x, y, z])
+    zx, zy, zz = np.asarray(direction_W, dtype=float) / np.linalg.norm(direction_W)
+    if abs(zz) > 0.99:
+        down = (0.0, -1.0, 0.0)
+    else:
+        down = (0.0, 0.0, -1.0)
+    along = down[1] * zy + down[2] * zz
+    y = np.array([-along * zx, down[1] - along * zy, down[2] - along * zz])
+    yx, yy, yz = y / np.sqrt(y @ y)
+    # x = y × z (written out: np.cross costs more than the rest together).
+    return np.array(
+        [
+            [yy * zz - yz * zy, yx, zx],
+            [yz * zx - yx * zz, yy, zy],
+            [yx * zy - yy * zx, yz, zz],
+        ]
+    )
 
 
 def ConeMask(width: int, height: int) -> np.ndarray:

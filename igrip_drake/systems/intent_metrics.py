@@ -47,7 +47,7 @@ class IntentMetricsParams:
     rays_across: int = 16
     max_range: float = 0.5
     min_speed: float = 0.05
-    compute_impacts: bool = True
+    compute_impacts: bool = False
     renderer_name: str = "igrip_renderer"
 
 

@@ -56,7 +56,7 @@ def test_ports(metrics_scene):
 
 
 def test_rays_hit_the_object_ahead_only(metrics_scene, scene_objects):
-    scene = metrics_scene()
+    scene = metrics_scene(compute_impacts=True)
     mustard = scene_objects[0].X_WR[:3, 3]
     p_WH = mustard + [0.0, -0.3, 0.0]
     metrics, result = Evaluate(scene, p_WH, [0.0, 0.5, 0.0])
@@ -123,3 +123,11 @@ def test_untracked_hand(metrics_scene):
     metrics, _ = Evaluate(scene, [0, 0, 0.1], [0.5, 0, 0], tracked=0.0)
     assert not metrics[:2].any()
     assert np.all(np.isinf(metrics[2:]))
+
+
+def test_impacts_only_when_asked(metrics_scene, scene_objects):
+    scene = metrics_scene(compute_impacts=False)
+    mustard = scene_objects[0].X_WR[:3, 3]
+    metrics, result = Evaluate(scene, mustard + [0.0, -0.3, 0.0], [0.0, 0.5, 0.0])
+    assert metrics[0, 0] > 0.2  # the label render alone gives the metric
+    assert result.impacts == [] and len(result.ray_origins) == K
