@@ -106,6 +106,73 @@ def _Simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _Evaluate(args: argparse.Namespace) -> int:
+    from igrip_drake.cohort import (
+        CohortParams,
+        CohortTasks,
+        ProgressBar,
+        RecordingTasks,
+        RunStudy,
+    )
+    from igrip_drake.report import WriteStudy
+
+    base = _Scenario(args)
+    if args.recordings:
+        folder = Path(args.recordings)
+        if not folder.is_dir():
+            raise ScenarioError(f"{folder}: no such folder of recordings")
+        try:
+            tasks = RecordingTasks(base, folder)
+        except FileNotFoundError as e:
+            raise ScenarioError(str(e)) from None
+        source = f"{len(tasks)} recording(s) in {folder}"
+    else:
+        if not isinstance(base.source, Simulated):
+            raise ScenarioError("igrip evaluate simulates: use --recordings DIR")
+        params = CohortParams(
+            participants=args.participants,
+            trials_per_participant=args.trials,
+            idle_per_participant=args.idle,
+            seed=args.seed if args.seed is not None else 0,
+        )
+        for name in ("participants", "trials", "idle"):
+            if getattr(args, name) < (0 if name == "idle" else 1):
+                raise ScenarioError(f"--{name}: expected a positive count")
+        tasks = CohortTasks(base, params)
+        source = (
+            f"simulated cohort, {params.participants} participants ×"
+            f" {params.trials_per_participant} reaches (+{params.idle_per_participant}"
+            f" idle segments each), seed {params.seed}"
+        )
+    print(f"igrip: evaluating {source}: {len(tasks)} tasks")
+    progress = None if args.quiet else ProgressBar()
+    study = RunStudy(tasks, jobs=args.jobs, progress=progress, source=source)
+    out = Path(args.out)
+    summary = WriteStudy(study, out, Path(args.json) if args.json else None)
+    g = summary["methods"]["igrip"]
+
+    def pct(x):
+        return f"{100 * x:5.1f} %"
+
+    print(
+        f"i-GRIP on {g['trials']} reaches ({g['idle_minutes']:.1f} min idle):\n"
+        f"  paper rule   target {pct(g['target_success_paper'])}"
+        f"  grip {pct(g['grip_success_paper'])}"
+        f"  (paper: 89.9 % / 94.8 %)\n"
+        f"  mean delay   target {g['mean_delay_target_s']:.2f} s"
+        f"  grip {g['mean_delay_grip_s']:.2f} s  (paper: 0.52 s / 0.39 s)\n"
+        f"  strict       {pct(g['strict_success'])}"
+        f"  joint strict {pct(g['joint_success_strict'])}\n"
+        f"  false activations {g['false_activations_per_min']:.3f} per minute idle"
+    )
+    print(
+        f"igrip: wall time {study.wall_time:.0f} s on {study.jobs} process(es);"
+        f" report in {out / 'report.md'}"
+        + (f", JSON in {args.json}" if args.json else "")
+    )
+    return 0
+
+
 def _Models(args: argparse.Namespace) -> int:
     from igrip_drake.models import LoadCatalogue, PrepareObjectModel
 
@@ -178,6 +245,41 @@ def _Parser() -> argparse.ArgumentParser:
         "--output", "-o", required=True, metavar="PATH", help="recording to write"
     )
     simulate.set_defaults(handler=_Simulate)
+
+    evaluate = commands.add_parser(
+        "evaluate",
+        help="run the study (simulated cohort or recordings) and report",
+        description="Reproduces the paper's study: by default 11 simulated"
+        " participants × 128 reaches over hand × object × grip ×"
+        " executed/simulated × camera side, with idle segments; or every"
+        " recording with ground truth in --recordings DIR. Reports the paper"
+        " rule (both variants), the strict rule and the other metrics of"
+        " BENCHMARK.md §3 for i-GRIP, the baselines and the ablations.",
+    )
+    scenario_options(evaluate)
+    evaluate.add_argument(
+        "--recordings", metavar="DIR", help="evaluate these recordings (*.jsonl)"
+    )
+    evaluate.add_argument("--participants", type=int, default=11, metavar="N")
+    evaluate.add_argument(
+        "--trials", type=int, default=128, metavar="N", help="reaches per participant"
+    )
+    evaluate.add_argument(
+        "--idle", type=int, default=6, metavar="N", help="idle segments per participant"
+    )
+    evaluate.add_argument("--seed", type=int, help="seed of the cohort (default 0)")
+    evaluate.add_argument(
+        "--jobs", type=int, metavar="N", help="processes (default: the cores)"
+    )
+    evaluate.add_argument(
+        "--out",
+        default="out/evaluation",
+        metavar="DIR",
+        help="report.md, trials.csv, plots (default out/evaluation)",
+    )
+    evaluate.add_argument("--json", metavar="PATH", help="also write the summary JSON")
+    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluate.set_defaults(handler=_Evaluate)
 
     models = commands.add_parser(
         "models",
