@@ -215,11 +215,12 @@ def MethodTargets(
         targets = np.argmin(metrics[:, 2], axis=1)
         return np.where(tracked & np.isfinite(metrics[:, 2].min(axis=1)), targets, -1)
     if method == "direction_cosine":
-        cosine = -metrics[:, 1] / np.maximum(speeds, 1e-9)[:, None]
+        horizontal = np.hypot(state[:, 3], state[:, 4])
+        cosine = -metrics[:, 1] / np.maximum(horizontal, 1e-9)[:, None]
         moving = tracked & (speeds >= 0.05)
         return np.where(moving, np.argmax(cosine, axis=1), -1)
     targets, _ = ReplaySelector(
-        _ReplayParams(params, method), period, metrics, speeds, tracked
+        _ReplayParams(params, method), period, metrics, state[:, 3:6], tracked
     )
     return targets
 

@@ -72,10 +72,11 @@ def MetricConfidences(
 
     - rays: the hit fraction, saturating at `rays_saturation` (a cone that
       puts that share of its rays on an object is as sure as it gets);
-    - distance derivative: the approach rate −ḋ relative to the hand's speed
-      (1 when heading straight at the object's centre, the cosine of the
-      heading error), clipped to [0, 1] and raised to `approach_sharpness`;
-      the speed floor keeps a hand at rest from pointing anywhere;
+    - distance derivative: the approach rate −ḋ to the object's axis
+      relative to the hand's speed across it (`speed`: the horizontal speed
+      for upright objects), i.e. the cosine of the heading error, clipped to
+      [0, 1] and raised to `approach_sharpness`; the speed floor keeps a
+      hand at rest from pointing anywhere;
     - distance and future distance: exp(−d / scale), 1 at contact.
     """
     rays, ddot, distance, future = metrics
@@ -164,7 +165,7 @@ def SelectorStep(
     smoothed: np.ndarray,
     target: int,
     metrics: np.ndarray,
-    speed: float,
+    v_WH: np.ndarray,
     tracked: bool,
 ) -> tuple[np.ndarray, int, np.ndarray]:
     """One tick of TargetSelector: (confidences, target, metric confidences).
@@ -175,16 +176,20 @@ def SelectorStep(
       smoothed: (N,) the integrated confidences so far.
       target: the current target index (NO_TARGET for none).
       metrics: (4, N) this tick's metrics.
-      speed: the hand's speed (m/s).
+      v_WH: the hand's velocity (m/s); its norm drives the weights, its
+        horizontal part (across upright objects' axes) normalises the
+        approach rates.
       tracked: False while the hand is lost: confidences decay, no target.
     """
     p = params
+    speed = float(np.linalg.norm(v_WH))
+    horizontal_speed = float(np.hypot(v_WH[0], v_WH[1]))
     alpha = 1.0 - np.exp(-period / p.time_constant)
     if not tracked:
         return smoothed * (1.0 - alpha), NO_TARGET, np.zeros_like(metrics)
     per_metric = MetricConfidences(
         metrics,
-        speed,
+        horizontal_speed,
         rays_saturation=p.rays_saturation,
         approach_speed_floor=p.approach_speed_floor,
         approach_sharpness=p.approach_sharpness,
@@ -217,25 +222,32 @@ def ReplaySelector(
     params: TargetSelectorParams,
     period: float,
     metrics: np.ndarray,
-    speeds: np.ndarray,
+    velocities: np.ndarray,
     tracked: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Runs SelectorStep over a logged sequence, e.g. to tune or ablate the
     selector without casting the rays again.
 
     Args:
-      metrics: (T, 4, N) per-tick metrics; speeds: (T,); tracked: (T,) bool.
+      metrics: (T, 4, N) per-tick metrics; velocities: (T, 3) v_WH;
+      tracked: (T,) bool.
 
     Returns:
       (targets (T,) int, confidences (T, N)).
     """
-    steps, n = len(speeds), metrics.shape[-1]
+    steps, n = len(velocities), metrics.shape[-1]
     targets = np.empty(steps, dtype=int)
     confidences = np.empty((steps, n))
     smoothed, target = np.zeros(n), NO_TARGET
     for k in range(steps):
         smoothed, target, _ = SelectorStep(
-            params, period, smoothed, target, metrics[k], speeds[k], bool(tracked[k])
+            params,
+            period,
+            smoothed,
+            target,
+            metrics[k],
+            velocities[k],
+            bool(tracked[k]),
         )
         targets[k], confidences[k] = target, smoothed
     return targets, confidences

@@ -59,7 +59,7 @@ class IntentMetricsResult:
       metrics: (NUM_METRICS, N) rows in METRIC_NAMES order:
         rays — fraction of all cast rays whose first hit is the object;
         distance_derivative — d/dt of the hand's distance to the object's
-          centre (m/s, negative when approaching);
+          axis z_R through its centre (m/s, negative when approaching);
         distance — signed distance from the hand to the mesh (m);
         future_distance — from the future points' barycentre to the mesh (m).
       ray_origins: (K, 3) p_WF of the points rays were cast from.
@@ -101,8 +101,11 @@ class IntentMetrics(LeafSystem):
        max_range); a pixel is a ray and its label the first object it hits.
        With compute_impacts, a depth image (``RenderDepthImage``) gives each
        ray's range and impact point.
-    2. distance derivative: (p_WH − p_WR)·v_WH / |p_WH − p_WR|, R's origin
-       being the centre of mass of the object's mesh.
+    2. distance derivative: the rate of change of the hand's distance to
+       the line through the centre of the object's mesh (R's origin) along
+       its long axis z_R, (r·v)/|r| with r and v the components of
+       p_WH − p_WR and v_WH across z_R. The hand's lift during transport
+       says nothing about the target: only its approach across the axis.
     3. distance: ``ComputeSignedDistanceToPoint`` from the hand, per object.
     4. future distance: the same from the barycentre of the future points.
 
@@ -220,11 +223,7 @@ class IntentMetrics(LeafSystem):
         p_WH, v_WH = x[0:3], x[3:6]
         metrics = np.empty((NUM_METRICS, self._num_objects))
         metrics[0], origins, impacts, impact_objects = self._CastRays(query, future)
-        p_WR = np.array(
-            [query.GetPoseInWorld(f).translation() for f in self._frame_ids]
-        ).reshape(-1, 3)
-        offset = p_WH - p_WR
-        metrics[1] = (offset @ v_WH) / np.maximum(np.linalg.norm(offset, axis=1), 1e-9)
+        metrics[1] = self._AxisDistanceDerivatives(query, p_WH, v_WH)
         metrics[2] = self._Distances(query, p_WH)
         metrics[3] = self._Distances(query, future[:, :3].mean(axis=0))
         value.set_value(IntentMetricsResult(metrics, origins, impacts, impact_objects))
@@ -254,6 +253,19 @@ class IntentMetrics(LeafSystem):
         total_rays = self._num_points * self.rays_per_cone
         origins = np.array(origins).reshape(-1, 3)
         return hits / total_rays, origins, impacts, impact_objects
+
+    def _AxisDistanceDerivatives(
+        self, query: QueryObject, p_WH: np.ndarray, v_WH: np.ndarray
+    ) -> np.ndarray:
+        rates = np.empty(self._num_objects)
+        for j, frame_id in enumerate(self._frame_ids):
+            X_WR = query.GetPoseInWorld(frame_id)
+            z_W = X_WR.rotation().col(2)
+            r = p_WH - X_WR.translation()
+            r -= (r @ z_W) * z_W
+            v = v_WH - (v_WH @ z_W) * z_W
+            rates[j] = (r @ v) / max(np.linalg.norm(r), 1e-9)
+        return rates
 
     def _ObjectsOfLabels(self, labels: np.ndarray) -> np.ndarray:
         """Object index per label value; -1 for anything else (empty, other)."""

@@ -151,14 +151,13 @@ class TargetSelector(LeafSystem):
         s = self._State(context)
         tracked = self._tracking.Eval(context)[0] > 0.5
         metrics = self._metrics.Eval(context).reshape(NUM_METRICS, n)
-        speed = float(np.linalg.norm(self._state_input.Eval(context)[3:6]))
         smoothed, target, per_metric = confidence.SelectorStep(
             self._params,
             self._update_period,
             s[:n],
             int(s[n]),
             metrics,
-            speed,
+            self._state_input.Eval(context)[3:6],
             tracked,
         )
         if not tracked:

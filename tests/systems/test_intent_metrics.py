@@ -104,15 +104,15 @@ def test_slow_points_cast_no_rays(metrics_scene, scene_objects):
 def test_distances_and_their_derivative(metrics_scene, scene_objects):
     scene = metrics_scene()
     mustard = scene_objects[0].X_WR[:3, 3]
-    p_WH = mustard + [0.0, -0.2, 0.0]
-    v_WH = np.array([0.3, 0.4, 0.0])
+    p_WH = mustard + [0.0, -0.2, 0.05]
+    v_WH = np.array([0.3, 0.4, 0.2])  # the lift does not count
     metrics, _ = Evaluate(scene, p_WH, v_WH)
     for j, placed in enumerate(scene_objects):
         c = placed.X_WR[:3, 3]
         hull = placed.model.proximity_mesh  # outside it: distance = unsigned
         assert_allclose(metrics[2, j], SurfaceDistance(hull, p_WH - c), atol=1e-6)
-        d = p_WH - c
-        assert_allclose(metrics[1, j], d @ v_WH / np.linalg.norm(d))
+        d = (p_WH - c)[:2]  # across the upright object's axis
+        assert_allclose(metrics[1, j], d @ v_WH[:2] / np.linalg.norm(d))
         barycentre = Future(p_WH, v_WH).reshape(K, 6)[:, :3].mean(axis=0)
         assert_allclose(metrics[3, j], SurfaceDistance(hull, barycentre - c), atol=1e-6)
     assert metrics[1, 0] < 0.0  # moving toward the bottle
