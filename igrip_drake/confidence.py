@@ -30,14 +30,18 @@ class TargetSelectorParams:
       fast_weights, slow_weights: weights of [rays, distance derivative,
         distance, future distance] in transport and when slow or close.
       time_constant: of the confidences' exponential integration (s).
+      speed_time_constant: the velocity whose norm drives the weights is
+        averaged over this time (s; 0: the estimate as it is).
       commit_threshold, release_threshold, commit_margin, switch_margin:
-        the hysteresis on the argmax (see confidence.NextTarget).
+        the hysteresis on the argmax (see confidence.NextTarget);
+      commit_share: the share of all confidences the best object needs to
+        commit (0: no such condition).
       none_confidence: pseudo-confidence of "no target" in the probabilities.
     """
 
     rays_saturation: float = 0.5
     approach_speed_floor: float = 0.15
-    approach_sharpness: float = 1.0
+    approach_sharpness: float = 2.0
     distance_scale: float = 0.1
     future_distance_scale: float = 0.1
     transport_speed: float = 0.25
@@ -45,16 +49,18 @@ class TargetSelectorParams:
     close_distance: float = 0.1
     close_width: float = 0.02
     fast_weights: list[float] = dataclasses.field(
-        default_factory=lambda: [0.4, 0.4, 0.0, 0.2]
+        default_factory=lambda: [0.2, 0.6, 0.0, 0.2]
     )
     slow_weights: list[float] = dataclasses.field(
         default_factory=lambda: [0.0, 0.2, 0.5, 0.3]
     )
     time_constant: float = 0.15
+    speed_time_constant: float = 0.2
     commit_threshold: float = 0.4
     release_threshold: float = 0.25
     commit_margin: float = 0.1
     switch_margin: float = 0.1
+    commit_share: float = 0.0
     none_confidence: float = 0.3
 
 
@@ -135,11 +141,13 @@ def NextTarget(
     release_threshold: float,
     commit_margin: float,
     switch_margin: float,
+    commit_share: float = 0.0,
 ) -> int:
     """Hysteresis on the argmax: the target index, or -1 for no target.
 
     No target → commit to the best object once its confidence reaches
-    `commit_threshold` with `commit_margin` over the runner-up. A target is
+    `commit_threshold` with `commit_margin` over the runner-up and at least
+    `commit_share` of all the objects' confidences. A target is
     released below `release_threshold`, and replaced only by an object ahead
     of it by `switch_margin`.
     """
@@ -151,7 +159,9 @@ def NextTarget(
     if current < 0:
         convincing = confidences[best] >= commit_threshold
         clear = confidences[best] - runner_up >= commit_margin
-        return best if convincing and clear else -1
+        total = float(np.sum(np.clip(confidences, 0.0, None)))
+        dominant = total > 0 and confidences[best] >= commit_share * total
+        return best if convincing and clear and dominant else -1
     if confidences[current] < release_threshold:
         return -1
     if best != current and confidences[best] >= confidences[current] + switch_margin:
@@ -159,34 +169,59 @@ def NextTarget(
     return current
 
 
+@dataclasses.dataclass
+class SelectorState:
+    """What TargetSelector carries from tick to tick.
+
+    Attributes:
+      confidences: (N,) the integrated global confidences.
+      target: the current target (NO_TARGET for none).
+      velocity: the hand's velocity averaged over `speed_time_constant`,
+        whose norm drives the transport weights (noise averages out of it,
+        a real movement does not).
+    """
+
+    confidences: np.ndarray
+    target: int = NO_TARGET
+    velocity: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+
+    @staticmethod
+    def Initial(num_objects: int) -> "SelectorState":
+        return SelectorState(np.zeros(num_objects))
+
+
 def SelectorStep(
     params: TargetSelectorParams,
     period: float,
-    smoothed: np.ndarray,
-    target: int,
+    state: SelectorState,
     metrics: np.ndarray,
     v_WH: np.ndarray,
     tracked: bool,
-) -> tuple[np.ndarray, int, np.ndarray]:
-    """One tick of TargetSelector: (confidences, target, metric confidences).
+) -> tuple[SelectorState, np.ndarray]:
+    """One tick of TargetSelector: (the next state, metric confidences).
 
     Args:
       params: TargetSelectorParams.
       period: time since the previous tick (s).
-      smoothed: (N,) the integrated confidences so far.
-      target: the current target index (NO_TARGET for none).
+      state: the state after the previous tick.
       metrics: (4, N) this tick's metrics.
-      v_WH: the hand's velocity (m/s); its norm drives the weights, its
-        horizontal part (across upright objects' axes) normalises the
-        approach rates.
+      v_WH: the hand's velocity (m/s); its (averaged) norm drives the
+        weights, its horizontal part (across upright objects' axes)
+        normalises the approach rates.
       tracked: False while the hand is lost: confidences decay, no target.
     """
     p = params
-    speed = float(np.linalg.norm(v_WH))
-    horizontal_speed = float(np.hypot(v_WH[0], v_WH[1]))
     alpha = 1.0 - np.exp(-period / p.time_constant)
     if not tracked:
-        return smoothed * (1.0 - alpha), NO_TARGET, np.zeros_like(metrics)
+        decayed = SelectorState(state.confidences * (1.0 - alpha))
+        return decayed, np.zeros_like(metrics)
+    if p.speed_time_constant > 0:
+        beta = 1.0 - np.exp(-period / p.speed_time_constant)
+        velocity = state.velocity + beta * (np.asarray(v_WH) - state.velocity)
+    else:
+        velocity = np.asarray(v_WH, dtype=float)
+    speed = float(np.linalg.norm(velocity))
+    horizontal_speed = float(np.hypot(v_WH[0], v_WH[1]))
     per_metric = MetricConfidences(
         metrics,
         horizontal_speed,
@@ -206,16 +241,17 @@ def SelectorStep(
         fast_weights=np.array(p.fast_weights),
         slow_weights=np.array(p.slow_weights),
     )
-    smoothed = smoothed + alpha * (weights @ per_metric - smoothed)
+    smoothed = state.confidences + alpha * (weights @ per_metric - state.confidences)
     target = NextTarget(
-        target,
+        state.target,
         smoothed,
         commit_threshold=p.commit_threshold,
         release_threshold=p.release_threshold,
         commit_margin=p.commit_margin,
         switch_margin=p.switch_margin,
+        commit_share=p.commit_share,
     )
-    return smoothed, target, per_metric
+    return SelectorState(smoothed, target, velocity), per_metric
 
 
 def ReplaySelector(
@@ -238,16 +274,10 @@ def ReplaySelector(
     steps, n = len(velocities), metrics.shape[-1]
     targets = np.empty(steps, dtype=int)
     confidences = np.empty((steps, n))
-    smoothed, target = np.zeros(n), NO_TARGET
+    state = SelectorState.Initial(n)
     for k in range(steps):
-        smoothed, target, _ = SelectorStep(
-            params,
-            period,
-            smoothed,
-            target,
-            metrics[k],
-            velocities[k],
-            bool(tracked[k]),
+        state, _ = SelectorStep(
+            params, period, state, metrics[k], velocities[k], bool(tracked[k])
         )
-        targets[k], confidences[k] = target, smoothed
+        targets[k], confidences[k] = state.target, state.confidences
     return targets, confidences

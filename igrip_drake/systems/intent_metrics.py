@@ -38,6 +38,10 @@ class IntentMetricsParams:
         count like one at 5 cm.
       min_speed: no rays from a future point slower than this (m/s): its
         direction means nothing.
+      ray_elevation_gain: the cones' axis is the local velocity with its
+        vertical part scaled by this gain: 1 casts along the velocity itself;
+        0 along its horizontal heading, which still finds the target while
+        the hand rises to come down on a cap or lifts off the table.
       compute_impacts: also render depth, for ray ranges and impact points
         (the visualiser draws them); the metrics need the labels only.
       renderer_name: the SceneGraph renderer that casts the rays.
@@ -47,6 +51,7 @@ class IntentMetricsParams:
     rays_across: int = 16
     max_range: float = 0.5
     min_speed: float = 0.05
+    ray_elevation_gain: float = 0.0
     compute_impacts: bool = False
     renderer_name: str = "igrip_renderer"
 
@@ -233,9 +238,10 @@ class IntentMetrics(LeafSystem):
         world = query.inspector().world_frame_id()
         hits = np.zeros(self._num_objects)
         origins, impacts, impact_objects = [], [], []
-        fast = np.linalg.norm(future[:, 3:], axis=1) >= self._params.min_speed
-        for p_WF, v_WF in zip(future[fast, :3], future[fast, 3:], strict=True):
-            X_WC = RigidTransform(RotationMatrix(ConeCameraRotation(v_WF)), p_WF)
+        axes = future[:, 3:] * [1.0, 1.0, self._params.ray_elevation_gain]
+        fast = np.linalg.norm(axes, axis=1) >= self._params.min_speed
+        for p_WF, axis_W in zip(future[fast, :3], axes[fast], strict=True):
+            X_WC = RigidTransform(RotationMatrix(ConeCameraRotation(axis_W)), p_WF)
             labels = np.asarray(
                 query.RenderLabelImage(self._label_camera, world, X_WC).data
             )[..., 0][self._mask]

@@ -69,9 +69,9 @@ class TargetSelector(LeafSystem):
             "estimated_hand_state", STATE_SIZE
         )
         self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
-        # State: [integrated confidences (N), target (1), metric confidences
-        # (4N), metrics (4N)].
-        initial = np.zeros(num_objects + 1 + 2 * NUM_METRICS * num_objects)
+        # State: [integrated confidences (N), target (1), averaged velocity
+        # (3), metric confidences (4N), metrics (4N)].
+        initial = np.zeros(num_objects + 4 + 2 * NUM_METRICS * num_objects)
         initial[num_objects] = NO_TARGET
         self._state = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(
@@ -106,13 +106,13 @@ class TargetSelector(LeafSystem):
         self._metric_confidences = self.DeclareVectorOutputPort(
             "metric_confidences",
             NUM_METRICS * n,
-            lambda c, o: o.SetFromVector(self._State(c)[n + 1 : 5 * n + 1]),
+            lambda c, o: o.SetFromVector(self._State(c)[n + 4 : 5 * n + 4]),
             prerequisites_of_calc=state_ticket,
         )
         self._last_metrics = self.DeclareVectorOutputPort(
             "last_intent_metrics",
             NUM_METRICS * n,
-            lambda c, o: o.SetFromVector(self._State(c)[5 * n + 1 :]),
+            lambda c, o: o.SetFromVector(self._State(c)[5 * n + 4 :]),
             prerequisites_of_calc=state_ticket,
         )
 
@@ -151,11 +151,10 @@ class TargetSelector(LeafSystem):
         s = self._State(context)
         tracked = self._tracking.Eval(context)[0] > 0.5
         metrics = self._metrics.Eval(context).reshape(NUM_METRICS, n)
-        smoothed, target, per_metric = confidence.SelectorStep(
+        state, per_metric = confidence.SelectorStep(
             self._params,
             self._update_period,
-            s[:n],
-            int(s[n]),
+            confidence.SelectorState(s[:n], int(s[n]), s[n + 1 : n + 4]),
             metrics,
             self._state_input.Eval(context)[3:6],
             tracked,
@@ -165,7 +164,15 @@ class TargetSelector(LeafSystem):
             metrics[2:] = np.inf
         discrete_state.set_value(
             self._state,
-            np.concatenate([smoothed, [target], per_metric.ravel(), metrics.ravel()]),
+            np.concatenate(
+                [
+                    state.confidences,
+                    [state.target],
+                    state.velocity,
+                    per_metric.ravel(),
+                    metrics.ravel(),
+                ]
+            ),
         )
 
     def CalcTargetConfidence(self, context: Context, output: BasicVector) -> None:
