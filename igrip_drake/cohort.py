@@ -183,6 +183,8 @@ def _Inputs(task: _Task) -> ScenarioInputs:
 
 
 def _ReplayParams(base: TargetSelectorParams, method: str) -> TargetSelectorParams:
+    if method == "_replay_check":  # i-GRIP's own parameters, replayed
+        return base
     if method == "no_velocity_weighting":
         mean = (np.array(base.fast_weights) + np.array(base.slow_weights)) / 2
         return dataclasses.replace(
