@@ -74,3 +74,28 @@ def test_next_target_hysteresis():
     assert nt(0, np.array([0.5, 0.65]), **HYSTERESIS) == 1  # clear lead
     assert nt(0, np.array([0.2, 0.1]), **HYSTERESIS) == -1  # released
     assert nt(-1, np.array([]), **HYSTERESIS) == -1
+
+
+def test_commit_share_needs_dominance():
+    kw = dict(HYSTERESIS, commit_share=0.5)
+    # 0.5 of 0.5 + 0.35 + 0.3 = 43 %: convincing and clear, but not dominant.
+    assert confidence.NextTarget(-1, np.array([0.5, 0.35, 0.3]), **kw) == -1
+    assert confidence.NextTarget(-1, np.array([0.5, 0.3, 0.1]), **kw) == 0
+
+
+def test_averaged_velocity_keeps_noise_out_of_the_transport_weights():
+    params = confidence.TargetSelectorParams(speed_time_constant=0.2)
+    state = confidence.SelectorState.Initial(2)
+    metrics = np.array([[0.0, 0.0], [-0.3, 0.3], [0.3, 0.3], [0.3, 0.3]])
+    rng = np.random.default_rng(0)
+    for _ in range(30):  # zero-mean velocity noise of 0.3 m/s
+        state, _ = confidence.SelectorStep(
+            params, 1 / 30, state, metrics, rng.normal(0, 0.3, 3), True
+        )
+    assert np.linalg.norm(state.velocity) < 0.2
+    assert state.target == -1
+    for _ in range(30):  # a real movement toward object 0
+        state, _ = confidence.SelectorStep(
+            params, 1 / 30, state, metrics, np.array([0.6, 0.0, 0.0]), True
+        )
+    assert np.linalg.norm(state.velocity) > 0.5
