@@ -156,7 +156,7 @@ def _Evaluate(args: argparse.Namespace) -> int:
 
     print(
         f"i-GRIP on {g['trials']} reaches ({g['idle_minutes']:.1f} min idle):\n"
-        f"  paper rule   target {pct(g['target_success_paper'])}"
+        f"  paper rule (longest streak) target {pct(g['target_success_paper'])}"
         f"  grip {pct(g['grip_success_paper'])}"
         f"  (paper: 89.9 % / 94.8 %)\n"
         f"  mean delay   target {g['mean_delay_target_s']:.2f} s"

@@ -255,11 +255,13 @@ class TrialScore:
     target_margin: float
     target_paper_streak: bool
     target_delay_streak: float
+    target_margin_streak: float
     grip_paper: bool
     grip_delay: float
     grip_margin: float
     grip_paper_streak: bool
     grip_delay_streak: float
+    grip_margin_streak: float
     joint_paper: bool
     strict: bool
     joint_strict: bool
@@ -318,7 +320,8 @@ def ScoreReach(
     grip_code = 1 + GRIPS.index(trial.grip) if trial.grip else -1
     right_grip = grips == grip_code
     speeds = np.linalg.norm(log.outputs["estimated_hand_state"][:, 3:6], axis=1)
-    window = ev.SpeedOnsetEnd(times, speeds, t0 - 0.3, tc + 0.3) or (t0, tc)
+    window = ev.SpeedOnsetEnd(times, speeds, t0 - 0.3, tc + 0.3, smoothing=5)
+    window = window or (t0, tc)
     paper = ev.PaperRuleAsWritten(times, right, t0, tc)
     streak = ev.PaperRuleLongestStreak(times, right, *window)
     grip_paper = ev.PaperRuleAsWritten(times, right_grip, t0, tc)
@@ -348,11 +351,13 @@ def ScoreReach(
         target_margin=_Nan(paper.margin),
         target_paper_streak=streak.success,
         target_delay_streak=_Nan(streak.delay),
+        target_margin_streak=_Nan(streak.margin),
         grip_paper=grip_paper.success if trial.grip else False,
         grip_delay=_Nan(grip_paper.delay) if trial.grip else float("nan"),
         grip_margin=_Nan(grip_paper.margin) if trial.grip else float("nan"),
         grip_paper_streak=grip_streak.success if trial.grip else False,
         grip_delay_streak=_Nan(grip_streak.delay) if trial.grip else float("nan"),
+        grip_margin_streak=_Nan(grip_streak.margin) if trial.grip else float("nan"),
         joint_paper=joint.success if trial.grip else False,
         strict=stats.strict_success,
         joint_strict=bool(strict_grip),

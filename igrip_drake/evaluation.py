@@ -170,20 +170,29 @@ def PaperRuleAsWritten(
 
 
 def SpeedOnsetEnd(
-    times: np.ndarray, speeds: np.ndarray, start: float, stop: float
+    times: np.ndarray,
+    speeds: np.ndarray,
+    start: float,
+    stop: float,
+    smoothing: int = 1,
 ) -> tuple[float, float] | None:
     """Movement onset and end as the authors' later code found them, from
-    the speed profile within [start, stop]: onset when the speed first
-    reaches 10 % of its peak, end when it first falls back to within 10 %
-    above its post-peak minimum. None without a usable profile."""
+    the speed profile within [start, stop]: onset where the speed last rose
+    through 10 % of its peak before the peak, end when it first falls back
+    to within 10 % above its post-peak minimum. `smoothing` frames of
+    centred moving average first (a tracker's noise would otherwise cross
+    10 % of the peak at rest). None without a usable profile."""
     window = (times >= start) & (times <= stop)
-    t, v = times[window], speeds[window]
+    t, v = times[window], np.asarray(speeds, dtype=float)[window]
     if len(t) < 3:
         return None
+    if smoothing > 1:
+        v = np.convolve(v, np.ones(smoothing) / smoothing, mode="same")
     peak = int(np.argmax(v))
     if v[peak] <= 0:
         return None
-    onset_index = int(np.argmax(v[: peak + 1] >= 0.1 * v[peak]))
+    below = np.flatnonzero(v[: peak + 1] < 0.1 * v[peak])
+    onset_index = int(below[-1] + 1) if len(below) else 0
     after = v[peak:]
     floor = float(after.min())
     end_index = peak + int(np.argmax(after <= 1.1 * floor + 1e-12))

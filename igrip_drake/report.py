@@ -21,6 +21,18 @@ PAPER = {
 
 FACTORS = ("hand", "target", "grip", "executed", "camera_side")
 
+PAPER_VARIANT = (
+    "longest streak: onset at 10 % of peak speed, end at 10 % above the"
+    " post-peak minimum, success when right on more than 70 % of the frames"
+    " from the start of the longest correct streak to the end; delay = that"
+    " start − onset, margin = end − that start"
+)
+"""The variant behind the un-suffixed paper-rule keys. The rule as the
+paper's text states it (70 % of all frames from onset to contact, keys
+"_written") cannot give the paper's own figures: a trial identified at the
+reported mean delay (0.52 s) with the reported margin (0.67 s) is right on
+0.67 / 1.19 = 56 % of its movement."""
+
 
 def _Mean(values) -> float:
     values = np.asarray(list(values), dtype=float)
@@ -50,16 +62,20 @@ def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
     activations = sum(i.activations for i in idle)
     return {
         "trials": len(reaches),
-        "target_success_paper": _Mean(r.target_paper for r in reaches),
-        "grip_success_paper": _Mean(r.grip_paper for r in with_grip),
-        "mean_delay_target_s": _Mean(r.target_delay for r in ok),
-        "mean_delay_grip_s": _Mean(r.grip_delay for r in ok_grip),
-        "mean_margin_target_s": _Mean(r.target_margin for r in ok),
-        "mean_margin_grip_s": _Mean(r.grip_margin for r in ok_grip),
-        "target_success_paper_streak": _Mean(r.target_paper_streak for r in reaches),
-        "grip_success_paper_streak": _Mean(r.grip_paper_streak for r in with_grip),
-        "mean_delay_target_streak_s": _Mean(r.target_delay_streak for r in ok_streak),
-        "mean_delay_grip_streak_s": _Mean(r.grip_delay_streak for r in ok_grip_streak),
+        # The paper rule as the authors' evaluation code applied it (see
+        # PAPER_VARIANT), then as the paper's text states it ("_written").
+        "target_success_paper": _Mean(r.target_paper_streak for r in reaches),
+        "grip_success_paper": _Mean(r.grip_paper_streak for r in with_grip),
+        "mean_delay_target_s": _Mean(r.target_delay_streak for r in ok_streak),
+        "mean_delay_grip_s": _Mean(r.grip_delay_streak for r in ok_grip_streak),
+        "mean_margin_target_s": _Mean(r.target_margin_streak for r in ok_streak),
+        "mean_margin_grip_s": _Mean(r.grip_margin_streak for r in ok_grip_streak),
+        "target_success_paper_written": _Mean(r.target_paper for r in reaches),
+        "grip_success_paper_written": _Mean(r.grip_paper for r in with_grip),
+        "mean_delay_target_written_s": _Mean(r.target_delay for r in ok),
+        "mean_delay_grip_written_s": _Mean(r.grip_delay for r in ok_grip),
+        "mean_margin_target_written_s": _Mean(r.target_margin for r in ok),
+        "mean_margin_grip_written_s": _Mean(r.grip_margin for r in ok_grip),
         "strict_success": _Mean(r.strict for r in reaches),
         "joint_success_paper": _Mean(r.joint_paper for r in with_grip),
         "joint_success_strict": _Mean(r.joint_strict for r in reaches),
@@ -127,7 +143,7 @@ def HeadlineJson(summary: dict) -> dict:
     issue names), the other methods under "methods"."""
     igrip = summary["methods"]["igrip"]
     out = {k: v for k, v in igrip.items()}
-    out["paper_variant"] = "written (70 % of frames from movement onset to contact)"
+    out["paper_variant"] = PAPER_VARIANT
     out["calibration_error"] = summary["calibration_error"]
     out["wall_time_s"] = summary["wall_time_s"]
     out["methods"] = summary["methods"]
@@ -169,46 +185,47 @@ def Markdown(summary: dict) -> str:
         "",
         "## Headline (i-GRIP)",
         "",
-        "| metric | this run | paper |",
-        "|---|---|---|",
-        f"| target success, paper rule | {_Pct(g['target_success_paper'])} | 89.9 % |",
-        f"| grip success, paper rule | {_Pct(g['grip_success_paper'])} | 94.8 % |",
+        "| metric | this run | paper | goal |",
+        "|---|---|---|---|",
+        f"| target success, paper rule (longest streak) |"
+        f" {_Pct(g['target_success_paper'])} | 89.9 % | ≥ 97 % |",
+        f"| grip success, paper rule (longest streak) |"
+        f" {_Pct(g['grip_success_paper'])} | 94.8 % | ≥ 97 % |",
         f"| mean target delay (successes) | {_Sec(g['mean_delay_target_s'])}"
-        " | 0.52 s |",
-        f"| mean grip delay (successes) | {_Sec(g['mean_delay_grip_s'])} | 0.39 s |",
-        f"| mean target margin before contact | {_Sec(g['mean_margin_target_s'])}"
-        " | 0.67 s* |",
-        f"| mean grip margin before contact | {_Sec(g['mean_margin_grip_s'])}"
-        " | 0.80 s* |",
-        f"| **strict success** | {_Pct(g['strict_success'])} | – |",
-        f"| joint target + grip (strict) | {_Pct(g['joint_success_strict'])} | – |",
-        f"| false activations per minute idle | "
-        f"{g['false_activations_per_min']:.3f} | – |",
+        " | 0.52 s | ≤ 0.30 s |",
+        f"| mean grip delay (successes) | {_Sec(g['mean_delay_grip_s'])}"
+        " | 0.39 s | ≤ 0.25 s |",
+        f"| mean target margin | {_Sec(g['mean_margin_target_s'])} | 0.67 s | |",
+        f"| mean grip margin | {_Sec(g['mean_margin_grip_s'])} | 0.80 s | |",
+        f"| target success, paper rule (as written) |"
+        f" {_Pct(g['target_success_paper_written'])} | | |",
+        f"| grip success, paper rule (as written) |"
+        f" {_Pct(g['grip_success_paper_written'])} | | |",
+        f"| **strict success** | {_Pct(g['strict_success'])} | – | ≥ 90 % |",
+        f"| joint target + grip (strict) | {_Pct(g['joint_success_strict'])} | – | |",
+        f"| false activations per minute idle |"
+        f" {g['false_activations_per_min']:.3f} | – | < 0.2 |",
         "",
-        "Paper rule, variant *written*: right on more than 70 % of the frames"
-        " from movement onset to contact; delay = when the output became right"
-        " for good − onset; margin = contact − that time. (*the paper's margin"
-        " is to the movement's end.) The *longest-streak* variant (the authors'"
-        " later code: onset at 10 % of peak speed, end at 10 % above the"
-        " post-peak minimum, 70 % counted from the start of the longest correct"
-        " streak) is in the method table. Strict rule: the first commitment is"
-        " right, made by τ = 0.8 and ≥ 150 ms before contact, and held until"
-        " contact.",
+        f"Paper rule, *longest streak* (the authors' evaluation code): {PAPER_VARIANT}."
+        " *As written* (the paper's text): right on more than 70 % of the frames"
+        " from movement onset t0 to contact tc; delay = when the output became"
+        " right for good − t0. Strict rule: the first commitment is right, made"
+        " by τ = 0.8 and ≥ 150 ms before contact, and held until contact.",
         "",
         "## Methods (baselines and ablations on the same frames)",
         "",
         "| method | target (paper) | grip (paper) | delay T | delay G |"
-        " target (streak) | delay T (streak) | strict | joint strict |"
-        " AUC τ | first commit | switches | wrong commits | FA / min |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        " target (written) | strict | joint strict | AUC τ | first commit |"
+        " switches | wrong commits | FA / min |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, s in m.items():
         lines.append(
             f"| {name} | {_Pct(s['target_success_paper'])} |"
             f" {_Pct(s['grip_success_paper'])} | {_Sec(s['mean_delay_target_s'])} |"
             f" {_Sec(s['mean_delay_grip_s'])} |"
-            f" {_Pct(s['target_success_paper_streak'])} |"
-            f" {_Sec(s['mean_delay_target_streak_s'])} | {_Pct(s['strict_success'])} |"
+            f" {_Pct(s['target_success_paper_written'])} |"
+            f" {_Pct(s['strict_success'])} |"
             f" {_Pct(s['joint_success_strict'])} | {s['accuracy_tau_area']:.3f} |"
             f" {_Pct(s['first_commitment_accuracy'])} |"
             f" {s['switches_per_trial']:.2f} | {_Pct(s['wrong_commitment_rate'])} |"
@@ -330,15 +347,17 @@ def WritePlots(study: StudyResult, summary: dict, folder: Path) -> None:
     plt.close(fig)
 
     reaches = _Of(study.reaches, "igrip")
-    target = [r.target_delay for r in reaches if r.target_paper]
-    grip = [r.grip_delay for r in reaches if r.grip_paper]
+    target = [r.target_delay_streak for r in reaches if r.target_paper_streak]
+    grip = [r.grip_delay_streak for r in reaches if r.grip_paper_streak]
     fig, ax = plt.subplots(figsize=(7, 4))
     bins = np.linspace(0.0, 1.6, 33)
     ax.hist(target, bins=bins, alpha=0.6, label=f"target (mean {_Mean(target):.2f} s)")
     ax.hist(grip, bins=bins, alpha=0.6, label=f"grip (mean {_Mean(grip):.2f} s)")
     ax.axvline(0.52, color="C0", ls="--", lw=1, label="paper target 0.52 s")
     ax.axvline(0.39, color="C1", ls="--", lw=1, label="paper grip 0.39 s")
-    ax.set_xlabel("delay after movement onset (s), successful trials")
+    ax.set_xlabel(
+        "delay after movement onset (s), trials successful under the paper rule"
+    )
     ax.set_ylabel("trials")
     ax.legend(fontsize=8)
     ax.set_title("i-GRIP decision delays")

@@ -48,8 +48,12 @@ def test_speed_onset_and_end():
         + [0.1] * 8
     )
     onset, end = ev.SpeedOnsetEnd(T, speeds, 0.0, 2.0)
-    assert_allclose(onset, 0.2)  # first ≥ 10 % of the peak
+    assert_allclose(onset, 0.2)  # rose through 10 % of the peak
     assert_allclose(end, 1.1)  # first ≤ 1.1 × post-peak minimum (0.1)
+    # A noise spike at rest, before the movement, is not its onset.
+    noisy = speeds.copy()
+    noisy[0] = 0.3
+    assert_allclose(ev.SpeedOnsetEnd(T, noisy, 0.0, 2.0)[0], 0.2)
 
 
 def test_commitments_strict_rule():
