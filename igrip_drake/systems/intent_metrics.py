@@ -38,6 +38,10 @@ class IntentMetricsParams:
         count like one at 5 cm.
       min_speed: no rays from a future point slower than this (m/s): its
         direction means nothing.
+      ray_elevation_gain: the cones' axis is the local velocity with its
+        vertical part scaled by this gain: 1 casts along the velocity itself;
+        0 along its horizontal heading, which still finds the target while
+        the hand rises to come down on a cap or lifts off the table.
       compute_impacts: also render depth, for ray ranges and impact points
         (the visualiser draws them); the metrics need the labels only.
       renderer_name: the SceneGraph renderer that casts the rays.
@@ -47,7 +51,8 @@ class IntentMetricsParams:
     rays_across: int = 16
     max_range: float = 0.5
     min_speed: float = 0.05
-    compute_impacts: bool = True
+    ray_elevation_gain: float = 0.0
+    compute_impacts: bool = False
     renderer_name: str = "igrip_renderer"
 
 
@@ -59,7 +64,7 @@ class IntentMetricsResult:
       metrics: (NUM_METRICS, N) rows in METRIC_NAMES order:
         rays — fraction of all cast rays whose first hit is the object;
         distance_derivative — d/dt of the hand's distance to the object's
-          centre (m/s, negative when approaching);
+          axis z_R through its centre (m/s, negative when approaching);
         distance — signed distance from the hand to the mesh (m);
         future_distance — from the future points' barycentre to the mesh (m).
       ray_origins: (K, 3) p_WF of the points rays were cast from.
@@ -101,8 +106,11 @@ class IntentMetrics(LeafSystem):
        max_range); a pixel is a ray and its label the first object it hits.
        With compute_impacts, a depth image (``RenderDepthImage``) gives each
        ray's range and impact point.
-    2. distance derivative: (p_WH − p_WR)·v_WH / |p_WH − p_WR|, R's origin
-       being the centre of mass of the object's mesh.
+    2. distance derivative: the rate of change of the hand's distance to
+       the line through the centre of the object's mesh (R's origin) along
+       its long axis z_R, (r·v)/|r| with r and v the components of
+       p_WH − p_WR and v_WH across z_R. The hand's lift during transport
+       says nothing about the target: only its approach across the axis.
     3. distance: ``ComputeSignedDistanceToPoint`` from the hand, per object.
     4. future distance: the same from the barycentre of the future points.
 
@@ -220,11 +228,7 @@ class IntentMetrics(LeafSystem):
         p_WH, v_WH = x[0:3], x[3:6]
         metrics = np.empty((NUM_METRICS, self._num_objects))
         metrics[0], origins, impacts, impact_objects = self._CastRays(query, future)
-        p_WR = np.array(
-            [query.GetPoseInWorld(f).translation() for f in self._frame_ids]
-        ).reshape(-1, 3)
-        offset = p_WH - p_WR
-        metrics[1] = (offset @ v_WH) / np.maximum(np.linalg.norm(offset, axis=1), 1e-9)
+        metrics[1] = self._AxisDistanceDerivatives(query, p_WH, v_WH)
         metrics[2] = self._Distances(query, p_WH)
         metrics[3] = self._Distances(query, future[:, :3].mean(axis=0))
         value.set_value(IntentMetricsResult(metrics, origins, impacts, impact_objects))
@@ -234,9 +238,10 @@ class IntentMetrics(LeafSystem):
         world = query.inspector().world_frame_id()
         hits = np.zeros(self._num_objects)
         origins, impacts, impact_objects = [], [], []
-        fast = np.linalg.norm(future[:, 3:], axis=1) >= self._params.min_speed
-        for p_WF, v_WF in zip(future[fast, :3], future[fast, 3:], strict=True):
-            X_WC = RigidTransform(RotationMatrix(ConeCameraRotation(v_WF)), p_WF)
+        axes = future[:, 3:] * [1.0, 1.0, self._params.ray_elevation_gain]
+        fast = np.linalg.norm(axes, axis=1) >= self._params.min_speed
+        for p_WF, axis_W in zip(future[fast, :3], axes[fast], strict=True):
+            X_WC = RigidTransform(RotationMatrix(ConeCameraRotation(axis_W)), p_WF)
             labels = np.asarray(
                 query.RenderLabelImage(self._label_camera, world, X_WC).data
             )[..., 0][self._mask]
@@ -254,6 +259,19 @@ class IntentMetrics(LeafSystem):
         total_rays = self._num_points * self.rays_per_cone
         origins = np.array(origins).reshape(-1, 3)
         return hits / total_rays, origins, impacts, impact_objects
+
+    def _AxisDistanceDerivatives(
+        self, query: QueryObject, p_WH: np.ndarray, v_WH: np.ndarray
+    ) -> np.ndarray:
+        rates = np.empty(self._num_objects)
+        for j, frame_id in enumerate(self._frame_ids):
+            X_WR = query.GetPoseInWorld(frame_id)
+            z_W = X_WR.rotation().col(2)
+            r = p_WH - X_WR.translation()
+            r -= (r @ z_W) * z_W
+            v = v_WH - (v_WH @ z_W) * z_W
+            rates[j] = (r @ v) / max(np.linalg.norm(r), 1e-9)
+        return rates
 
     def _ObjectsOfLabels(self, labels: np.ndarray) -> np.ndarray:
         """Object index per label value; -1 for anything else (empty, other)."""

@@ -56,7 +56,7 @@ def test_ports(metrics_scene):
 
 
 def test_rays_hit_the_object_ahead_only(metrics_scene, scene_objects):
-    scene = metrics_scene()
+    scene = metrics_scene(compute_impacts=True)
     mustard = scene_objects[0].X_WR[:3, 3]
     p_WH = mustard + [0.0, -0.3, 0.0]
     metrics, result = Evaluate(scene, p_WH, [0.0, 0.5, 0.0])
@@ -104,15 +104,15 @@ def test_slow_points_cast_no_rays(metrics_scene, scene_objects):
 def test_distances_and_their_derivative(metrics_scene, scene_objects):
     scene = metrics_scene()
     mustard = scene_objects[0].X_WR[:3, 3]
-    p_WH = mustard + [0.0, -0.2, 0.0]
-    v_WH = np.array([0.3, 0.4, 0.0])
+    p_WH = mustard + [0.0, -0.2, 0.05]
+    v_WH = np.array([0.3, 0.4, 0.2])  # the lift does not count
     metrics, _ = Evaluate(scene, p_WH, v_WH)
     for j, placed in enumerate(scene_objects):
         c = placed.X_WR[:3, 3]
         hull = placed.model.proximity_mesh  # outside it: distance = unsigned
         assert_allclose(metrics[2, j], SurfaceDistance(hull, p_WH - c), atol=1e-6)
-        d = p_WH - c
-        assert_allclose(metrics[1, j], d @ v_WH / np.linalg.norm(d))
+        d = (p_WH - c)[:2]  # across the upright object's axis
+        assert_allclose(metrics[1, j], d @ v_WH[:2] / np.linalg.norm(d))
         barycentre = Future(p_WH, v_WH).reshape(K, 6)[:, :3].mean(axis=0)
         assert_allclose(metrics[3, j], SurfaceDistance(hull, barycentre - c), atol=1e-6)
     assert metrics[1, 0] < 0.0  # moving toward the bottle
@@ -123,3 +123,11 @@ def test_untracked_hand(metrics_scene):
     metrics, _ = Evaluate(scene, [0, 0, 0.1], [0.5, 0, 0], tracked=0.0)
     assert not metrics[:2].any()
     assert np.all(np.isinf(metrics[2:]))
+
+
+def test_impacts_only_when_asked(metrics_scene, scene_objects):
+    scene = metrics_scene(compute_impacts=False)
+    mustard = scene_objects[0].X_WR[:3, 3]
+    metrics, result = Evaluate(scene, mustard + [0.0, -0.3, 0.0], [0.0, 0.5, 0.0])
+    assert metrics[0, 0] > 0.2  # the label render alone gives the metric
+    assert result.impacts == [] and len(result.ray_origins) == K
