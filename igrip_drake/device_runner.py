@@ -15,6 +15,7 @@ from igrip_drake.diagrams.device_demo import MakeDeviceDemoDiagram
 from igrip_drake.objects import GRIPS
 from igrip_drake.recording import Trial
 from igrip_drake.scenario import LoadScenarioInputs, Scenario, ScenarioInputs
+from igrip_drake.systems.device_intent import DEVICE_STATES
 
 LOGGED_OUTPUTS = (
     "device_state",
@@ -53,8 +54,12 @@ class DeviceEvents:
       preshape_time: when the device first pre-shaped in the trial, or None.
       preshape_grip: that pre-shape's grip ("palmar", "pinch"), or None.
       preshape_object: the object it pre-shaped for (index), or -1.
+      state_at_contact: the device's state at contact time (a name of
+        DEVICE_STATES).
       grip_at_contact: the pre-shape's (or closure's) grip at contact
         time, or None when the device was open then.
+      object_at_contact: the object it was pre-shaped for (or closed on)
+        at contact time, or -1.
       closed_time: when it first closed, or None.
       closed_grip: the grip it closed with, or None.
       closed_object: the object it closed on (index), or -1.
@@ -67,7 +72,9 @@ class DeviceEvents:
     preshape_time: float | None
     preshape_grip: str | None
     preshape_object: int
+    state_at_contact: str
     grip_at_contact: str | None
+    object_at_contact: int
     closed_time: float | None
     closed_grip: str | None
     closed_object: int
@@ -98,6 +105,7 @@ def DeviceTrialEvents(log: DeviceLog, trial: Trial) -> DeviceEvents:
     opened = np.flatnonzero(np.isin(previous, (3, 4)) & (codes == 0))
     at_contact = np.flatnonzero(t <= trial.contact_time)
     code_at_contact = int(codes[at_contact[-1]]) if len(at_contact) else 0
+    object_at_contact = int(objects[at_contact[-1]]) if len(at_contact) else -1
     first_pre = preshaped[0] if len(preshaped) else None
     first_closed = closed[0] if len(closed) else None
     after = opened[opened > first_closed] if first_closed is not None else []
@@ -106,7 +114,9 @@ def DeviceTrialEvents(log: DeviceLog, trial: Trial) -> DeviceEvents:
         preshape_time=None if first_pre is None else float(t[first_pre]),
         preshape_grip=None if first_pre is None else _Grip(codes[first_pre]),
         preshape_object=-1 if first_pre is None else int(objects[first_pre]),
+        state_at_contact=DEVICE_STATES[code_at_contact],
         grip_at_contact=_Grip(code_at_contact),
+        object_at_contact=object_at_contact,
         closed_time=None if first_closed is None else float(t[first_closed]),
         closed_grip=None if first_closed is None else _Grip(codes[first_closed]),
         closed_object=-1 if first_closed is None else int(objects[first_closed]),
@@ -210,8 +220,8 @@ def FormatDeviceReport(result: DeviceDemoResult) -> str:
     lines = [
         "device events per trial (times relative to contact, − before it;"
         " ok = right object and grip, late = right but after contact):",
-        f"  {'#':>2} {'hand':5} {'trial':22} {'grip':6}  {'pre-shape':22}"
-        f" {'closed':18} {'opened':8}",
+        f"  {'#':>2} {'hand':5} {'trial':22} {'grip':6}  {'first pre-shape':22}"
+        f" {'at contact':17} {'closed':18} {'opened':8}",
     ]
     events = result.Events()
     for i, e in enumerate(events, 1):
@@ -221,7 +231,9 @@ def FormatDeviceReport(result: DeviceDemoResult) -> str:
             what = f"(idle: {trial.kind})"
             pre = f"{e.preshapes} pre-shape(s)"
             closed = f"{e.closures} closure(s)"
-            lines.append(f"  {i:>2} {trial.hand:5} {what:22} {'':6}  {pre:22} {closed}")
+            lines.append(
+                f"  {i:>2} {trial.hand:5} {what:22} {'':6}  {pre:22} {'':17} {closed}"
+            )
             continue
         if e.preshape_time is None:
             pre = "none"
@@ -243,9 +255,13 @@ def FormatDeviceReport(result: DeviceDemoResult) -> str:
                 f"{e.closed_grip} {_Relative(e.closed_time, contact)}"
                 f" {'ok' if right else 'WRONG'}"
             )
+        at_contact = e.state_at_contact.replace("_", " ").replace(
+            "preshape", "pre-shape"
+        )
         lines.append(
             f"  {i:>2} {trial.hand:5} {trial.target:22} {trial.grip or '?':6}"
-            f"  {pre:22} {closed:18} {_Relative(e.opened_time, contact):8}"
+            f"  {pre:22} {at_contact:17} {closed:18}"
+            f" {_Relative(e.opened_time, contact):8}"
         )
     reaches = [e for e in events if e.is_reach]
     idle = [e for e in events if not e.is_reach]
@@ -255,17 +271,20 @@ def FormatDeviceReport(result: DeviceDemoResult) -> str:
         if e.preshape_time is not None
         and e.preshape_time < e.trial.contact_time
         and e.grip_at_contact == e.trial.grip
+        and names[e.object_at_contact] == e.trial.target
     ]
     closed = [
         e
         for e in reaches
-        if e.closed_time is not None and e.closed_grip == e.trial.grip
+        if e.closed_time is not None
+        and e.closed_grip == e.trial.grip
+        and names[e.closed_object] == e.trial.target
     ]
     lines.append("")
     summary = (
-        f"device: pre-shaped for the right grip before contact in {len(early)}"
-        f"/{len(reaches)} reaches, closed with the right grip in {len(closed)}"
-        f"/{len(reaches)}"
+        f"device: ready (right object and grip) at contact in {len(early)}"
+        f"/{len(reaches)} reaches, closed on the right object with the right grip"
+        f" in {len(closed)}/{len(reaches)}"
     )
     if idle:
         summary += (

@@ -93,7 +93,7 @@ def test_device_demo_reports_device_events(capsys):
     assert "device events per trial (times relative to contact" in out
     first = next(line for line in out.splitlines() if line.startswith("   1 right"))
     assert "006_mustard_bottle" in first and "pinch" in first
-    assert "device: pre-shaped for the right grip before contact in" in out
+    assert "device: ready (right object and grip) at contact in 1/1 reaches" in out
 
 
 def test_device_demo_writes_an_html_replay(tmp_path, capsys):

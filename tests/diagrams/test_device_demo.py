@@ -91,6 +91,8 @@ def test_pinch_reach_preshapes_to_pinch_before_contact_then_closes(demo_run):
     assert demo_run.object_names[reach.preshape_object] == trial.target
     assert reach.preshape_time < trial.contact_time
     assert reach.grip_at_contact == "pinch"
+    assert demo_run.object_names[reach.object_at_contact] == trial.target
+    assert reach.state_at_contact in ("pinch_preshape", "pinch_closed")
     assert reach.closed_grip == "pinch"
     assert abs(reach.closed_time - trial.contact_time) < 0.3
     assert reach.opened_time is not None and reach.opened_time > trial.contact_time
