@@ -10,6 +10,7 @@ from pathlib import Path
 
 from igrip_drake.models import ModelError
 from igrip_drake.recording import RecordingError
+from igrip_drake.replay import ReplayError
 from igrip_drake.scenario import (
     DEFAULT_SCENARIO_FILE,
     LoadScenario,
@@ -19,7 +20,7 @@ from igrip_drake.scenario import (
     Simulated,
 )
 
-USER_ERRORS = (ScenarioError, RecordingError, ModelError)
+USER_ERRORS = (ScenarioError, RecordingError, ModelError, ReplayError)
 
 
 def _Scenario(args: argparse.Namespace) -> Scenario:
@@ -76,7 +77,17 @@ def _Run(args: argparse.Namespace) -> int:
         f" {', '.join(scenario.hands)}, {inputs.recording.duration:.1f} s"
         f" of data, {len(inputs.recording.trials)} ground-truth trial(s)"
     )
-    result = RunScenario(scenario, inputs=inputs, progress=_Progress(not args.quiet))
+    meshcat = _StartMeshcat(args)
+    realtime_rate = args.realtime_rate
+    if realtime_rate is None:
+        realtime_rate = 1.0 if args.meshcat else 0.0
+    result = RunScenario(
+        scenario,
+        inputs=inputs,
+        meshcat=meshcat,
+        realtime_rate=realtime_rate,
+        progress=_Progress(not args.quiet),
+    )
     print(FormatTimeline(result))
     print(
         f"igrip: {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s"
@@ -87,6 +98,74 @@ def _Run(args: argparse.Namespace) -> int:
         print(f"igrip: per-frame log written to {args.log_file}")
     if args.write_recording:
         print(f"igrip: input recording written to {args.write_recording}")
+    if meshcat is not None:
+        _FinishMeshcat(args, meshcat)
+    return 0
+
+
+def _StartMeshcat(args: argparse.Namespace):
+    """The Meshcat of `run --meshcat` / `--html`, recording; None without."""
+    if not (args.meshcat or args.html):
+        return None
+    import logging
+
+    from pydrake.geometry import Meshcat, StartMeshcat
+
+    from igrip_drake.replay import StartReplayRecording
+
+    if args.meshcat:
+        meshcat = StartMeshcat()
+        print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
+        if sys.stdin.isatty():
+            input("igrip: open it in a browser, then press Enter to start ")
+    else:
+        # Only for the replay: no one is told to connect.
+        logger = logging.getLogger("drake")
+        previous = logger.level
+        logger.setLevel(logging.WARNING)
+        try:
+            meshcat = Meshcat()
+        finally:
+            logger.setLevel(previous)
+    StartReplayRecording(meshcat, live=args.meshcat)
+    return meshcat
+
+
+def _FinishMeshcat(args: argparse.Namespace, meshcat) -> None:
+    from igrip_drake.replay import ReplayHtml
+
+    html = ReplayHtml(meshcat)  # also publishes the recording to the browser
+    if args.html:
+        path = Path(args.html)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(html, encoding="utf-8")
+        print(
+            f"igrip: replay written to {path} ({path.stat().st_size / 1e6:.1f} MB);"
+            " open it in a browser, it plays offline"
+        )
+    if args.meshcat and sys.stdin.isatty():
+        input(
+            "igrip: the run can be replayed from Meshcat's Animations controls;"
+            " press Enter to quit "
+        )
+
+
+def _Screenshot(args: argparse.Namespace) -> int:
+    from igrip_drake.replay import ScreenshotHtml
+
+    try:
+        width, height = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        raise ReplayError(f"--size: expected WIDTHxHEIGHT, got {args.size!r}") from None
+    ScreenshotHtml(
+        Path(args.html),
+        Path(args.output),
+        time=args.time,
+        size=(width, height),
+        hide_controls=not args.show_controls,
+    )
+    at = f" at {args.time:g} s" if args.time is not None else ""
+    print(f"igrip: screenshot of {args.html}{at} written to {args.output}")
     return 0
 
 
@@ -230,6 +309,23 @@ def _Parser() -> argparse.ArgumentParser:
         metavar="PATH",
         help="also write the input streams (e.g. the simulated ones) as a recording",
     )
+    run.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="watch it live in Meshcat (prints the URL; real time by default)",
+    )
+    run.add_argument(
+        "--html",
+        metavar="PATH",
+        help="write the run as a self-contained HTML replay (plays offline)",
+    )
+    run.add_argument(
+        "--realtime_rate",
+        type=float,
+        metavar="R",
+        help="pace the run at R times real time (default: 1 with --meshcat,"
+        " otherwise as fast as possible)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=_Run)
 
@@ -287,6 +383,30 @@ def _Parser() -> argparse.ArgumentParser:
     )
     models.add_argument("names", nargs="*", help="catalogue names (default: all)")
     models.set_defaults(handler=_Models)
+
+    screenshot = commands.add_parser(
+        "screenshot",
+        help="screenshot an HTML replay with a headless Chromium",
+        description="Opens a replay written by `igrip run --html` in a headless"
+        " Chromium (Debian's `chromium`, or $IGRIP_CHROMIUM) and saves a PNG.",
+    )
+    screenshot.add_argument("html", metavar="HTML", help="the replay")
+    screenshot.add_argument(
+        "--output", "-o", required=True, metavar="PNG", help="screenshot to write"
+    )
+    screenshot.add_argument(
+        "--time",
+        type=float,
+        metavar="S",
+        help="the replay time to show (default: where it stands after 8 s of play)",
+    )
+    screenshot.add_argument(
+        "--size", default="1280x800", metavar="WxH", help="window size in pixels"
+    )
+    screenshot.add_argument(
+        "--show_controls", action="store_true", help="keep Meshcat's control panel"
+    )
+    screenshot.set_defaults(handler=_Screenshot)
     return parser
 
 

@@ -25,6 +25,7 @@ from igrip_drake.simulator import (
 from igrip_drake.systems.grip_selector import REFERENCE_POINTS, GripSelectorParams
 from igrip_drake.systems.hand_state_estimator import HandStateEstimatorParams
 from igrip_drake.systems.intent_metrics import IntentMetricsParams
+from igrip_drake.systems.intent_visualizer import IntentVisualizerParams
 from igrip_drake.systems.object_pose_source import ObjectPoseSourceParams
 from igrip_drake.systems.target_selector import TargetSelectorParams
 from igrip_drake.systems.trajectory_predictor import TrajectoryPredictorParams
@@ -109,6 +110,28 @@ class EstimatorParams:
     )
 
 
+@dataclasses.dataclass
+class VisualizationParams:
+    """How a run is drawn in Meshcat (only when one is given).
+
+    Attributes:
+      camera_position: where the camera starts, in W (m): above the
+        participant's right shoulder.
+      camera_target: the point it looks at, in W (m).
+      overlay: the estimator's drawing (IntentVisualizerParams).
+    """
+
+    camera_position: list[float] = dataclasses.field(
+        default_factory=lambda: [0.3, -0.3, 0.36]
+    )
+    camera_target: list[float] = dataclasses.field(
+        default_factory=lambda: [-0.04, 0.12, 0.06]
+    )
+    overlay: IntentVisualizerParams = dataclasses.field(
+        default_factory=IntentVisualizerParams
+    )
+
+
 def _DefaultObjects() -> list[ObjectPlacement]:
     names = [
         "003_cracker_box",
@@ -134,6 +157,7 @@ class Scenario:
       hands: the hands to estimate.
       source: !Simulated or !Recorded.
       estimator: the estimator's parameters.
+      visualization: how a run is drawn in Meshcat, when it is.
       duration: simulated time (s); 0 plays the whole source.
       base_dir: the folder relative paths are resolved against (set by
         LoadScenario to the scenario file's folder).
@@ -143,6 +167,9 @@ class Scenario:
     hands: list[str] = dataclasses.field(default_factory=lambda: list(HANDS))
     source: Recorded | Simulated = dataclasses.field(default_factory=Simulated)
     estimator: EstimatorParams = dataclasses.field(default_factory=EstimatorParams)
+    visualization: VisualizationParams = dataclasses.field(
+        default_factory=VisualizationParams
+    )
     duration: float = 0.0
     base_dir: str = ""
 
@@ -255,6 +282,16 @@ def _Validate(scenario: Scenario, where: str) -> None:
             "estimator.grip_selector.reference_point",
             f"expected one of {', '.join(REFERENCE_POINTS)}, got {reference!r}",
         )
+    visualization = scenario.visualization
+    for key in ("camera_position", "camera_target"):
+        if len(getattr(visualization, key)) != 3:
+            fail(f"visualization.{key}", "expected [x, y, z] (m)")
+    overlay = visualization.overlay
+    for key in ("trail_length", "trail_every", "rim_rays"):
+        if getattr(overlay, key) < 1:
+            fail(f"visualization.overlay.{key}", "expected at least 1")
+    if overlay.max_impacts < 0:
+        fail("visualization.overlay.max_impacts", "expected 0 or more")
     if scenario.duration < 0:
         fail("duration", "expected a non-negative duration (s)")
 

@@ -82,3 +82,27 @@ def test_console_script_help():
         check=True,
     )
     assert "--scenario_file" in result.stdout and "--log_file" in result.stdout
+
+
+def test_run_writes_an_html_replay(tmp_path, capsys):
+    path = tmp_path / "replay.html"
+    argv = ["run", "--scenario_name", "mustard_pinch", "--duration", "0.3"]
+    assert main([*argv, "--html", str(path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert f"replay written to {path}" in out
+    assert "Meshcat at" not in out  # nothing is served to watch
+    html = path.read_text()
+    assert html.lstrip().lower().startswith("<!doctype html")
+    assert "animator.seek" in html and path.stat().st_size > 1_000_000
+
+
+def test_screenshot_errors_are_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("IGRIP_CHROMIUM", str(tmp_path / "no-such-browser"))
+    page = tmp_path / "page.html"
+    page.write_text("<html></html>")
+    assert main(["screenshot", str(page), "-o", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("igrip: error: no Chromium") and "\n" not in err
+    size = ["screenshot", str(page), "-o", "x.png", "--size", "big"]
+    assert main(size) == 2
+    assert "--size" in capsys.readouterr().err

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
+import numpy as np
 from pydrake.geometry import (
     MakeRenderEngineVtk,
     Meshcat,
@@ -26,6 +27,7 @@ from igrip_drake.scenario import (
 from igrip_drake.systems.grip_selector import GripSelector
 from igrip_drake.systems.hand_state_estimator import HandStateEstimator
 from igrip_drake.systems.intent_metrics import IntentMetrics
+from igrip_drake.systems.intent_visualizer import IntentVisualizer
 from igrip_drake.systems.object_pose_source import ObjectPoseSource
 from igrip_drake.systems.recording_source import RecordingSource
 from igrip_drake.systems.target_selector import TargetSelector
@@ -50,6 +52,18 @@ HAND_OUTPUTS = (
     "hand_heights",
 )
 """The outputs of one hand's estimator chain, exported as "<hand>/<name>"."""
+
+VISUALIZED_OUTPUTS = (
+    "estimated_hand_state",
+    "hand_tracking",
+    "future_trajectory",
+    "ray_casts",
+    "target_object_index",
+    "object_confidences",
+    "grip",
+    "hand_heights",
+)
+"""The hand outputs an IntentVisualizer reads (its inputs of the same names)."""
 
 
 @dataclasses.dataclass
@@ -174,7 +188,10 @@ def MakeIgripDiagram(
     RecordingSource → ObjectPoseSource → SceneGraph, and the hands' streams
     → AddIgripEstimator. Every hand output is exported as "<hand>/<name>"
     (HAND_OUTPUTS), and the objects' poses as "object_poses". With
-    `meshcat`, SceneGraph's illustration geometry is drawn there.
+    `meshcat`, SceneGraph's illustration geometry is drawn there (under
+    "/drake/objects") with, for each hand, an IntentVisualizer named
+    "<hand>/intent_visualizer" (under "/igrip/<hand>"), and the camera is set
+    from ``scenario.visualization``.
 
     Args:
       scenario: the objects, hands, source and estimator parameters.
@@ -222,12 +239,68 @@ def MakeIgripDiagram(
         for name, port in ports.outputs.items():
             builder.ExportOutput(port, f"{hand}/{name}")
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(
+        AddIgripVisualizers(
             builder,
             scene_graph,
+            estimator,
+            poses.get_object_poses_output_port(),
+            scenario,
             meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, prefix="objects"),
         )
     diagram = builder.Build()
     diagram.set_name("igrip")
     return diagram
+
+
+def AddIgripVisualizers(
+    builder: DiagramBuilder,
+    scene_graph: SceneGraph,
+    estimator: IgripEstimatorPorts,
+    object_poses: OutputPort,
+    scenario: Scenario,
+    meshcat: Meshcat,
+) -> list[IntentVisualizer]:
+    """Draws the objects and each hand's estimator in `meshcat`.
+
+    Adds a MeshcatVisualizer of SceneGraph's illustration geometry (prefix
+    "objects") and an IntentVisualizer per hand of `estimator`, all
+    publishing at the estimator's update period; hides Meshcat's axes and
+    points the camera as ``scenario.visualization`` says.
+
+    Returns:
+      The IntentVisualizers, named "<hand>/intent_visualizer".
+    """
+    period = scenario.estimator.update_period
+    MeshcatVisualizer.AddToBuilder(
+        builder,
+        scene_graph,
+        meshcat,
+        MeshcatVisualizerParams(
+            role=Role.kIllustration, prefix="objects", publish_period=period
+        ),
+    )
+    visualization = scenario.visualization
+    meshcat.SetProperty("/Axes", "visible", False)  # not to be taken for rays
+    meshcat.SetCameraPose(
+        np.array(visualization.camera_position, dtype=float),
+        np.array(visualization.camera_target, dtype=float),
+    )
+    visualizers = []
+    for hand, ports in estimator.hands.items():
+        visualizer = builder.AddNamedSystem(
+            f"{hand}/intent_visualizer",
+            IntentVisualizer(
+                meshcat,
+                estimator.objects,
+                hand,
+                scenario.estimator.trajectory_predictor.num_points,
+                scenario.estimator.intent_metrics,
+                visualization.overlay,
+                period,
+            ),
+        )
+        for name in VISUALIZED_OUTPUTS:
+            builder.Connect(ports.outputs[name], visualizer.GetInputPort(name))
+        builder.Connect(object_poses, visualizer.get_object_poses_input_port())
+        visualizers.append(visualizer)
+    return visualizers

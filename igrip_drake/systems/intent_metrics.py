@@ -71,12 +71,17 @@ class IntentMetricsResult:
       impacts: per ray origin, (n, 3) p_W of its rays' first hits.
       impact_objects: per ray origin, (n,) object index of each hit (-1 for
         something that is not a tracked object).
+      ray_directions: (K, 3) the axis of each ray origin's cone, in W (its
+        velocity, the vertical part scaled by ray_elevation_gain).
     """
 
     metrics: np.ndarray
     ray_origins: np.ndarray
     impacts: list[np.ndarray]
     impact_objects: list[np.ndarray]
+    ray_directions: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.zeros((0, 3))
+    )
 
     @staticmethod
     def Empty(num_objects: int) -> "IntentMetricsResult":
@@ -227,17 +232,22 @@ class IntentMetrics(LeafSystem):
         future = self._trajectory.Eval(context).reshape(self._num_points, 6)
         p_WH, v_WH = x[0:3], x[3:6]
         metrics = np.empty((NUM_METRICS, self._num_objects))
-        metrics[0], origins, impacts, impact_objects = self._CastRays(query, future)
+        metrics[0], origins, directions, impacts, impact_objects = self._CastRays(
+            query, future
+        )
         metrics[1] = self._AxisDistanceDerivatives(query, p_WH, v_WH)
         metrics[2] = self._Distances(query, p_WH)
         metrics[3] = self._Distances(query, future[:, :3].mean(axis=0))
-        value.set_value(IntentMetricsResult(metrics, origins, impacts, impact_objects))
+        value.set_value(
+            IntentMetricsResult(metrics, origins, impacts, impact_objects, directions)
+        )
 
     def _CastRays(self, query: QueryObject, future: np.ndarray):
-        """Renders the cones; returns (hit fractions, origins, impacts, ids)."""
+        """Renders the cones; returns (hit fractions, origins, directions,
+        impacts, ids)."""
         world = query.inspector().world_frame_id()
         hits = np.zeros(self._num_objects)
-        origins, impacts, impact_objects = [], [], []
+        origins, directions, impacts, impact_objects = [], [], [], []
         axes = future[:, 3:] * [1.0, 1.0, self._params.ray_elevation_gain]
         fast = np.linalg.norm(axes, axis=1) >= self._params.min_speed
         for p_WF, axis_W in zip(future[fast, :3], axes[fast], strict=True):
@@ -248,6 +258,7 @@ class IntentMetrics(LeafSystem):
             objects = self._ObjectsOfLabels(labels)
             hits += np.bincount(objects[objects >= 0], minlength=self._num_objects)
             origins.append(p_WF)
+            directions.append(axis_W)
             if self._params.compute_impacts:
                 depth = np.asarray(
                     query.RenderDepthImage(self._depth_camera, world, X_WC).data
@@ -258,7 +269,8 @@ class IntentMetrics(LeafSystem):
                 impact_objects.append(objects[hit])
         total_rays = self._num_points * self.rays_per_cone
         origins = np.array(origins).reshape(-1, 3)
-        return hits / total_rays, origins, impacts, impact_objects
+        directions = np.array(directions).reshape(-1, 3)
+        return hits / total_rays, origins, directions, impacts, impact_objects
 
     def _AxisDistanceDerivatives(
         self, query: QueryObject, p_WH: np.ndarray, v_WH: np.ndarray

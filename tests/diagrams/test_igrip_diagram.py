@@ -82,3 +82,19 @@ def test_simulated_mustard_pinch_is_identified_before_contact(mustard_pinch):
     # The idle left hand never commits to anything.
     left = result.hands["left"].outputs["target_object_index"]
     assert np.all(left == -1)
+
+
+def test_meshcat_adds_a_visualizer_per_hand(mustard_pinch):
+    from pydrake.geometry import Meshcat
+
+    scenario, inputs = mustard_pinch
+    meshcat = Meshcat()
+    diagram = MakeIgripDiagram(scenario, meshcat, inputs=inputs)
+    for hand in ("left", "right"):
+        visualizer = diagram.GetSubsystemByName(f"{hand}/intent_visualizer")
+        assert visualizer.path == f"/igrip/{hand}"
+    # Publishing evaluates every input: an unconnected one would throw.
+    context = diagram.CreateDefaultContext()
+    diagram.ForcedPublish(context)
+    assert meshcat.HasPath("/igrip/left/hand") and meshcat.HasPath("/igrip/right/hand")
+    assert meshcat.HasPath("/drake/objects")

@@ -64,6 +64,8 @@ def test_rays_hit_the_object_ahead_only(metrics_scene, scene_objects):
     assert metrics[0, 1] == 0.0  # the can is 0.2 m to the side
     assert isinstance(result, IntentMetricsResult)
     assert len(result.impacts) == K
+    assert result.ray_directions.shape == (K, 3)
+    np.testing.assert_allclose(result.ray_directions, np.tile([0.0, 0.5, 0.0], (K, 1)))
     # The impacts lie on the bottle's surface, in front of the hand, to
     # within a pixel's footprint (2.5° at ~0.25 m: 1.1 cm).
     visual = scene_objects[0].model.visual_mesh

@@ -1,0 +1,176 @@
+"""Meshcat replays: a recorded run as one self-contained HTML file, and its
+screenshot by a headless Chromium."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from pydrake.geometry import Meshcat
+
+CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "chrome")
+"""Looked up on the PATH, in order, unless $IGRIP_CHROMIUM names one."""
+
+SEEK_SCRIPT = """<script>
+// igrip-drake: "replay.html#t=12.5" opens the replay paused at 12.5 s;
+// "&gui=0" hides Meshcat's controls.
+(function () {
+  const args = new URLSearchParams(window.location.hash.slice(1));
+  if (args.get("gui") === "0") {
+    const style = document.createElement("style");
+    style.textContent = ".dg.main, .dg.ac { display: none !important; }";
+    document.head.appendChild(style);
+  }
+  const t = parseFloat(args.get("t"));
+  if (isNaN(t)) {
+    return;
+  }
+  (function seek() {
+    const animator = window.viewer && window.viewer.animator;
+    if (!animator || !(animator.duration > 0)) {
+      setTimeout(seek, 20);
+      return;
+    }
+    animator.pause();
+    animator.seek(t);
+    animator.display_progress(t);
+    document.title = "igrip replay at " + t + " s";
+  })();
+})();
+</script>
+"""
+
+
+class ReplayError(Exception):
+    """A replay or screenshot that could not be made (one-line message)."""
+
+
+def StartReplayRecording(meshcat: Meshcat, *, live: bool = True) -> None:
+    """Starts recording what is drawn into `meshcat` (before Initialize).
+
+    Args:
+      live: also show it live (False saves sending to a browser nobody
+        watches; the replay is the same).
+    """
+    meshcat.DeleteRecording()
+    meshcat.StartRecording(set_visualizations_while_recording=live)
+
+
+def ReplayHtml(meshcat: Meshcat) -> str:
+    """Stops the recording, publishes it, and returns the scene and its
+    animation as one HTML page that plays offline (Meshcat's StaticHtml: the
+    viewer's script, the meshes and the recording are embedded), with
+    SEEK_SCRIPT added."""
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    html = meshcat.StaticHtml()
+    end = html.rfind("</body>")
+    if end < 0:
+        raise ReplayError("Meshcat's StaticHtml has no </body>")
+    return html[:end] + SEEK_SCRIPT + html[end:]
+
+
+def WriteReplay(meshcat: Meshcat, path: Path) -> int:
+    """Writes ReplayHtml to `path`; returns its size in bytes."""
+    html = ReplayHtml(meshcat)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(html, encoding="utf-8")
+    return path.stat().st_size
+
+
+def FindChromium() -> str | None:
+    """The Chromium to use: $IGRIP_CHROMIUM, else the first of
+    CHROMIUM_NAMES on the PATH; None if there is none."""
+    named = os.environ.get("IGRIP_CHROMIUM")
+    if named:
+        return shutil.which(named)
+    for name in CHROMIUM_NAMES:
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def ScreenshotHtml(
+    html: Path,
+    png: Path,
+    *,
+    time: float | None = None,
+    size: tuple[int, int] = (1280, 800),
+    hide_controls: bool = True,
+    budget_ms: int = 8000,
+    chromium: str | None = None,
+    timeout: float = 120.0,
+) -> None:
+    """Renders a replay page in a headless Chromium and saves a PNG.
+
+    Chromium runs with a fresh profile, no sandbox, no GPU (WebGL falls back
+    to software rendering) and no network beyond the page itself.
+
+    Args:
+      html: the replay (or any Meshcat page saved with StaticHtml).
+      png: the screenshot to write.
+      time: the replay time to show (s); None lets the animation play for
+        the virtual time budget.
+      size: the window, in pixels.
+      hide_controls: hide Meshcat's control panel.
+      budget_ms: Chromium's virtual time budget: how long the page runs
+        before the shot (ms of page time).
+      chromium: the browser; FindChromium() if None.
+
+    Raises:
+      ReplayError: no Chromium, or it failed to write the PNG.
+    """
+    browser = chromium or FindChromium()
+    if browser is None:
+        raise ReplayError(
+            "no Chromium found (install Debian's `chromium`, or set $IGRIP_CHROMIUM)"
+        )
+    html = Path(html).resolve()
+    if not html.is_file():
+        raise ReplayError(f"{html}: no such file")
+    fragment = []
+    if time is not None:
+        fragment.append(f"t={time:g}")
+    if hide_controls:
+        fragment.append("gui=0")
+    url = html.as_uri() + ("#" + "&".join(fragment) if fragment else "")
+    png = Path(png).resolve()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    png.unlink(missing_ok=True)
+    with tempfile.TemporaryDirectory(prefix="igrip_chromium_") as profile:
+        command = [
+            browser,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--hide-scrollbars",
+            f"--user-data-dir={profile}",
+            f"--screenshot={png}",
+            f"--window-size={size[0]},{size[1]}",
+            f"--virtual-time-budget={budget_ms}",
+            url,
+        ]
+        try:
+            done = subprocess.run(
+                command,
+                stdin=subprocess.DEVNULL,
+                capture_output=True,
+                text=True,
+                timeout=timeout,
+            )
+        except subprocess.TimeoutExpired:
+            raise ReplayError(f"{browser} took more than {timeout:g} s") from None
+    if done.returncode != 0 or not png.is_file():
+        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        raise ReplayError(
+            f"{browser} exited with status {done.returncode} and no screenshot: {last}"
+        )
