@@ -44,8 +44,7 @@ def test_paper_rule_longest_streak_counts_from_its_start():
 def test_speed_onset_and_end():
     # speed: rest, rise to a peak of 1.0 at t = 0.6, fall to 0.1, stay.
     speeds = np.array(
-        [0.0, 0.05, 0.2, 0.5, 0.8, 0.9, 1.0, 0.7, 0.4, 0.2, 0.12, 0.1, 0.1]
-        + [0.1] * 8
+        [0.0, 0.05, 0.2, 0.5, 0.8, 0.9, 1.0, 0.7, 0.4, 0.2, 0.12, 0.1, 0.1] + [0.1] * 8
     )
     onset, end = ev.SpeedOnsetEnd(T, speeds, 0.0, 2.0)
     assert_allclose(onset, 0.2)  # rose through 10 % of the peak

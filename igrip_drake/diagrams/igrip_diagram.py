@@ -191,7 +191,9 @@ def MakeIgripDiagram(
     `meshcat`, SceneGraph's illustration geometry is drawn there (under
     "/drake/objects") with, for each hand, an IntentVisualizer named
     "<hand>/intent_visualizer" (under "/igrip/<hand>"), and the camera is set
-    from ``scenario.visualization``.
+    from ``scenario.visualization``; the rays' impact points are then
+    rendered too (IntentMetricsParams.compute_impacts) unless the overlay
+    draws none (``max_impacts: 0``).
 
     Args:
       scenario: the objects, hands, source and estimator parameters.
@@ -225,11 +227,20 @@ def MakeIgripDiagram(
         scene_graph.get_source_pose_port(poses.get_source_id()),
     )
     builder.ExportOutput(poses.get_object_poses_output_port(), "object_poses")
+    params = scenario.estimator
+    if meshcat is not None and scenario.visualization.overlay.max_impacts > 0:
+        # The impacts are drawn: render the depth that gives them.
+        params = dataclasses.replace(
+            params,
+            intent_metrics=dataclasses.replace(
+                params.intent_metrics, compute_impacts=True
+            ),
+        )
     estimator = AddIgripEstimator(
         builder,
         scene_graph,
         poses.tracked_objects(),
-        scenario.estimator,
+        params,
         scenario.hands,
     )
     for hand, ports in estimator.hands.items():
