@@ -4,7 +4,9 @@ VENV ?= .venv
 PYTHON := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint clean
+REPLAY ?= out/replay.html
+
+.PHONY: run test lint clean screenshot
 
 run: $(STAMP)
 	$(VENV)/bin/igrip run $(ARGS)
@@ -13,6 +15,12 @@ test: $(STAMP)
 	PYTHONWARNINGS=error DRAKE_DEPRECATION_RUNTIME_SEVERITY=error $(PYTHON) -m pytest $(ARGS)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+
+# The README's screenshot: the default scene's HTML replay, paused at 28.25 s
+# (the left hand's palmar reach for the mustard bottle), in a headless Chromium.
+screenshot: $(STAMP)
+	$(VENV)/bin/igrip run --quiet --html $(REPLAY)
+	$(VENV)/bin/igrip screenshot $(REPLAY) --time 28.25 -o docs/replay.png
 
 $(STAMP): pyproject.toml
 	@test -x $(PYTHON) || $$(scripts/find-python) -m venv $(VENV)

@@ -109,24 +109,23 @@ def _StartMeshcat(args: argparse.Namespace):
         return None
     import logging
 
-    from pydrake.geometry import Meshcat, StartMeshcat
+    from pydrake.geometry import StartMeshcat
 
     from igrip_drake.replay import StartReplayRecording
 
-    if args.meshcat:
+    # Drake announces every Meshcat server; we print the URL only when it is
+    # meant to be opened.
+    logger = logging.getLogger("drake")
+    previous = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
         meshcat = StartMeshcat()
+    finally:
+        logger.setLevel(previous)
+    if args.meshcat:
         print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
         if sys.stdin.isatty():
             input("igrip: open it in a browser, then press Enter to start ")
-    else:
-        # Only for the replay: no one is told to connect.
-        logger = logging.getLogger("drake")
-        previous = logger.level
-        logger.setLevel(logging.WARNING)
-        try:
-            meshcat = Meshcat()
-        finally:
-            logger.setLevel(previous)
     StartReplayRecording(meshcat, live=args.meshcat)
     return meshcat
 

@@ -1,4 +1,5 @@
 import csv
+import re
 import subprocess
 import sys
 
@@ -106,3 +107,14 @@ def test_screenshot_errors_are_one_line(tmp_path, capsys, monkeypatch):
     size = ["screenshot", str(page), "-o", "x.png", "--size", "big"]
     assert main(size) == 2
     assert "--size" in capsys.readouterr().err
+
+
+def test_run_live_in_meshcat_prints_the_url(capsys):
+    argv = ["run", "--scenario_name", "mustard_pinch", "--duration", "0.5"]
+    assert main([*argv, "--meshcat", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "igrip: Meshcat at http://" in out
+    # Paced at real time by default (unpaced, 0.5 s takes about 0.1 s). The
+    # simulator waits before each step, not after the last: 1 tick early.
+    factor = float(re.search(r"real-time factor ([0-9.]+)", out).group(1))
+    assert factor <= 1.3

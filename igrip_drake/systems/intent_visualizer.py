@@ -81,7 +81,8 @@ class MeshcatWriter:
     def __init__(self, meshcat: Meshcat, period: float):
         self._meshcat = meshcat
         self._period = period
-        self._last: dict[tuple[str, str], tuple[np.ndarray, object, float]] = {}
+        # (path, property) -> (compared numbers, value sent, time sent).
+        self._last: dict[tuple[str, str], tuple[tuple, object, float]] = {}
         self.shapes_created = False
 
     def Reset(self) -> None:
@@ -91,12 +92,12 @@ class MeshcatWriter:
 
     def SetTransform(self, path: str, X: RigidTransform, time: float) -> None:
         q = X.rotation().ToQuaternion()
-        key = np.array([*X.translation(), q.w(), q.x(), q.y(), q.z()])
-        if key[3] < 0:
-            key[3:] = -key[3:]
+        sign = 1.0 if q.w() >= 0 else -1.0  # q and -q are the same rotation
+        p = X.translation()
+        compared = (p[0], p[1], p[2], sign * q.x(), sign * q.y(), sign * q.z())
         self._Write(
             (path, "transform"),
-            key,
+            compared,
             X,
             1e-4,
             time,
@@ -107,7 +108,7 @@ class MeshcatWriter:
         value = [float(s) for s in scale]
         self._Write(
             (path, "scale"),
-            np.array(value),
+            tuple(value),
             value,
             1e-3,
             time,
@@ -115,33 +116,31 @@ class MeshcatWriter:
         )
 
     def SetVisible(self, path: str, visible: bool, time: float) -> None:
-        self._Write(
-            (path, "visible"),
-            np.array([float(visible)]),
-            bool(visible),
-            0.0,
-            time,
-            lambda v, t: self._meshcat.SetProperty(path, "visible", v, t),
-            hold=False,
-        )
+        visible = bool(visible)
+        last = self._last.get((path, "visible"))
+        if last is None or last[1] != visible:
+            self._meshcat.SetProperty(path, "visible", visible, time)
+            self._last[path, "visible"] = ((), visible, time)
 
     def _Write(
         self,
         key: tuple[str, str],
-        compared: np.ndarray,
+        compared: tuple,
         value: object,
         tolerance: float,
         time: float,
         send: Callable[[object, float], None],
-        hold: bool = True,
     ) -> None:
         last = self._last.get(key)
         if last is not None:
             last_compared, last_value, last_time = last
-            if np.all(np.abs(compared - last_compared) <= tolerance):
+            if all(
+                abs(a - b) <= tolerance
+                for a, b in zip(compared, last_compared, strict=True)
+            ):
                 return
             hold_time = time - self._period
-            if hold and last_time < hold_time - 1e-9:
+            if last_time < hold_time - 1e-9:
                 send(last_value, hold_time)
         send(value, time)
         self._last[key] = (compared, value, time)
