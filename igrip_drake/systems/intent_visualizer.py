@@ -165,7 +165,7 @@ class IntentVisualizer(LeafSystem):
 
     Under "/<prefix>/<hand>/": the hand (a sphere, left blue, right red), its
     past positions (small spheres), the predicted points (lighter spheres),
-    a cone of rays from each of them (lines, cut at the median ray range)
+    the cone of rays cast from each of them (lines, cut at the median ray range)
     and the rays' impacts (dots: cyan left, magenta right); on the target, a
     wire cylinder in the hand's colour, the selected grip's zone as a band
     (palmar green, pinch violet) and a ring at the height the hand is heading
