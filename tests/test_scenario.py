@@ -42,6 +42,17 @@ def test_estimator_params_override():
     assert scenario.estimator.trajectory_predictor.num_points == 3
 
 
+def test_visualization_params_override():
+    scenario = LoadScenario(
+        data="visualization: {camera_target: [0, 0.2, 0.1],"
+        " overlay: {trail_length: 10, max_impacts: 0}}"
+    )
+    assert scenario.visualization.camera_target == [0, 0.2, 0.1]
+    assert scenario.visualization.overlay.trail_length == 10
+    assert scenario.visualization.overlay.max_impacts == 0
+    assert scenario.visualization.overlay.prefix == "igrip"
+
+
 @pytest.mark.parametrize(
     "text, message",
     [
@@ -56,6 +67,9 @@ def test_estimator_params_override():
         ("estimator: {target_selector: {fast_weights: [1, 2]}}", "fast_weights"),
         ("estimator: {update_period: 0}", "update_period"),
         ("duration: [1]", "duration"),
+        ("visualization: {camera_position: [0, 1]}", "visualization.camera_position"),
+        ("visualization: {overlay: {trail_lenght: 3}}", "trail_lenght"),
+        ("visualization: {overlay: {rim_rays: 0}}", "visualization.overlay.rim_rays"),
     ],
 )
 def test_bad_scenarios_name_the_field(tmp_path, text, message):
