@@ -8,8 +8,10 @@ import shutil
 import subprocess
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from pydrake.geometry import Meshcat
+if TYPE_CHECKING:  # the CLI imports this module; pydrake.geometry can wait
+    from pydrake.geometry import Meshcat
 
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "chrome")
 """Looked up on the PATH, in order, unless $IGRIP_CHROMIUM names one."""
