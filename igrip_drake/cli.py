@@ -10,6 +10,7 @@ from pathlib import Path
 
 from igrip_drake.models import ModelError
 from igrip_drake.recording import RecordingError
+from igrip_drake.replay import ReplayError
 from igrip_drake.scenario import (
     DEFAULT_SCENARIO_FILE,
     LoadScenario,
@@ -19,7 +20,7 @@ from igrip_drake.scenario import (
     Simulated,
 )
 
-USER_ERRORS = (ScenarioError, RecordingError, ModelError)
+USER_ERRORS = (ScenarioError, RecordingError, ModelError, ReplayError)
 
 
 def _Scenario(args: argparse.Namespace, default_name: str = "default") -> Scenario:
@@ -77,7 +78,17 @@ def _Run(args: argparse.Namespace) -> int:
         f" {', '.join(scenario.hands)}, {inputs.recording.duration:.1f} s"
         f" of data, {len(inputs.recording.trials)} ground-truth trial(s)"
     )
-    result = RunScenario(scenario, inputs=inputs, progress=_Progress(not args.quiet))
+    meshcat = _StartMeshcat(args)
+    realtime_rate = args.realtime_rate
+    if realtime_rate is None:
+        realtime_rate = 1.0 if args.meshcat else 0.0
+    result = RunScenario(
+        scenario,
+        inputs=inputs,
+        meshcat=meshcat,
+        realtime_rate=realtime_rate,
+        progress=_Progress(not args.quiet),
+    )
     print(FormatTimeline(result))
     print(
         f"igrip: {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s"
@@ -88,6 +99,73 @@ def _Run(args: argparse.Namespace) -> int:
         print(f"igrip: per-frame log written to {args.log_file}")
     if args.write_recording:
         print(f"igrip: input recording written to {args.write_recording}")
+    if meshcat is not None:
+        _FinishMeshcat(args, meshcat)
+    return 0
+
+
+def _StartMeshcat(args: argparse.Namespace):
+    """The Meshcat of `run --meshcat` / `--html`, recording; None without."""
+    if not (args.meshcat or args.html):
+        return None
+    import logging
+
+    from pydrake.geometry import StartMeshcat
+
+    from igrip_drake.replay import StartReplayRecording
+
+    # Drake announces every Meshcat server; we print the URL only when it is
+    # meant to be opened.
+    logger = logging.getLogger("drake")
+    previous = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        meshcat = StartMeshcat()
+    finally:
+        logger.setLevel(previous)
+    if args.meshcat:
+        print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
+        if sys.stdin.isatty():
+            input("igrip: open it in a browser, then press Enter to start ")
+    StartReplayRecording(meshcat, live=args.meshcat)
+    return meshcat
+
+
+def _FinishMeshcat(args: argparse.Namespace, meshcat) -> None:
+    from igrip_drake.replay import ReplayHtml
+
+    html = ReplayHtml(meshcat)  # also publishes the recording to the browser
+    if args.html:
+        path = Path(args.html)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(html, encoding="utf-8")
+        print(
+            f"igrip: replay written to {path} ({path.stat().st_size / 1e6:.1f} MB);"
+            " open it in a browser, it plays offline"
+        )
+    if args.meshcat and sys.stdin.isatty():
+        input(
+            "igrip: the run can be replayed from Meshcat's Animations controls;"
+            " press Enter to quit "
+        )
+
+
+def _Screenshot(args: argparse.Namespace) -> int:
+    from igrip_drake.replay import ScreenshotHtml
+
+    try:
+        width, height = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        raise ReplayError(f"--size: expected WIDTHxHEIGHT, got {args.size!r}") from None
+    ScreenshotHtml(
+        Path(args.html),
+        Path(args.output),
+        time=args.time,
+        size=(width, height),
+        hide_controls=not args.show_controls,
+    )
+    at = f" at {args.time:g} s" if args.time is not None else ""
+    print(f"igrip: screenshot of {args.html}{at} written to {args.output}")
     return 0
 
 
@@ -118,20 +196,15 @@ def _DeviceDemo(args: argparse.Namespace) -> int:
         f" the {' and '.join(scenario.hands)} hand(s), {inputs.recording.duration:.1f}"
         f" s of data, {len(inputs.recording.trials)} ground-truth trial(s)"
     )
-    meshcat = None
-    if args.meshcat or args.html:
-        from pydrake.geometry import Meshcat
-
-        meshcat = Meshcat()
-        if args.meshcat:
-            print(f"igrip: Meshcat at {meshcat.web_url()} (running at real time)")
-        if args.html:
-            meshcat.StartRecording(set_visualizations_while_recording=args.meshcat)
+    meshcat = _StartMeshcat(args)
+    realtime_rate = args.realtime_rate
+    if realtime_rate is None:
+        realtime_rate = 1.0 if args.meshcat else 0.0
     result = RunDeviceDemo(
         scenario,
         inputs=inputs,
         meshcat=meshcat,
-        realtime_rate=1.0 if args.meshcat else 0.0,
+        realtime_rate=realtime_rate,
         progress=_Progress(not args.quiet),
     )
     print(FormatDeviceReport(result))
@@ -139,13 +212,8 @@ def _DeviceDemo(args: argparse.Namespace) -> int:
         f"igrip: {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s"
         f" (real-time factor {result.simulated_time / result.wall_time:.1f})"
     )
-    if args.html:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-        path = Path(args.html)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(meshcat.StaticHtml())
-        print(f"igrip: replay written to {path} (open it in a browser)")
+    if meshcat is not None:
+        _FinishMeshcat(args, meshcat)
     return 0
 
 
@@ -273,6 +341,23 @@ def _Parser() -> argparse.ArgumentParser:
         metavar="PATH",
         help="also write the input streams (e.g. the simulated ones) as a recording",
     )
+    run.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="watch it live in Meshcat (prints the URL; real time by default)",
+    )
+    run.add_argument(
+        "--html",
+        metavar="PATH",
+        help="write the run as a self-contained HTML replay (plays offline)",
+    )
+    run.add_argument(
+        "--realtime_rate",
+        type=float,
+        metavar="R",
+        help="pace the run at R times real time (default: 1 with --meshcat,"
+        " otherwise as fast as possible)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=_Run)
 
@@ -307,10 +392,19 @@ def _Parser() -> argparse.ArgumentParser:
     device.add_argument(
         "--meshcat",
         action="store_true",
-        help="draw the scene in Meshcat (prints its URL) and run at real time",
+        help="watch it live in Meshcat (prints the URL; real time by default)",
     )
     device.add_argument(
-        "--html", metavar="PATH", help="write a self-contained HTML replay here"
+        "--html",
+        metavar="PATH",
+        help="write the run as a self-contained HTML replay (plays offline)",
+    )
+    device.add_argument(
+        "--realtime_rate",
+        type=float,
+        metavar="R",
+        help="pace the run at R times real time (default: 1 with --meshcat,"
+        " otherwise as fast as possible)",
     )
     device.add_argument("--quiet", action="store_true", help="no progress bar")
     device.set_defaults(handler=_DeviceDemo)
@@ -356,6 +450,30 @@ def _Parser() -> argparse.ArgumentParser:
     )
     models.add_argument("names", nargs="*", help="catalogue names (default: all)")
     models.set_defaults(handler=_Models)
+
+    screenshot = commands.add_parser(
+        "screenshot",
+        help="screenshot an HTML replay with a headless Chromium",
+        description="Opens a replay written by `igrip run --html` in a headless"
+        " Chromium (Debian's `chromium`, or $IGRIP_CHROMIUM) and saves a PNG.",
+    )
+    screenshot.add_argument("html", metavar="HTML", help="the replay")
+    screenshot.add_argument(
+        "--output", "-o", required=True, metavar="PNG", help="screenshot to write"
+    )
+    screenshot.add_argument(
+        "--time",
+        type=float,
+        metavar="S",
+        help="the replay time to show (default: where it stands after 8 s of play)",
+    )
+    screenshot.add_argument(
+        "--size", default="1280x800", metavar="WxH", help="window size in pixels"
+    )
+    screenshot.add_argument(
+        "--show_controls", action="store_true", help="keep Meshcat's control panel"
+    )
+    screenshot.set_defaults(handler=_Screenshot)
     return parser
 
 

@@ -104,6 +104,42 @@ def test_device_demo_writes_an_html_replay(tmp_path, capsys):
     # The scene and its animation are embedded as base64 msgpack commands.
     blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
     commands = b"".join(base64.b64decode(blob) for blob in blobs)
-    assert b"/drake/device_demo/right/assistive_hand/index_distal" in commands
-    assert b"/drake/device_demo/006_mustard_bottle" in commands
+    assert b"/drake/objects/right/assistive_hand/index_distal" in commands
+    assert b"/drake/objects/006_mustard_bottle" in commands
+    assert b"/igrip/right" in commands  # the estimator's overlay
     assert b"animation" in commands
+
+
+def test_run_writes_an_html_replay(tmp_path, capsys):
+    path = tmp_path / "replay.html"
+    argv = ["run", "--scenario_name", "mustard_pinch", "--duration", "0.3"]
+    assert main([*argv, "--html", str(path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert f"replay written to {path}" in out
+    assert "Meshcat at" not in out  # nothing is served to watch
+    html = path.read_text()
+    assert html.lstrip().lower().startswith("<!doctype html")
+    assert "animator.seek" in html and path.stat().st_size > 1_000_000
+
+
+def test_screenshot_errors_are_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("IGRIP_CHROMIUM", str(tmp_path / "no-such-browser"))
+    page = tmp_path / "page.html"
+    page.write_text("<html></html>")
+    assert main(["screenshot", str(page), "-o", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("igrip: error: no Chromium") and "\n" not in err
+    size = ["screenshot", str(page), "-o", "x.png", "--size", "big"]
+    assert main(size) == 2
+    assert "--size" in capsys.readouterr().err
+
+
+def test_run_live_in_meshcat_prints_the_url(capsys):
+    argv = ["run", "--scenario_name", "mustard_pinch", "--duration", "0.5"]
+    assert main([*argv, "--meshcat", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "igrip: Meshcat at http://" in out
+    # Paced at real time by default (unpaced, 0.5 s takes about 0.1 s). The
+    # simulator waits before each step, not after the last: 1 tick early.
+    factor = float(re.search(r"real-time factor ([0-9.]+)", out).group(1))
+    assert factor <= 1.3

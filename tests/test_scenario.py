@@ -57,6 +57,17 @@ def test_device_params_and_the_device_demo_scenario():
     assert {t.kind for t in trials} >= {"rest", "empty_reach"}
 
 
+def test_visualization_params_override():
+    scenario = LoadScenario(
+        data="visualization: {camera_target: [0, 0.2, 0.1],"
+        " overlay: {trail_length: 10, max_impacts: 0}}"
+    )
+    assert scenario.visualization.camera_target == [0, 0.2, 0.1]
+    assert scenario.visualization.overlay.trail_length == 10
+    assert scenario.visualization.overlay.max_impacts == 0
+    assert scenario.visualization.overlay.prefix == "igrip"
+
+
 @pytest.mark.parametrize(
     "text, message",
     [
@@ -75,6 +86,9 @@ def test_device_params_and_the_device_demo_scenario():
         ("device: {time_step: 0}", "device.time_step"),
         ("device: {intent: {release_distance: 0.05}}", "device.intent"),
         ("device: {intent: {pinch_closed: [1, 2]}}", "device.intent"),
+        ("visualization: {camera_position: [0, 1]}", "visualization.camera_position"),
+        ("visualization: {overlay: {trail_lenght: 3}}", "trail_lenght"),
+        ("visualization: {overlay: {rim_rays: 0}}", "visualization.overlay.rim_rays"),
     ],
 )
 def test_bad_scenarios_name_the_field(tmp_path, text, message):

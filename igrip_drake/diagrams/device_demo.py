@@ -5,12 +5,7 @@ import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.geometry import (
-    Meshcat,
-    MeshcatVisualizer,
-    MeshcatVisualizerParams,
-    Role,
-)
+from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
@@ -27,7 +22,11 @@ from pydrake.multibody.tree import (
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain
 
-from igrip_drake.diagrams.igrip_diagram import AddIgripEstimator, HandEstimatorPorts
+from igrip_drake.diagrams.igrip_diagram import (
+    AddIgripEstimator,
+    AddIgripVisualizers,
+    HandEstimatorPorts,
+)
 from igrip_drake.models import ModelsDir
 from igrip_drake.recording import Recording
 from igrip_drake.scenario import (
@@ -255,8 +254,9 @@ def MakeDeviceDemoDiagram(
     Exports, per hand, the estimator's outputs and DEVICE_OUTPUTS as
     "<hand>/<name>" ("digit_state" is the hand model's [q, v] from the
     plant, "carrier_state" the carrier's [p_WP, v_WP]), and "object_poses".
-    With `meshcat`, the illustration geometry (objects and hands) is drawn
-    there under "device_demo".
+    With `meshcat`, AddIgripVisualizers draws the illustration geometry
+    (objects and the device hands, under "/drake/objects") and each hand's
+    estimator (under "/igrip/<hand>"), as MakeIgripDiagram does.
 
     Args:
       scenario: objects, hands, source, estimator and device parameters.
@@ -298,12 +298,18 @@ def MakeDeviceDemoDiagram(
         scene_graph.get_source_pose_port(poses.get_source_id()),
     )
     builder.ExportOutput(poses.get_object_poses_output_port(), "object_poses")
+    params = scenario.estimator
+    if meshcat is not None and scenario.visualization.overlay.max_impacts > 0:
+        # The impacts are drawn: render the depth that gives them (as
+        # MakeIgripDiagram does).
+        params = dataclasses.replace(
+            params,
+            intent_metrics=dataclasses.replace(
+                params.intent_metrics, compute_impacts=True
+            ),
+        )
     estimator = AddIgripEstimator(
-        builder,
-        scene_graph,
-        poses.tracked_objects(),
-        scenario.estimator,
-        scenario.hands,
+        builder, scene_graph, poses.tracked_objects(), params, scenario.hands
     )
     for hand, ports in estimator.hands.items():
         builder.Connect(
@@ -323,11 +329,13 @@ def MakeDeviceDemoDiagram(
             plant.get_state_output_port(models[hand].carrier), f"{hand}/carrier_state"
         )
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(
+        AddIgripVisualizers(
             builder,
             scene_graph,
+            estimator,
+            poses.get_object_poses_output_port(),
+            scenario,
             meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, prefix="device_demo"),
         )
     diagram = builder.Build()
     diagram.set_name("igrip_device_demo")

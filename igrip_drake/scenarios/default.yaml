@@ -31,7 +31,8 @@ mustard_pinch:
 # `igrip device-demo`: the estimator driving a simulated assistive hand
 # (models/assistive_hand.sdf) on each hand. Reaches of both grips with both
 # hands, a rest, and a reach past the objects with each hand (the device must
-# never close in those).
+# never close in those). Meshcat's camera faces the participant, to show the
+# devices' digits (their palms face the objects).
 device_demo:
   objects:
   - {name: 003_cracker_box, position: [-0.24, 0.18, 0.0]}
@@ -51,3 +52,6 @@ device_demo:
     - {hand: left, kind: empty_reach}
     - {hand: right, target: 003_cracker_box, grip: pinch}
     - {hand: left, target: 006_mustard_bottle, grip: palmar}
+  visualization:
+    camera_position: [0.05, 0.6, 0.3]
+    camera_target: [0.08, 0.12, 0.1]
