@@ -50,7 +50,7 @@ class IntentMetricsParams:
     cone_angle_deg: float = 40.0
     rays_across: int = 16
     max_range: float = 0.5
-    min_speed: float = 0.05
+    min_speed: float = 0.15
     ray_elevation_gain: float = 0.0
     compute_impacts: bool = False
     renderer_name: str = "igrip_renderer"
