@@ -275,6 +275,7 @@ class TrialScore:
     accuracy_before_contact: np.ndarray
     log_loss: float = float("nan")
     brier: float = float("nan")
+    cue_accuracy_tau: np.ndarray | None = None  # (4, len(TAUS)), i-GRIP rows
 
 
 @dataclasses.dataclass
@@ -374,6 +375,28 @@ def ScoreReach(
     )
 
 
+def CueAccuracy(log: HandLog, trial: Trial, names: list[str]) -> np.ndarray:
+    """(4, len(TAUS)): whether each metric alone, frame by frame, ranks the
+    target first at each τ (most rays, fastest approach, nearest, nearest in
+    the future): how much each cue knows, before any selector logic."""
+    n = len(names)
+    metrics = log.outputs["last_intent_metrics"].reshape(-1, NUM_METRICS, n)
+    index = np.searchsorted(
+        log.times, ev.TauTimes(trial.onset_time, trial.contact_time), "right"
+    )
+    frames = metrics[np.clip(index - 1, 0, len(metrics) - 1)]
+    truth = names.index(trial.target)
+    best = np.stack(
+        [
+            np.where(frames[:, 0].max(axis=1) > 0, frames[:, 0].argmax(axis=1), -1),
+            frames[:, 1].argmin(axis=1),
+            frames[:, 2].argmin(axis=1),
+            frames[:, 3].argmin(axis=1),
+        ]
+    )
+    return (best == truth) & (index > 0)
+
+
 def _IdleWindows(recording: Recording, hands: Sequence[str]):
     """(hand, kind, start, end) of every idle window: idle segments, and the
     other hand during each reach."""
@@ -419,6 +442,7 @@ def RunTask(task: _Task) -> TaskResult:
                 _GripCodes(log, chosen),
             )
             if method == "igrip":
+                score.cue_accuracy_tau = CueAccuracy(log, trial, names)
                 window = (log.times >= trial.onset_time) & (
                     log.times <= trial.contact_time
                 )

@@ -10,6 +10,7 @@ import numpy as np
 
 from igrip_drake import evaluation as ev
 from igrip_drake.cohort import METHODS, IdleScore, StudyResult, TrialScore
+from igrip_drake.systems.intent_metrics import METRIC_NAMES
 
 PAPER = {
     "target_success_paper": 0.899,
@@ -58,6 +59,7 @@ def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
         if reaches
         else np.full(len(ev.BEFORE_CONTACT), np.nan)
     )
+    cues = [r.cue_accuracy_tau for r in reaches if r.cue_accuracy_tau is not None]
     minutes = sum(i.minutes for i in idle)
     activations = sum(i.activations for i in idle)
     return {
@@ -82,6 +84,7 @@ def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
         "accuracy_tau": tau.tolist(),
         "accuracy_tau_area": ev.AreaUnderTau(tau) if reaches else float("nan"),
         "accuracy_before_contact": before.tolist(),
+        "cue_accuracy_tau": np.mean(cues, axis=0).tolist() if cues else [],
         "stable_decision_time_s": _Mean(r.stable_time for r in reaches),
         "stable_decision_lead_s": _Mean(r.lead_time for r in reaches),
         "first_commitment_accuracy": _Mean(r.first_commitment_right for r in committed),
@@ -239,6 +242,16 @@ def Markdown(summary: dict) -> str:
         "|---|" + "---|" * len(ev.TAUS),
         "| accuracy | " + " | ".join(_Pct(a) for a in g["accuracy_tau"]) + " |",
         "",
+        "What each metric alone knows, frame by frame (the share of reaches"
+        " whose target it ranks first at τ; no selector, no integration):",
+        "",
+        "| metric | " + " | ".join(f"{t:.1f}" for t in ev.TAUS) + " |",
+        "|---|" + "---|" * len(ev.TAUS),
+        *[
+            f"| {name} | " + " | ".join(_Pct(a) for a in row) + " |"
+            for name, row in zip(METRIC_NAMES, g["cue_accuracy_tau"], strict=False)
+        ],
+        "",
         "Accuracy before contact: "
         + ", ".join(
             f"{int(1000 * dt)} ms: {_Pct(a)}"
@@ -302,7 +315,9 @@ def WriteTrialsCsv(study: StudyResult, path: Path) -> None:
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
         scalar = [
-            n for n in fields if n not in ("accuracy_tau", "accuracy_before_contact")
+            n
+            for n in fields
+            if n not in ("accuracy_tau", "accuracy_before_contact", "cue_accuracy_tau")
         ]
         writer.writerow(
             scalar
