@@ -2,18 +2,15 @@
 trial, when the device pre-shaped and closed relative to contact."""
 
 import dataclasses
-import time
 from collections.abc import Callable
 
 import numpy as np
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
 
 from igrip_drake.diagrams.device_demo import MakeDeviceDemoDiagram
 from igrip_drake.objects import GRIPS
 from igrip_drake.recording import Trial
+from igrip_drake.runner import SimulateLogged
 from igrip_drake.scenario import LoadScenarioInputs, Scenario, ScenarioInputs
 from igrip_drake.systems.device_intent import DEVICE_STATES
 
@@ -169,39 +166,11 @@ def RunDeviceDemo(
     """
     if inputs is None:
         inputs = LoadScenarioInputs(scenario)
-    builder = DiagramBuilder()
-    demo = builder.AddNamedSystem(
-        "device_demo", MakeDeviceDemoDiagram(scenario, meshcat, inputs=inputs)
+    diagram = MakeDeviceDemoDiagram(scenario, meshcat, inputs=inputs)
+    end, wall, logs = SimulateLogged(
+        diagram, scenario, inputs, LOGGED_OUTPUTS, realtime_rate, progress
     )
-    period = scenario.estimator.update_period
-    loggers = {
-        hand: {
-            name: LogVectorOutput(
-                demo.GetOutputPort(f"{hand}/{name}"), builder, publish_period=period
-            )
-            for name in LOGGED_OUTPUTS
-        }
-        for hand in scenario.hands
-    }
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    simulator.set_target_realtime_rate(realtime_rate)
-    end = scenario.duration or float(inputs.recording.received_times[-1]) + period
-    start_wall = time.perf_counter()
-    simulator.Initialize()
-    t = 0.0
-    while t < end:
-        t = min(end, t + 1.0)
-        simulator.AdvanceTo(t)
-        if progress is not None:
-            progress(t, end)
-    wall = time.perf_counter() - start_wall
-    context = simulator.get_context()
-    hands = {}
-    for hand, by_name in loggers.items():
-        logs = {name: lg.FindLog(context) for name, lg in by_name.items()}
-        times = logs["device_state"].sample_times()
-        hands[hand] = DeviceLog(times, {n: log.data().T for n, log in logs.items()})
+    hands = {hand: DeviceLog(*log) for hand, log in logs.items()}
     return DeviceDemoResult(scenario, inputs, hands, end, wall)
 
 

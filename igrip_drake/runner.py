@@ -5,13 +5,13 @@ from __future__ import annotations
 import csv
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from igrip_drake.diagrams.igrip_diagram import MakeIgripDiagram
@@ -101,42 +101,59 @@ def RunScenario(
     """
     if inputs is None:
         inputs = LoadScenarioInputs(scenario)
-    builder = DiagramBuilder()
-    igrip = builder.AddNamedSystem(
-        "igrip", MakeIgripDiagram(scenario, meshcat, inputs=inputs)
+    diagram = MakeIgripDiagram(scenario, meshcat, inputs=inputs)
+    end, wall, logs = SimulateLogged(
+        diagram, scenario, inputs, LOGGED_OUTPUTS, realtime_rate, progress
     )
+    hands = {hand: HandLog(*log) for hand, log in logs.items()}
+    return RunResult(scenario, inputs, hands, end, wall)
+
+
+def SimulateLogged(
+    system: Diagram,
+    scenario: Scenario,
+    inputs: ScenarioInputs,
+    names: Sequence[str],
+    realtime_rate: float = 0.0,
+    progress: Callable[[float, float], None] | None = None,
+) -> tuple[float, float, dict[str, tuple[np.ndarray, dict[str, np.ndarray]]]]:
+    """Simulates `system` over the scenario's input, logging each hand's
+    "<hand>/<name>" outputs at every tick.
+
+    Returns:
+      (simulated time, wall time, hand -> (tick times, name -> (T, size))).
+    """
+    builder = DiagramBuilder()
+    builder.AddSystem(system)
     period = scenario.estimator.update_period
     loggers = {
         hand: {
             name: LogVectorOutput(
-                igrip.GetOutputPort(f"{hand}/{name}"), builder, publish_period=period
+                system.GetOutputPort(f"{hand}/{name}"), builder, publish_period=period
             )
-            for name in LOGGED_OUTPUTS
+            for name in names
         }
         for hand in scenario.hands
     }
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
+    simulator = Simulator(builder.Build())
     simulator.set_target_realtime_rate(realtime_rate)
-    recording = inputs.recording
-    end = scenario.duration or float(recording.received_times[-1]) + period
+    end = scenario.duration or float(inputs.recording.received_times[-1]) + period
     start_wall = time.perf_counter()
     simulator.Initialize()
-    step = 1.0
     t = 0.0
     while t < end:
-        t = min(end, t + step)
+        t = min(end, t + 1.0)
         simulator.AdvanceTo(t)
         if progress is not None:
             progress(t, end)
     wall = time.perf_counter() - start_wall
     context = simulator.get_context()
-    hands = {}
+    logs = {}
     for hand, by_name in loggers.items():
-        logs = {name: lg.FindLog(context) for name, lg in by_name.items()}
-        times = logs["grip"].sample_times()
-        hands[hand] = HandLog(times, {n: log.data().T for n, log in logs.items()})
-    return RunResult(scenario, inputs, hands, end, wall)
+        found = {name: logger.FindLog(context) for name, logger in by_name.items()}
+        times = found[names[0]].sample_times()
+        logs[hand] = (times, {n: log.data().T for n, log in found.items()})
+    return end, wall, logs
 
 
 def WriteLog(result: RunResult, path: Path) -> None:

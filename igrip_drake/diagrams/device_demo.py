@@ -23,8 +23,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain
 
 from igrip_drake.diagrams.igrip_diagram import (
-    AddIgripEstimator,
-    AddIgripVisualizers,
+    AddScenarioEstimator,
     HandEstimatorPorts,
 )
 from igrip_drake.models import ModelsDir
@@ -38,8 +37,6 @@ from igrip_drake.scenario import (
 )
 from igrip_drake.systems.device_intent import DeviceIntent
 from igrip_drake.systems.hand_follower import HandFollower
-from igrip_drake.systems.object_pose_source import ObjectPoseSource
-from igrip_drake.systems.recording_source import RecordingSource
 
 HAND_MODEL_URL = "package://igrip_drake_models/assistive_hand.sdf"
 DIGIT_JOINTS = (
@@ -265,7 +262,7 @@ def MakeDeviceDemoDiagram(
     """
     if inputs is None:
         inputs = LoadScenarioInputs(scenario)
-    recording, objects = inputs.recording, inputs.objects
+    recording = inputs.recording
     device = scenario.device
     period = scenario.estimator.update_period
     builder = DiagramBuilder()
@@ -280,46 +277,11 @@ def MakeDeviceDemoDiagram(
         h: AddAssistiveHandModel(plant, h, device, start[h]) for h in scenario.hands
     }
     plant.Finalize()
-    source = builder.AddNamedSystem(
-        "recording_source", RecordingSource(recording, scenario.hands)
-    )
-    poses = builder.AddNamedSystem(
-        "object_pose_source",
-        ObjectPoseSource(
-            scene_graph, objects, scenario.estimator.object_pose_source, period
-        ),
-    )
-    builder.Connect(
-        source.get_object_observations_output_port(),
-        poses.get_object_observations_input_port(),
-    )
-    builder.Connect(
-        poses.get_geometry_pose_output_port(),
-        scene_graph.get_source_pose_port(poses.get_source_id()),
-    )
-    builder.ExportOutput(poses.get_object_poses_output_port(), "object_poses")
-    params = scenario.estimator
-    if meshcat is not None and scenario.visualization.overlay.max_impacts > 0:
-        # The impacts are drawn: render the depth that gives them (as
-        # MakeIgripDiagram does).
-        params = dataclasses.replace(
-            params,
-            intent_metrics=dataclasses.replace(
-                params.intent_metrics, compute_impacts=True
-            ),
-        )
-    estimator = AddIgripEstimator(
-        builder, scene_graph, poses.tracked_objects(), params, scenario.hands
-    )
-    for hand, ports in estimator.hands.items():
-        builder.Connect(
-            source.get_measurements_output_port(hand), ports.hand_measurements
-        )
+    added = AddScenarioEstimator(builder, scene_graph, scenario, inputs, meshcat)
+    for hand, ports in added.estimator.hands.items():
         intent = AddDeviceController(
             builder, plant, models[hand], ports, device, period
         )
-        for name, port in ports.outputs.items():
-            builder.ExportOutput(port, f"{hand}/{name}")
         for name in ("device_state", "device_object", "digit_command"):
             builder.ExportOutput(intent.GetOutputPort(name), f"{hand}/{name}")
         builder.ExportOutput(
@@ -327,15 +289,6 @@ def MakeDeviceDemoDiagram(
         )
         builder.ExportOutput(
             plant.get_state_output_port(models[hand].carrier), f"{hand}/carrier_state"
-        )
-    if meshcat is not None:
-        AddIgripVisualizers(
-            builder,
-            scene_graph,
-            estimator,
-            poses.get_object_poses_output_port(),
-            scenario,
-            meshcat,
         )
     diagram = builder.Build()
     diagram.set_name("igrip_device_demo")

@@ -219,19 +219,47 @@ def MakeIgripDiagram(
     """
     if inputs is None:
         inputs = LoadScenarioInputs(scenario)
-    recording, objects = inputs.recording, inputs.objects
     builder = DiagramBuilder()
     scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    AddScenarioEstimator(builder, scene_graph, scenario, inputs, meshcat)
+    diagram = builder.Build()
+    diagram.set_name("igrip")
+    return diagram
+
+
+@dataclasses.dataclass
+class ScenarioEstimator:
+    """What AddScenarioEstimator added: the sources and the estimator."""
+
+    recording_source: RecordingSource
+    object_pose_source: ObjectPoseSource
+    estimator: IgripEstimatorPorts
+
+
+def AddScenarioEstimator(
+    builder: DiagramBuilder,
+    scene_graph: SceneGraph,
+    scenario: Scenario,
+    inputs: ScenarioInputs,
+    meshcat: Meshcat | None = None,
+) -> ScenarioEstimator:
+    """The scenario's sources and the estimator, in `builder`.
+
+    RecordingSource → ObjectPoseSource → `scene_graph`, and the hands'
+    streams → AddIgripEstimator; every hand output is exported as
+    "<hand>/<name>" (HAND_OUTPUTS), the objects' poses as "object_poses".
+    With `meshcat`, AddIgripVisualizers draws them, and the rays' impact
+    points are rendered (IntentMetricsParams.compute_impacts) unless the
+    overlay draws none (``max_impacts: 0``).
+    """
+    period = scenario.estimator.update_period
     source = builder.AddNamedSystem(
-        "recording_source", RecordingSource(recording, scenario.hands)
+        "recording_source", RecordingSource(inputs.recording, scenario.hands)
     )
     poses = builder.AddNamedSystem(
         "object_pose_source",
         ObjectPoseSource(
-            scene_graph,
-            objects,
-            scenario.estimator.object_pose_source,
-            scenario.estimator.update_period,
+            scene_graph, inputs.objects, scenario.estimator.object_pose_source, period
         ),
     )
     builder.Connect(
@@ -253,11 +281,7 @@ def MakeIgripDiagram(
             ),
         )
     estimator = AddIgripEstimator(
-        builder,
-        scene_graph,
-        poses.tracked_objects(),
-        params,
-        scenario.hands,
+        builder, scene_graph, poses.tracked_objects(), params, scenario.hands
     )
     for hand, ports in estimator.hands.items():
         builder.Connect(
@@ -274,9 +298,7 @@ def MakeIgripDiagram(
             scenario,
             meshcat,
         )
-    diagram = builder.Build()
-    diagram.set_name("igrip")
-    return diagram
+    return ScenarioEstimator(source, poses, estimator)
 
 
 def AddIgripVisualizers(
