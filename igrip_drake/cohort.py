@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from igrip_drake import evaluation as ev
-from igrip_drake.confidence import ReplaySelector, TargetSelectorParams
+from igrip_drake.confidence import ReplaySelector, TargetSelectorParams, VelocityStd
 from igrip_drake.objects import GRIPS, PlacedObject
 from igrip_drake.recording import Recording, Trial
 from igrip_drake.runner import HandLog, RunScenario
@@ -221,8 +221,14 @@ def MethodTargets(
         cosine = -metrics[:, 1] / np.maximum(horizontal, 1e-9)[:, None]
         moving = tracked & (speeds >= 0.05)
         return np.where(moving, np.argmax(cosine, axis=1), -1)
+    covariance = np.vstack([np.zeros((1, 81)), o["hand_state_covariance"][:-1]])
     targets, _ = ReplaySelector(
-        _ReplayParams(params, method), period, metrics, state[:, 3:6], tracked
+        _ReplayParams(params, method),
+        period,
+        metrics,
+        state[:, 3:6],
+        tracked,
+        VelocityStd(covariance),
     )
     return targets
 

@@ -32,6 +32,8 @@ class TargetSelectorParams:
       time_constant: of the confidences' exponential integration (s).
       speed_time_constant: the velocity whose norm drives the weights is
         averaged over this time (s; 0: the estimate as it is).
+      speed_uncertainty_gain: the weights' speed is that norm minus this
+        many standard deviations of the estimated velocity.
       commit_threshold, release_threshold, commit_margin, switch_margin:
         the hysteresis on the argmax (see confidence.NextTarget);
       commit_share: the share of all confidences the best object needs to
@@ -56,6 +58,7 @@ class TargetSelectorParams:
     )
     time_constant: float = 0.15
     speed_time_constant: float = 0.2
+    speed_uncertainty_gain: float = 0.5
     commit_threshold: float = 0.4
     release_threshold: float = 0.25
     commit_margin: float = 0.1
@@ -197,6 +200,7 @@ def SelectorStep(
     metrics: np.ndarray,
     v_WH: np.ndarray,
     tracked: bool,
+    velocity_std: float = 0.0,
 ) -> tuple[SelectorState, np.ndarray]:
     """One tick of TargetSelector: (the next state, metric confidences).
 
@@ -209,6 +213,10 @@ def SelectorStep(
         weights, its horizontal part (across upright objects' axes)
         normalises the approach rates.
       tracked: False while the hand is lost: confidences decay, no target.
+      velocity_std: the estimate's velocity standard deviation (m/s, per
+        axis): the transport weights see only the speed beyond
+        `speed_uncertainty_gain` of it (after a dropout the filter knows its
+        velocity is a guess).
     """
     p = params
     alpha = 1.0 - np.exp(-period / p.time_constant)
@@ -220,7 +228,9 @@ def SelectorStep(
         velocity = state.velocity + beta * (np.asarray(v_WH) - state.velocity)
     else:
         velocity = np.asarray(v_WH, dtype=float)
-    speed = float(np.linalg.norm(velocity))
+    speed = max(
+        0.0, float(np.linalg.norm(velocity)) - p.speed_uncertainty_gain * velocity_std
+    )
     horizontal_speed = float(np.hypot(v_WH[0], v_WH[1]))
     per_metric = MetricConfidences(
         metrics,
@@ -254,19 +264,28 @@ def SelectorStep(
     return SelectorState(smoothed, target, velocity), per_metric
 
 
+def VelocityStd(covariance: np.ndarray) -> np.ndarray:
+    """Per-axis velocity standard deviation (m/s) from flattened 9×9 state
+    covariances (..., 81) of [p, v, a]."""
+    P = np.asarray(covariance).reshape(*np.shape(covariance)[:-1], 9, 9)
+    variances = np.diagonal(P, axis1=-2, axis2=-1)[..., 3:6]
+    return np.sqrt(np.clip(variances, 0.0, None).mean(axis=-1))
+
+
 def ReplaySelector(
     params: TargetSelectorParams,
     period: float,
     metrics: np.ndarray,
     velocities: np.ndarray,
     tracked: np.ndarray,
+    velocity_std: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Runs SelectorStep over a logged sequence, e.g. to tune or ablate the
     selector without casting the rays again.
 
     Args:
       metrics: (T, 4, N) per-tick metrics; velocities: (T, 3) v_WH;
-      tracked: (T,) bool.
+      tracked: (T,) bool; velocity_std: (T,) m/s (zeros when not given).
 
     Returns:
       (targets (T,) int, confidences (T, N)).
@@ -277,7 +296,13 @@ def ReplaySelector(
     state = SelectorState.Initial(n)
     for k in range(steps):
         state, _ = SelectorStep(
-            params, period, state, metrics[k], velocities[k], bool(tracked[k])
+            params,
+            period,
+            state,
+            metrics[k],
+            velocities[k],
+            bool(tracked[k]),
+            0.0 if velocity_std is None else float(velocity_std[k]),
         )
         targets[k], confidences[k] = state.target, state.confidences
     return targets, confidences

@@ -22,6 +22,7 @@ from igrip_drake.systems.intent_metrics import METRIC_NAMES, NUM_METRICS
 
 LOGGED_OUTPUTS = (
     "estimated_hand_state",
+    "hand_state_covariance",
     "hand_tracking",
     "target_object_index",
     "target_confidence",

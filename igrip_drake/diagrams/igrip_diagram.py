@@ -170,6 +170,10 @@ def AddIgripEstimator(
             target.get_intent_metrics_input_port(),
         )
         builder.Connect(
+            estimator.get_hand_state_covariance_output_port(),
+            target.get_hand_state_covariance_input_port(),
+        )
+        builder.Connect(
             target.get_target_object_index_output_port(),
             grip.get_target_object_index_input_port(),
         )

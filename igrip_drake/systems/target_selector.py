@@ -21,6 +21,7 @@ class TargetSelector(LeafSystem):
         - intent_metrics
         - estimated_hand_state
         - hand_tracking
+        - hand_state_covariance
         output_ports:
         - target_object_index
         - target_confidence
@@ -41,6 +42,7 @@ class TargetSelector(LeafSystem):
       intent_metrics: (4, N) metrics row-major, from IntentMetrics.
       estimated_hand_state: [p_WH, v_WH, a_WH] (9).
       hand_tracking: [tracked, estimate time] (2).
+      hand_state_covariance: the estimate's 9×9 covariance, row-major (81).
       target_object_index: the target's index in the object list, -1 none.
       target_confidence: the target's integrated confidence (0 when none).
       object_confidences: integrated c_glob per object, in [0, 1] (N).
@@ -69,6 +71,9 @@ class TargetSelector(LeafSystem):
             "estimated_hand_state", STATE_SIZE
         )
         self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
+        self._covariance = self.DeclareVectorInputPort(
+            "hand_state_covariance", STATE_SIZE * STATE_SIZE
+        )
         # State: [integrated confidences (N), target (1), averaged velocity
         # (3), metric confidences (4N), metrics (4N)].
         initial = np.zeros(num_objects + 4 + 2 * NUM_METRICS * num_objects)
@@ -125,6 +130,9 @@ class TargetSelector(LeafSystem):
     def get_hand_tracking_input_port(self):
         return self._tracking
 
+    def get_hand_state_covariance_input_port(self):
+        return self._covariance
+
     def get_target_object_index_output_port(self):
         return self._target
 
@@ -158,6 +166,7 @@ class TargetSelector(LeafSystem):
             metrics,
             self._state_input.Eval(context)[3:6],
             tracked,
+            float(confidence.VelocityStd(self._covariance.Eval(context))),
         )
         if not tracked:
             metrics = np.zeros((NUM_METRICS, n))

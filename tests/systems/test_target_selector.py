@@ -15,13 +15,16 @@ class Harness:
         self.system = TargetSelector(N, params or TargetSelectorParams(), 1 / 30)
         self.context = self.system.CreateDefaultContext()
 
-    def Step(self, metrics, speed=0.5, tracked=1.0, ticks=1):
+    def Step(self, metrics, speed=0.5, tracked=1.0, ticks=1, velocity_std=0.01):
         s = self.system
         s.get_intent_metrics_input_port().FixValue(self.context, np.ravel(metrics))
         s.get_estimated_hand_state_input_port().FixValue(
             self.context, [0, 0, 0, speed, 0, 0, 0, 0, 0]
         )
         s.get_hand_tracking_input_port().FixValue(self.context, [tracked, 0])
+        s.get_hand_state_covariance_input_port().FixValue(
+            self.context, np.diag(np.repeat([1e-4, velocity_std**2, 1.0], 3)).ravel()
+        )
         for _ in range(ticks):
             self.context.SetDiscreteState(
                 s.EvalUniquePeriodicDiscreteUpdate(self.context)
@@ -95,3 +98,14 @@ def test_lost_hand_releases_the_target():
     metrics = Metrics([0.5, 0.0, 0.0], [-0.5, 0, 0], FAR, [0.1, 0.4, 0.4])
     assert h.Step(metrics, ticks=20) == 0
     assert h.Step(metrics, tracked=0.0) == NO_TARGET
+
+
+def test_uncertain_velocity_does_not_count_as_transport():
+    """After a dropout the filter's velocity is a guess: with the velocity
+    uncertainty subtracted, a fast but uncertain hand is treated as slow, so
+    the rays and heading (fast cues) do not commit it."""
+    params = TargetSelectorParams(speed_uncertainty_gain=2.0)
+    metrics = Metrics([0.0, 0.5, 0.0], [0.0, -0.5, 0.1], FAR, FAR)
+    sure, unsure = Harness(params), Harness(params)
+    assert sure.Step(metrics, ticks=30, velocity_std=0.02) == 1
+    assert unsure.Step(metrics, ticks=30, velocity_std=0.3) == NO_TARGET
