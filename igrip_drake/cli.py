@@ -78,22 +78,7 @@ def _Run(args: argparse.Namespace) -> int:
         f" {', '.join(scenario.hands)}, {inputs.recording.duration:.1f} s"
         f" of data, {len(inputs.recording.trials)} ground-truth trial(s)"
     )
-    meshcat = _StartMeshcat(args)
-    realtime_rate = args.realtime_rate
-    if realtime_rate is None:
-        realtime_rate = 1.0 if args.meshcat else 0.0
-    result = RunScenario(
-        scenario,
-        inputs=inputs,
-        meshcat=meshcat,
-        realtime_rate=realtime_rate,
-        progress=_Progress(not args.quiet),
-    )
-    print(FormatTimeline(result))
-    print(
-        f"igrip: {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s"
-        f" (real-time factor {result.simulated_time / result.wall_time:.1f})"
-    )
+    result, meshcat = _RunViewed(args, RunScenario, scenario, inputs, FormatTimeline)
     if args.log_file:
         WriteLog(result, Path(args.log_file))
         print(f"igrip: per-frame log written to {args.log_file}")
@@ -102,6 +87,29 @@ def _Run(args: argparse.Namespace) -> int:
     if meshcat is not None:
         _FinishMeshcat(args, meshcat)
     return 0
+
+
+def _RunViewed(args: argparse.Namespace, run, scenario, inputs, report):
+    """Runs `run` (RunScenario, RunDeviceDemo) with the Meshcat and pace the
+    arguments ask for; prints its `report` and speed. Returns (result,
+    meshcat or None)."""
+    meshcat = _StartMeshcat(args)
+    realtime_rate = args.realtime_rate
+    if realtime_rate is None:
+        realtime_rate = 1.0 if args.meshcat else 0.0
+    result = run(
+        scenario,
+        inputs=inputs,
+        meshcat=meshcat,
+        realtime_rate=realtime_rate,
+        progress=_Progress(not args.quiet),
+    )
+    print(report(result))
+    print(
+        f"igrip: {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s"
+        f" (real-time factor {result.simulated_time / result.wall_time:.1f})"
+    )
+    return result, meshcat
 
 
 def _StartMeshcat(args: argparse.Namespace):
@@ -196,22 +204,7 @@ def _DeviceDemo(args: argparse.Namespace) -> int:
         f" the {' and '.join(scenario.hands)} hand(s), {inputs.recording.duration:.1f}"
         f" s of data, {len(inputs.recording.trials)} ground-truth trial(s)"
     )
-    meshcat = _StartMeshcat(args)
-    realtime_rate = args.realtime_rate
-    if realtime_rate is None:
-        realtime_rate = 1.0 if args.meshcat else 0.0
-    result = RunDeviceDemo(
-        scenario,
-        inputs=inputs,
-        meshcat=meshcat,
-        realtime_rate=realtime_rate,
-        progress=_Progress(not args.quiet),
-    )
-    print(FormatDeviceReport(result))
-    print(
-        f"igrip: {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s"
-        f" (real-time factor {result.simulated_time / result.wall_time:.1f})"
-    )
+    _, meshcat = _RunViewed(args, RunDeviceDemo, scenario, inputs, FormatDeviceReport)
     if meshcat is not None:
         _FinishMeshcat(args, meshcat)
     return 0
