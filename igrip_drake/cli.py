@@ -310,6 +310,31 @@ def _Parser() -> argparse.ArgumentParser:
             " (the embedded file has 'default', 'mustard_pinch' and 'device_demo')",
         )
 
+    def viewing_options(p: argparse.ArgumentParser) -> None:
+        """What a simulated run takes: seed, duration, Meshcat, replay, pace."""
+        p.add_argument("--seed", type=int, help="seed of a simulated source")
+        p.add_argument(
+            "--duration", type=float, metavar="S", help="stop after S seconds"
+        )
+        p.add_argument(
+            "--meshcat",
+            action="store_true",
+            help="watch it live in Meshcat (prints the URL; real time by default)",
+        )
+        p.add_argument(
+            "--html",
+            metavar="PATH",
+            help="write the run as a self-contained HTML replay (plays offline)",
+        )
+        p.add_argument(
+            "--realtime_rate",
+            type=float,
+            metavar="R",
+            help="pace the run at R times real time (default: 1 with --meshcat,"
+            " otherwise as fast as possible)",
+        )
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
+
     run = commands.add_parser(
         "run",
         help="run the estimator on a scenario or a recording",
@@ -324,8 +349,6 @@ def _Parser() -> argparse.ArgumentParser:
         help="play this recording (JSON Lines, see README) instead of the"
         " scenario's source",
     )
-    run.add_argument("--seed", type=int, help="seed of a simulated source")
-    run.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     run.add_argument(
         "--log_file", metavar="PATH", help="write a per-frame CSV log here"
     )
@@ -334,24 +357,7 @@ def _Parser() -> argparse.ArgumentParser:
         metavar="PATH",
         help="also write the input streams (e.g. the simulated ones) as a recording",
     )
-    run.add_argument(
-        "--meshcat",
-        action="store_true",
-        help="watch it live in Meshcat (prints the URL; real time by default)",
-    )
-    run.add_argument(
-        "--html",
-        metavar="PATH",
-        help="write the run as a self-contained HTML replay (plays offline)",
-    )
-    run.add_argument(
-        "--realtime_rate",
-        type=float,
-        metavar="R",
-        help="pace the run at R times real time (default: 1 with --meshcat,"
-        " otherwise as fast as possible)",
-    )
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    viewing_options(run)
     run.set_defaults(handler=_Run)
 
     simulate = commands.add_parser(
@@ -378,28 +384,7 @@ def _Parser() -> argparse.ArgumentParser:
         " a rest and reaches past the objects).",
     )
     scenario_options(device)
-    device.add_argument("--seed", type=int, help="seed of a simulated source")
-    device.add_argument(
-        "--duration", type=float, metavar="S", help="stop after S seconds"
-    )
-    device.add_argument(
-        "--meshcat",
-        action="store_true",
-        help="watch it live in Meshcat (prints the URL; real time by default)",
-    )
-    device.add_argument(
-        "--html",
-        metavar="PATH",
-        help="write the run as a self-contained HTML replay (plays offline)",
-    )
-    device.add_argument(
-        "--realtime_rate",
-        type=float,
-        metavar="R",
-        help="pace the run at R times real time (default: 1 with --meshcat,"
-        " otherwise as fast as possible)",
-    )
-    device.add_argument("--quiet", action="store_true", help="no progress bar")
+    viewing_options(device)
     device.set_defaults(handler=_DeviceDemo)
 
     evaluate = commands.add_parser(
