@@ -8,10 +8,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from igrip_drake.models import ModelError
-from igrip_drake.recording import RecordingError
-from igrip_drake.replay import ReplayError
-from igrip_drake.scenario import (
+from igrip_drake.app.scenario import (
     DEFAULT_SCENARIO_FILE,
     LoadScenario,
     Recorded,
@@ -19,6 +16,9 @@ from igrip_drake.scenario import (
     ScenarioError,
     Simulated,
 )
+from igrip_drake.inputs.models import ModelError
+from igrip_drake.inputs.recording import RecordingError
+from igrip_drake.visualization.replay import ReplayError
 
 USER_ERRORS = (ScenarioError, RecordingError, ModelError, ReplayError)
 
@@ -63,13 +63,14 @@ def _Progress(enabled: bool):
 
 
 def _Run(args: argparse.Namespace) -> int:
-    from igrip_drake.runner import FormatTimeline, RunScenario, WriteLog
-    from igrip_drake.scenario import LoadScenarioInputs
+    from igrip_drake.app.runner import RunScenario, WriteLog
+    from igrip_drake.app.scenario import LoadScenarioInputs
+    from igrip_drake.study.timeline import FormatTimeline
 
     scenario = _Scenario(args)
     inputs = LoadScenarioInputs(scenario)
     if args.write_recording:
-        from igrip_drake.recording import WriteRecording
+        from igrip_drake.inputs.recording import WriteRecording
 
         WriteRecording(inputs.recording, Path(args.write_recording))
     kind = "recording" if isinstance(scenario.source, Recorded) else "simulated"
@@ -120,7 +121,7 @@ def _StartMeshcat(args: argparse.Namespace):
 
     from pydrake.geometry import StartMeshcat
 
-    from igrip_drake.replay import StartReplayRecording
+    from igrip_drake.visualization.replay import StartReplayRecording
 
     # Drake announces every Meshcat server; we print the URL only when it is
     # meant to be opened.
@@ -140,7 +141,7 @@ def _StartMeshcat(args: argparse.Namespace):
 
 
 def _FinishMeshcat(args: argparse.Namespace, meshcat) -> None:
-    from igrip_drake.replay import ReplayHtml
+    from igrip_drake.visualization.replay import ReplayHtml
 
     html = ReplayHtml(meshcat)  # also publishes the recording to the browser
     if args.html:
@@ -159,7 +160,7 @@ def _FinishMeshcat(args: argparse.Namespace, meshcat) -> None:
 
 
 def _Screenshot(args: argparse.Namespace) -> int:
-    from igrip_drake.replay import ScreenshotHtml
+    from igrip_drake.visualization.replay import ScreenshotHtml
 
     try:
         width, height = (int(v) for v in args.size.lower().split("x"))
@@ -178,8 +179,8 @@ def _Screenshot(args: argparse.Namespace) -> int:
 
 
 def _Simulate(args: argparse.Namespace) -> int:
-    from igrip_drake.recording import WriteRecording
-    from igrip_drake.scenario import LoadScenarioInputs
+    from igrip_drake.app.scenario import LoadScenarioInputs
+    from igrip_drake.inputs.recording import WriteRecording
 
     scenario = _Scenario(args)
     if not isinstance(scenario.source, Simulated):
@@ -194,8 +195,8 @@ def _Simulate(args: argparse.Namespace) -> int:
 
 
 def _DeviceDemo(args: argparse.Namespace) -> int:
-    from igrip_drake.device_runner import FormatDeviceReport, RunDeviceDemo
-    from igrip_drake.scenario import LoadScenarioInputs
+    from igrip_drake.app.device_runner import FormatDeviceReport, RunDeviceDemo
+    from igrip_drake.app.scenario import LoadScenarioInputs
 
     scenario = _Scenario(args, default_name="device_demo")
     inputs = LoadScenarioInputs(scenario)
@@ -211,14 +212,14 @@ def _DeviceDemo(args: argparse.Namespace) -> int:
 
 
 def _Evaluate(args: argparse.Namespace) -> int:
-    from igrip_drake.cohort import (
+    from igrip_drake.study.cohort import (
         CohortParams,
         CohortTasks,
         ProgressBar,
         RecordingTasks,
         RunStudy,
     )
-    from igrip_drake.report import WriteStudy
+    from igrip_drake.study.report import WriteStudy
 
     base = _Scenario(args)
     if args.recordings:
@@ -278,7 +279,7 @@ def _Evaluate(args: argparse.Namespace) -> int:
 
 
 def _Models(args: argparse.Namespace) -> int:
-    from igrip_drake.models import LoadCatalogue, PrepareObjectModel
+    from igrip_drake.inputs.models import LoadCatalogue, PrepareObjectModel
 
     names = args.names or list(LoadCatalogue())
     print(f"{'object':22} {'height':>7} {'radius':>7}  palmar z (m)     pinch z (m)")

@@ -12,7 +12,7 @@ import pytest
 from pydrake.geometry import SceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from igrip_drake.objects import PlacedObject
+from igrip_drake.estimator.objects import PlacedObject
 
 SCENE_OBJECTS = ("006_mustard_bottle", "005_tomato_soup_can")
 
@@ -28,7 +28,7 @@ def pytest_configure(config):
 
 @pytest.fixture(scope="session")
 def object_models():
-    from igrip_drake.models import PrepareCatalogue
+    from igrip_drake.inputs.models import PrepareCatalogue
 
     return PrepareCatalogue()
 
@@ -56,7 +56,7 @@ class SceneFixture:
     def __init__(self, placed, make_system: Callable):
         from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams
 
-        from igrip_drake.systems.object_pose_source import (
+        from igrip_drake.estimator.systems.object_pose_source import (
             ObjectPoseSource,
             ObjectPoseSourceParams,
         )

@@ -1,0 +1,203 @@
+"""Builders: the scenario's sources and estimator, its visualizers, and the whole
+diagram (MakeIgripDiagram)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.geometry import (
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Role,
+    SceneGraph,
+)
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
+
+from igrip_drake.app.scenario import (
+    LoadScenarioInputs,
+    Scenario,
+    ScenarioInputs,
+)
+from igrip_drake.estimator.diagrams.igrip_estimator import (
+    AddIgripEstimator,
+    IgripEstimatorPorts,
+)
+from igrip_drake.estimator.systems.object_pose_source import ObjectPoseSource
+from igrip_drake.inputs.systems.recording_source import RecordingSource
+from igrip_drake.visualization.systems.intent_visualizer import IntentVisualizer
+
+VISUALIZED_OUTPUTS = (
+    "estimated_hand_state",
+    "hand_tracking",
+    "future_trajectory",
+    "ray_casts",
+    "target_object_index",
+    "object_confidences",
+    "grip",
+    "hand_heights",
+)
+"""The hand outputs an IntentVisualizer reads (its inputs of the same names)."""
+
+
+def MakeIgripDiagram(
+    scenario: Scenario,
+    meshcat: Meshcat | None = None,
+    *,
+    inputs: ScenarioInputs | None = None,
+) -> Diagram:
+    """The whole estimator diagram, driven by the scenario's source.
+
+    RecordingSource → ObjectPoseSource → SceneGraph, and the hands' streams
+    → AddIgripEstimator. Every hand output is exported as "<hand>/<name>"
+    (HAND_OUTPUTS), and the objects' poses as "object_poses". With
+    `meshcat`, SceneGraph's illustration geometry is drawn there (under
+    "/drake/objects") with, for each hand, an IntentVisualizer named
+    "<hand>/intent_visualizer" (under "/igrip/<hand>"), and the camera is set
+    from ``scenario.visualization``; the rays' impact points are then
+    rendered too (IntentMetricsParams.compute_impacts) unless the overlay
+    draws none (``max_impacts: 0``).
+
+    Args:
+      scenario: the objects, hands, source and estimator parameters.
+      meshcat: an optional Meshcat, started by the caller.
+      inputs: the scenario's prepared objects and streams, when the caller
+        already has them (LoadScenarioInputs); loaded here otherwise.
+    """
+    if inputs is None:
+        inputs = LoadScenarioInputs(scenario)
+    builder = DiagramBuilder()
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    AddScenarioEstimator(builder, scene_graph, scenario, inputs, meshcat)
+    diagram = builder.Build()
+    diagram.set_name("igrip")
+    return diagram
+
+
+@dataclasses.dataclass
+class ScenarioEstimator:
+    """What AddScenarioEstimator added: the sources and the estimator."""
+
+    recording_source: RecordingSource
+    object_pose_source: ObjectPoseSource
+    estimator: IgripEstimatorPorts
+
+
+def AddScenarioEstimator(
+    builder: DiagramBuilder,
+    scene_graph: SceneGraph,
+    scenario: Scenario,
+    inputs: ScenarioInputs,
+    meshcat: Meshcat | None = None,
+) -> ScenarioEstimator:
+    """The scenario's sources and the estimator, in `builder`.
+
+    RecordingSource → ObjectPoseSource → `scene_graph`, and the hands'
+    streams → AddIgripEstimator; every hand output is exported as
+    "<hand>/<name>" (HAND_OUTPUTS), the objects' poses as "object_poses".
+    With `meshcat`, AddIgripVisualizers draws them, and the rays' impact
+    points are rendered (IntentMetricsParams.compute_impacts) unless the
+    overlay draws none (``max_impacts: 0``).
+    """
+    period = scenario.estimator.update_period
+    source = builder.AddNamedSystem(
+        "recording_source", RecordingSource(inputs.recording, scenario.hands)
+    )
+    poses = builder.AddNamedSystem(
+        "object_pose_source",
+        ObjectPoseSource(
+            scene_graph, inputs.objects, scenario.estimator.object_pose_source, period
+        ),
+    )
+    builder.Connect(
+        source.get_object_observations_output_port(),
+        poses.get_object_observations_input_port(),
+    )
+    builder.Connect(
+        poses.get_geometry_pose_output_port(),
+        scene_graph.get_source_pose_port(poses.get_source_id()),
+    )
+    builder.ExportOutput(poses.get_object_poses_output_port(), "object_poses")
+    params = scenario.estimator
+    if meshcat is not None and scenario.visualization.overlay.max_impacts > 0:
+        # The impacts are drawn: render the depth that gives them.
+        params = dataclasses.replace(
+            params,
+            intent_metrics=dataclasses.replace(
+                params.intent_metrics, compute_impacts=True
+            ),
+        )
+    estimator = AddIgripEstimator(
+        builder, scene_graph, poses.tracked_objects(), params, scenario.hands
+    )
+    for hand, ports in estimator.hands.items():
+        builder.Connect(
+            source.get_measurements_output_port(hand), ports.hand_measurements
+        )
+        for name, port in ports.outputs.items():
+            builder.ExportOutput(port, f"{hand}/{name}")
+    if meshcat is not None:
+        AddIgripVisualizers(
+            builder,
+            scene_graph,
+            estimator,
+            poses.get_object_poses_output_port(),
+            scenario,
+            meshcat,
+        )
+    return ScenarioEstimator(source, poses, estimator)
+
+
+def AddIgripVisualizers(
+    builder: DiagramBuilder,
+    scene_graph: SceneGraph,
+    estimator: IgripEstimatorPorts,
+    object_poses: OutputPort,
+    scenario: Scenario,
+    meshcat: Meshcat,
+) -> list[IntentVisualizer]:
+    """Draws the objects and each hand's estimator in `meshcat`.
+
+    Adds a MeshcatVisualizer of SceneGraph's illustration geometry (prefix
+    "objects") and an IntentVisualizer per hand of `estimator`, all
+    publishing at the estimator's update period; hides Meshcat's axes and
+    points the camera as ``scenario.visualization`` says.
+
+    Returns:
+      The IntentVisualizers, named "<hand>/intent_visualizer".
+    """
+    period = scenario.estimator.update_period
+    MeshcatVisualizer.AddToBuilder(
+        builder,
+        scene_graph,
+        meshcat,
+        MeshcatVisualizerParams(
+            role=Role.kIllustration, prefix="objects", publish_period=period
+        ),
+    )
+    visualization = scenario.visualization
+    meshcat.SetProperty("/Axes", "visible", False)  # not to be taken for rays
+    meshcat.SetCameraPose(
+        np.array(visualization.camera_position, dtype=float),
+        np.array(visualization.camera_target, dtype=float),
+    )
+    visualizers = []
+    for hand, ports in estimator.hands.items():
+        visualizer = builder.AddNamedSystem(
+            f"{hand}/intent_visualizer",
+            IntentVisualizer(
+                meshcat,
+                estimator.objects,
+                hand,
+                scenario.estimator.trajectory_predictor.num_points,
+                scenario.estimator.intent_metrics,
+                visualization.overlay,
+                period,
+            ),
+        )
+        for name in VISUALIZED_OUTPUTS:
+            builder.Connect(ports.outputs[name], visualizer.GetInputPort(name))
+        builder.Connect(object_poses, visualizer.get_object_poses_input_port())
+        visualizers.append(visualizer)
+    return visualizers

@@ -1,0 +1,191 @@
+"""Runs a scenario through the estimator diagram and collects its outputs."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
+from igrip_drake.app.scenario import LoadScenarioInputs, Scenario, ScenarioInputs
+from igrip_drake.estimator.objects import GRIPS
+from igrip_drake.estimator.systems.intent_metrics import METRIC_NAMES, NUM_METRICS
+
+LOGGED_OUTPUTS = (
+    "estimated_hand_state",
+    "hand_state_covariance",
+    "hand_tracking",
+    "target_object_index",
+    "target_confidence",
+    "object_confidences",
+    "target_probabilities",
+    "metric_confidences",
+    "last_intent_metrics",
+    "grip",
+    "object_grips",
+    "hand_heights",
+)
+"""Hand outputs logged each tick: all read the systems' state, so logging
+them casts no extra rays."""
+
+
+@dataclasses.dataclass
+class HandLog:
+    """One hand's logged outputs: name -> (T, size) array, at `times`."""
+
+    times: np.ndarray
+    outputs: dict[str, np.ndarray]
+
+    def target_names(self, object_names: list[str]) -> np.ndarray:
+        index = self.outputs["target_object_index"][:, 0].astype(int)
+        return np.array([object_names[i] if i >= 0 else None for i in index])
+
+    def grip_names(self) -> np.ndarray:
+        codes = self.outputs["grip"][:, 0].astype(int)
+        return np.array([GRIPS[c - 1] if c > 0 else None for c in codes])
+
+
+@dataclasses.dataclass
+class RunResult:
+    """A run's inputs, logs and timing."""
+
+    scenario: Scenario
+    inputs: ScenarioInputs
+    hands: dict[str, HandLog]
+    simulated_time: float
+    wall_time: float
+
+    @property
+    def object_names(self) -> list[str]:
+        return [o.name for o in self.inputs.objects]
+
+
+def RunScenario(
+    scenario: Scenario,
+    *,
+    inputs: ScenarioInputs | None = None,
+    meshcat: Meshcat | None = None,
+    realtime_rate: float = 0.0,
+    progress: Callable[[float, float], None] | None = None,
+) -> RunResult:
+    """Simulates the estimator diagram over the scenario's source.
+
+    Args:
+      scenario: what to run.
+      inputs: already prepared inputs (LoadScenarioInputs), if any.
+      meshcat: drawn into when given (the caller starts it).
+      realtime_rate: 1 paces the run at real time (for live viewing).
+      progress: called with (simulated time, total) about once a second.
+    """
+    if inputs is None:
+        inputs = LoadScenarioInputs(scenario)
+    diagram = MakeIgripDiagram(scenario, meshcat, inputs=inputs)
+    end, wall, logs = SimulateLogged(
+        diagram, scenario, inputs, LOGGED_OUTPUTS, realtime_rate, progress
+    )
+    hands = {hand: HandLog(*log) for hand, log in logs.items()}
+    return RunResult(scenario, inputs, hands, end, wall)
+
+
+def SimulateLogged(
+    system: Diagram,
+    scenario: Scenario,
+    inputs: ScenarioInputs,
+    names: Sequence[str],
+    realtime_rate: float = 0.0,
+    progress: Callable[[float, float], None] | None = None,
+) -> tuple[float, float, dict[str, tuple[np.ndarray, dict[str, np.ndarray]]]]:
+    """Simulates `system` over the scenario's input, logging each hand's
+    "<hand>/<name>" outputs at every tick.
+
+    Returns:
+      (simulated time, wall time, hand -> (tick times, name -> (T, size))).
+    """
+    builder = DiagramBuilder()
+    builder.AddSystem(system)
+    period = scenario.estimator.update_period
+    loggers = {
+        hand: {
+            name: LogVectorOutput(
+                system.GetOutputPort(f"{hand}/{name}"), builder, publish_period=period
+            )
+            for name in names
+        }
+        for hand in scenario.hands
+    }
+    simulator = Simulator(builder.Build())
+    simulator.set_target_realtime_rate(realtime_rate)
+    end = scenario.duration or float(inputs.recording.received_times[-1]) + period
+    start_wall = time.perf_counter()
+    simulator.Initialize()
+    t = 0.0
+    while t < end:
+        t = min(end, t + 1.0)
+        simulator.AdvanceTo(t)
+        if progress is not None:
+            progress(t, end)
+    wall = time.perf_counter() - start_wall
+    context = simulator.get_context()
+    logs = {}
+    for hand, by_name in loggers.items():
+        found = {name: logger.FindLog(context) for name, logger in by_name.items()}
+        times = found[names[0]].sample_times()
+        logs[hand] = (times, {n: log.data().T for n, log in found.items()})
+    return end, wall, logs
+
+
+def WriteLog(result: RunResult, path: Path) -> None:
+    """Writes the per-frame CSV: one row per hand and tick.
+
+    Columns: time, hand, tracked, target, target_confidence, grip, p_none,
+    then per object <name>: confidence, probability, each metric and its
+    confidence, grip and hand height in the object frame; then the hand's
+    estimated position and velocity.
+    """
+    names = result.object_names
+    n = len(names)
+    header = ["time", "hand", "tracked", "target", "target_confidence", "grip"]
+    header += ["p_none"]
+    for name in names:
+        header += [f"confidence:{name}", f"p:{name}"]
+        header += [f"{m}:{name}" for m in METRIC_NAMES]
+        header += [f"{m}_confidence:{name}" for m in METRIC_NAMES]
+        header += [f"grip:{name}", f"height:{name}"]
+    header += ["px", "py", "pz", "vx", "vy", "vz"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for hand, log in result.hands.items():
+        o = log.outputs
+        targets = log.target_names(names)
+        grips = log.grip_names()
+        metrics = o["last_intent_metrics"].reshape(-1, NUM_METRICS, n)
+        metric_conf = o["metric_confidences"].reshape(-1, NUM_METRICS, n)
+        for k, t in enumerate(log.times):
+            row = [f"{t:.4f}", hand, int(o["hand_tracking"][k, 0])]
+            row += [targets[k] or "", f"{o['target_confidence'][k, 0]:.4f}"]
+            row += [grips[k] or "", f"{o['target_probabilities'][k, n]:.4f}"]
+            for j in range(n):
+                row += [
+                    f"{o['object_confidences'][k, j]:.4f}",
+                    f"{o['target_probabilities'][k, j]:.4f}",
+                ]
+                row += [f"{v:.5g}" for v in metrics[k, :, j]]
+                row += [f"{v:.4f}" for v in metric_conf[k, :, j]]
+                code = int(o["object_grips"][k, j])
+                row += [GRIPS[code - 1] if code > 0 else ""]
+                row += [f"{o['hand_heights'][k, j]:.4f}"]
+            row += [f"{v:.4f}" for v in o["estimated_hand_state"][k, :6]]
+            rows.append(row)
+    rows.sort(key=lambda r: (float(r[0]), r[1]))
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)

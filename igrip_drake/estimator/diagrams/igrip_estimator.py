@@ -1,0 +1,172 @@
+"""AddIgripEstimator: the i-GRIP estimator in someone else's diagram.
+
+This is what a Drake user embeds: it imports pydrake, numpy, filterpy and the
+estimator's own modules only (tests/test_layers.py checks it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams, SceneGraph
+from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
+
+from igrip_drake.estimator.objects import TrackedObject
+from igrip_drake.estimator.params import EstimatorParams
+from igrip_drake.estimator.systems.grip_selector import GripSelector
+from igrip_drake.estimator.systems.hand_state_estimator import HandStateEstimator
+from igrip_drake.estimator.systems.intent_metrics import IntentMetrics
+from igrip_drake.estimator.systems.target_distance import TargetDistance
+from igrip_drake.estimator.systems.target_selector import TargetSelector
+from igrip_drake.estimator.systems.trajectory_predictor import TrajectoryPredictor
+
+HAND_OUTPUTS = (
+    "estimated_hand_state",
+    "hand_state_covariance",
+    "hand_tracking",
+    "future_trajectory",
+    "prediction_horizon",
+    "intent_metrics",
+    "ray_casts",
+    "target_object_index",
+    "target_confidence",
+    "object_confidences",
+    "target_probabilities",
+    "metric_confidences",
+    "last_intent_metrics",
+    "grip",
+    "object_grips",
+    "hand_heights",
+    "target_distance",
+    "object_distances",
+)
+"""The outputs of one hand's estimator chain, exported as "<hand>/<name>"."""
+
+
+@dataclasses.dataclass
+class HandEstimatorPorts:
+    """One hand's estimator: its input and every output (see HAND_OUTPUTS).
+
+    Attributes:
+      hand_measurements: to connect to the hand's camera stream (see
+        HandStateEstimator).
+      outputs: output name -> OutputPort, for the names in HAND_OUTPUTS.
+    """
+
+    hand_measurements: InputPort
+    outputs: dict[str, OutputPort]
+
+    def __getattr__(self, name: str) -> OutputPort:
+        try:
+            return self.__dict__["outputs"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+
+@dataclasses.dataclass
+class IgripEstimatorPorts:
+    """What AddIgripEstimator added: per hand its ports, and the objects in
+    the order of target indices and per-object vectors."""
+
+    hands: dict[str, HandEstimatorPorts]
+    objects: list[TrackedObject]
+
+    @property
+    def object_names(self) -> list[str]:
+        return [o.name for o in self.objects]
+
+
+def AddIgripEstimator(
+    builder: DiagramBuilder,
+    scene_graph: SceneGraph,
+    objects: Sequence[TrackedObject],
+    params: EstimatorParams,
+    hands: Sequence[str] = ("left", "right"),
+) -> IgripEstimatorPorts:
+    """Adds one estimator chain per hand to `builder`, reading `scene_graph`.
+
+    The objects must already be registered in `scene_graph` (for example by
+    ObjectPoseSource, or by a MultibodyPlant, with a perception role carrying
+    their RenderLabel and a watertight proximity geometry). A VTK renderer
+    named ``params.intent_metrics.renderer_name`` is added to `scene_graph`
+    if it has none of that name. The hands' ``hand_measurements`` inputs are
+    left for the caller to connect.
+
+    Returns:
+      The per-hand ports; systems are named "<hand>/hand_state_estimator",
+      "<hand>/trajectory_predictor", "<hand>/intent_metrics",
+      "<hand>/target_selector", "<hand>/grip_selector" and
+      "<hand>/target_distance" (the hand-to-object distances a device
+      needs, as their own outputs).
+    """
+    renderer = params.intent_metrics.renderer_name
+    if not scene_graph.HasRenderer(renderer):
+        scene_graph.AddRenderer(renderer, MakeRenderEngineVtk(RenderEngineVtkParams()))
+    period = params.update_period
+    num_points = params.trajectory_predictor.num_points
+    query = scene_graph.get_query_output_port()
+    result = {}
+    for hand in hands:
+        estimator = builder.AddNamedSystem(
+            f"{hand}/hand_state_estimator",
+            HandStateEstimator(params.hand_state_estimator, period),
+        )
+        predictor = builder.AddNamedSystem(
+            f"{hand}/trajectory_predictor",
+            TrajectoryPredictor(params.trajectory_predictor),
+        )
+        metrics = builder.AddNamedSystem(
+            f"{hand}/intent_metrics",
+            IntentMetrics(objects, num_points, params.intent_metrics),
+        )
+        target = builder.AddNamedSystem(
+            f"{hand}/target_selector",
+            TargetSelector(len(objects), params.target_selector, period),
+        )
+        grip = builder.AddNamedSystem(
+            f"{hand}/grip_selector",
+            GripSelector(objects, num_points, params.grip_selector, period),
+        )
+        distance = builder.AddNamedSystem(
+            f"{hand}/target_distance", TargetDistance(len(objects))
+        )
+        state = estimator.get_estimated_hand_state_output_port()
+        tracking = estimator.get_hand_tracking_output_port()
+        trajectory = predictor.get_future_trajectory_output_port()
+        for consumer in (predictor, metrics, target, grip):
+            builder.Connect(state, consumer.get_estimated_hand_state_input_port())
+            builder.Connect(tracking, consumer.get_hand_tracking_input_port())
+        for consumer in (metrics, grip):
+            builder.Connect(trajectory, consumer.get_future_trajectory_input_port())
+            builder.Connect(query, consumer.get_query_object_input_port())
+        builder.Connect(
+            metrics.get_intent_metrics_output_port(),
+            target.get_intent_metrics_input_port(),
+        )
+        builder.Connect(
+            estimator.get_hand_state_covariance_output_port(),
+            target.get_hand_state_covariance_input_port(),
+        )
+        builder.Connect(
+            target.get_target_object_index_output_port(),
+            grip.get_target_object_index_input_port(),
+        )
+        builder.Connect(
+            target.get_target_object_index_output_port(),
+            distance.get_target_object_index_input_port(),
+        )
+        builder.Connect(
+            target.get_last_intent_metrics_output_port(),
+            distance.get_last_intent_metrics_input_port(),
+        )
+        outputs = {}
+        for system in (estimator, predictor, metrics, target, grip, distance):
+            for i in range(system.num_output_ports()):
+                port = system.get_output_port(i)
+                outputs[port.get_name()] = port
+        assert set(outputs) == set(HAND_OUTPUTS), sorted(outputs)
+        result[hand] = HandEstimatorPorts(
+            estimator.get_hand_measurements_input_port(), outputs
+        )
+    return IgripEstimatorPorts(result, list(objects))

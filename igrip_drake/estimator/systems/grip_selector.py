@@ -1,0 +1,257 @@
+"""One hand's grip (palmar or pinch) from its height in each object's frame."""
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
+
+from igrip_drake.estimator.motion_model import STATE_SIZE
+from igrip_drake.estimator.objects import GRIPS, TrackedObject
+
+NO_GRIP = 0
+PALMAR = 1 + GRIPS.index("palmar")
+PINCH = 1 + GRIPS.index("pinch")
+
+REFERENCE_POINTS = ("heading", "hand", "future_mean", "future_end")
+
+
+@dataclasses.dataclass
+class GripSelectorParams:
+    """Parameters of GripSelector.
+
+    Attributes:
+      reference_point: whose height decides: "heading" (where the hand's
+        current heading meets each object's cylinder, see ArrivalHeight: the
+        grip shows early, as the hand starts rising toward a cap), "hand"
+        (the estimate), "future_mean" (barycentre of the future points) or
+        "future_end" (the farthest future point).
+      approach_clearance: for "heading", how far outside the cylinder (m)
+        the tracked hand point stops (the palm is not the fingertips).
+      max_lookahead: for "heading", the farthest ahead (s) it extrapolates.
+      time_constant: of the first-order smoothing of the heights (s).
+    """
+
+    reference_point: str = "heading"
+    approach_clearance: float = 0.04
+    max_lookahead: float = 0.4
+    time_constant: float = 0.1
+
+
+def ArrivalHeight(
+    p_RH: np.ndarray,
+    v_RH: np.ndarray,
+    radius: float,
+    clearance: float,
+    max_lookahead: float,
+) -> float:
+    """The height z (in R) at which the hand, keeping its current velocity,
+    comes within radius + clearance of the object's axis.
+
+    Reaching paths are close to straight from start to grasp, so the heading
+    tells early where the hand will meet the object: above its top for a
+    pinch, at its body for a palmar grasp. Extrapolates at most
+    `max_lookahead` seconds; a hand not approaching the axis keeps its height.
+    """
+    horizontal = np.hypot(p_RH[0], p_RH[1])
+    if horizontal < 1e-9:
+        return float(p_RH[2])
+    approach_speed = -(p_RH[0] * v_RH[0] + p_RH[1] * v_RH[1]) / horizontal
+    gap = horizontal - (radius + clearance)
+    if approach_speed <= 1e-3 or gap <= 0.0:
+        return float(p_RH[2])
+    return float(p_RH[2] + v_RH[2] * min(gap / approach_speed, max_lookahead))
+
+
+def ClassifyGrip(z: float, previous: int, palmar, pinch) -> int:
+    """The grip for a hand at height z (m, in R) given the zones (lo, hi).
+
+    In the pinch band → pinch; in the palmar band or below it → palmar;
+    elsewhere (the gap between the bands, or above the pinch band's top)
+    the previous grip stays, or the nearest band's grip if there is none.
+    """
+    if pinch[0] <= z <= pinch[1]:
+        return PINCH
+    if z <= palmar[1]:
+        return PALMAR
+    if previous != NO_GRIP:
+        return previous
+    return PINCH if abs(z - pinch[0]) < abs(z - palmar[1]) else PALMAR
+
+
+class GripSelector(LeafSystem):
+    """Decides the grip for every object, and outputs the target's.
+
+    .. pydrake_system::
+
+        name: GripSelector
+        input_ports:
+        - target_object_index
+        - future_trajectory
+        - estimated_hand_state
+        - hand_tracking
+        - query_object
+        output_ports:
+        - grip
+        - object_grips
+        - hand_heights
+
+    For each object o^j, the reference height in o^j's cylinder frame R^j
+    (from SceneGraph's pose of R^j; by default ArrivalHeight, where the
+    hand's heading meets the cylinder), smoothed over time; against the
+    object's grip zones (ClassifyGrip) it gives grip(h|o^j). The output
+    grip(h) = grip(h|target) follows the target input at once.
+
+    Ports:
+      target_object_index: from TargetSelector (-1 = none).
+      future_trajectory: K × [p_WF, v_WF] from TrajectoryPredictor.
+      estimated_hand_state: [p_WH, v_WH, a_WH] (9).
+      hand_tracking: [tracked, estimate time] (2).
+      query_object: SceneGraph's QueryObject.
+      grip: the target's grip: 0 none, 1 palmar, 2 pinch.
+      object_grips: grip(h|o^j) per object (N), same codes.
+      hand_heights: the smoothed reference height in each R^j (m, N).
+
+    Args:
+      objects: the tracked objects, in the order of the target indices.
+      num_future_points: K, as in TrajectoryPredictorParams.
+      params: GripSelectorParams.
+      update_period: the tick (s).
+    """
+
+    def __init__(
+        self,
+        objects: Sequence[TrackedObject],
+        num_future_points: int,
+        params: GripSelectorParams,
+        update_period: float,
+    ):
+        super().__init__()
+        if params.reference_point not in REFERENCE_POINTS:
+            raise ValueError(
+                f"grip_selector.reference_point: expected one of {REFERENCE_POINTS},"
+                f" got {params.reference_point!r}"
+            )
+        self._params = params
+        self._n = len(objects)
+        self._num_points = num_future_points
+        self._frame_ids = [o.frame_id for o in objects]
+        self._zones = [o.model.grip_zones for o in objects]
+        self._radii = [o.model.radius for o in objects]
+        self._update_period = update_period
+        self._target = self.DeclareVectorInputPort("target_object_index", 1)
+        self._trajectory = self.DeclareVectorInputPort(
+            "future_trajectory", 6 * num_future_points
+        )
+        self._state_input = self.DeclareVectorInputPort(
+            "estimated_hand_state", STATE_SIZE
+        )
+        self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
+        self._query = self.DeclareAbstractInputPort(
+            "query_object", AbstractValue.Make(QueryObject())
+        )
+        # State: [object grips (N), smoothed heights (N), heights valid (1)].
+        self._state = self.DeclareDiscreteState(np.zeros(2 * self._n + 1))
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
+        )
+        ticket = {self.discrete_state_ticket(self._state)}
+        n = self._n
+        self._grip = self.DeclareVectorOutputPort(
+            "grip",
+            1,
+            self.CalcGrip,
+            prerequisites_of_calc=ticket | {self._target.ticket()},
+        )
+        self._object_grips = self.DeclareVectorOutputPort(
+            "object_grips",
+            n,
+            lambda c, o: o.SetFromVector(self._State(c)[:n]),
+            prerequisites_of_calc=ticket,
+        )
+        self._heights = self.DeclareVectorOutputPort(
+            "hand_heights",
+            n,
+            lambda c, o: o.SetFromVector(self._State(c)[n : 2 * n]),
+            prerequisites_of_calc=ticket,
+        )
+
+    def get_target_object_index_input_port(self):
+        return self._target
+
+    def get_future_trajectory_input_port(self):
+        return self._trajectory
+
+    def get_estimated_hand_state_input_port(self):
+        return self._state_input
+
+    def get_hand_tracking_input_port(self):
+        return self._tracking
+
+    def get_query_object_input_port(self):
+        return self._query
+
+    def get_grip_output_port(self):
+        return self._grip
+
+    def get_object_grips_output_port(self):
+        return self._object_grips
+
+    def get_hand_heights_output_port(self):
+        return self._heights
+
+    def _State(self, context: Context) -> np.ndarray:
+        return context.get_discrete_state(self._state).get_value()
+
+    def _Heights(self, context: Context) -> np.ndarray:
+        """The reference height in every object frame (unsmoothed)."""
+        query: QueryObject = self._query.Eval(context)
+        X_RW = [query.GetPoseInWorld(f).inverse() for f in self._frame_ids]
+        x = self._state_input.Eval(context)
+        p = self._params
+        if p.reference_point == "heading":
+            return np.array(
+                [
+                    ArrivalHeight(
+                        X.multiply(x[:3]),
+                        X.rotation().multiply(x[3:6]),
+                        radius,
+                        p.approach_clearance,
+                        p.max_lookahead,
+                    )
+                    for X, radius in zip(X_RW, self._radii, strict=True)
+                ]
+            )
+        if p.reference_point == "hand":
+            p_WQ = x[:3]
+        else:
+            future = self._trajectory.Eval(context).reshape(self._num_points, 6)
+            last = p.reference_point == "future_end"
+            p_WQ = future[-1, :3] if last else future[:, :3].mean(axis=0)
+        return np.array([X.multiply(p_WQ)[2] for X in X_RW])
+
+    def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
+        n = self._n
+        s = self._State(context)
+        if self._tracking.Eval(context)[0] < 0.5:
+            discrete_state.set_value(self._state, np.zeros(2 * n + 1))
+            return
+        previous, smoothed = s[:n].astype(int), s[n : 2 * n]
+        heights = self._Heights(context)
+        if s[2 * n] > 0.5:
+            alpha = 1.0 - np.exp(-self._update_period / self._params.time_constant)
+            heights = smoothed + alpha * (heights - smoothed)
+        grips = np.array(
+            [
+                ClassifyGrip(z, g, zones.palmar, zones.pinch)
+                for z, g, zones in zip(heights, previous, self._zones, strict=True)
+            ]
+        )
+        discrete_state.set_value(self._state, np.concatenate([grips, heights, [1.0]]))
+
+    def CalcGrip(self, context: Context, output) -> None:
+        target = int(self._target.Eval(context)[0])
+        grips = self._State(context)[: self._n]
+        output.SetFromVector([grips[target] if 0 <= target < self._n else NO_GRIP])

@@ -1,0 +1,101 @@
+"""Near-future points of one hand's trajectory, with their tangents."""
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+from igrip_drake.estimator.motion_model import STATE_SIZE, ExtrapolateMotion
+
+
+@dataclasses.dataclass
+class TrajectoryPredictorParams:
+    """Parameters of TrajectoryPredictor.
+
+    Attributes:
+      num_points: future points per prediction.
+      horizon_per_speed: horizon (s) per unit of hand speed (m/s): a hand at
+        0.5 m/s looks 0.5·horizon_per_speed seconds ahead.
+      max_horizon: the cap of the horizon (s); an extrapolation seconds long
+        is noise.
+      acceleration_decay: time constant (s) of the acceleration's decay along
+        the prediction.
+    """
+
+    num_points: int = 5
+    horizon_per_speed: float = 0.8
+    max_horizon: float = 0.4
+    acceleration_decay: float = 0.15
+
+
+class TrajectoryPredictor(LeafSystem):
+    """Predicts a hand's near-future points and local velocities.
+
+    .. pydrake_system::
+
+        name: TrajectoryPredictor
+        input_ports:
+        - estimated_hand_state
+        - hand_tracking
+        output_ports:
+        - future_trajectory
+        - prediction_horizon
+
+    The horizon h = min(max_horizon, horizon_per_speed·|v_WH|) grows with the
+    hand's speed; the points lie at h·i/num_points, i = 1…num_points, on the
+    motion model's extrapolation (acceleration decaying, no turning back).
+
+    Ports:
+      estimated_hand_state: [p_WH, v_WH, a_WH] in W (9).
+      hand_tracking: [tracked, estimate time] (2).
+      future_trajectory: num_points × [p_WF (3, m), v_WF (3, m/s)] in W; all
+        zeros when the hand is not tracked.
+      prediction_horizon: h (s), 0 when the hand is not tracked.
+
+    Args:
+      params: TrajectoryPredictorParams.
+    """
+
+    def __init__(self, params: TrajectoryPredictorParams):
+        super().__init__()
+        self._params = params
+        self._state = self.DeclareVectorInputPort("estimated_hand_state", STATE_SIZE)
+        self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
+        self._trajectory = self.DeclareVectorOutputPort(
+            "future_trajectory", 6 * params.num_points, self.CalcFutureTrajectory
+        )
+        self._horizon = self.DeclareVectorOutputPort(
+            "prediction_horizon", 1, self.CalcPredictionHorizon
+        )
+
+    def get_estimated_hand_state_input_port(self):
+        return self._state
+
+    def get_hand_tracking_input_port(self):
+        return self._tracking
+
+    def get_future_trajectory_output_port(self):
+        return self._trajectory
+
+    def get_prediction_horizon_output_port(self):
+        return self._horizon
+
+    def _Horizon(self, context: Context) -> float:
+        if self._tracking.Eval(context)[0] < 0.5:
+            return 0.0
+        speed = np.linalg.norm(self._state.Eval(context)[3:6])
+        return min(self._params.max_horizon, self._params.horizon_per_speed * speed)
+
+    def CalcFutureTrajectory(self, context: Context, output: BasicVector) -> None:
+        if self._tracking.Eval(context)[0] < 0.5:
+            output.SetZero()
+            return
+        n = self._params.num_points
+        times = self._Horizon(context) * np.arange(1, n + 1) / n
+        p, v = ExtrapolateMotion(
+            self._state.Eval(context), times, self._params.acceleration_decay
+        )
+        output.SetFromVector(np.hstack([p, v]).ravel())
+
+    def CalcPredictionHorizon(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector([self._Horizon(context)])

@@ -1,0 +1,101 @@
+import numpy as np
+import pytest
+from pydrake.geometry import SceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
+from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
+from igrip_drake.app.runner import RunScenario
+from igrip_drake.app.scenario import (
+    DEFAULT_SCENARIO_FILE,
+    LoadScenario,
+    LoadScenarioInputs,
+)
+from igrip_drake.estimator.diagrams.igrip_estimator import (
+    HAND_OUTPUTS,
+    AddIgripEstimator,
+)
+from igrip_drake.estimator.params import EstimatorParams
+from igrip_drake.estimator.systems.object_pose_source import (
+    ObjectPoseSource,
+    ObjectPoseSourceParams,
+)
+from igrip_drake.study.timeline import RunOutcomes
+
+
+@pytest.fixture(scope="module")
+def mustard_pinch():
+    scenario = LoadScenario(
+        filename=DEFAULT_SCENARIO_FILE, scenario_name="mustard_pinch"
+    )
+    return scenario, LoadScenarioInputs(scenario)
+
+
+def test_diagram_exports_named_ports(mustard_pinch):
+    scenario, inputs = mustard_pinch
+    diagram = MakeIgripDiagram(scenario, inputs=inputs)
+    assert diagram.get_name() == "igrip"
+    names = {
+        diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())
+    }
+    for hand in ("left", "right"):
+        assert {f"{hand}/{n}" for n in HAND_OUTPUTS} <= names
+        diagram.GetSubsystemByName(f"{hand}/hand_state_estimator")
+        diagram.GetSubsystemByName(f"{hand}/intent_metrics")
+    assert "object_poses" in names
+
+
+def test_estimator_embeds_in_another_builder(scene_objects):
+    builder = DiagramBuilder()
+    scene_graph = builder.AddSystem(SceneGraph())
+    poses = builder.AddSystem(
+        ObjectPoseSource(scene_graph, scene_objects, ObjectPoseSourceParams(), 0.1)
+    )
+    builder.Connect(
+        poses.get_geometry_pose_output_port(),
+        scene_graph.get_source_pose_port(poses.get_source_id()),
+    )
+    ports = AddIgripEstimator(
+        builder, scene_graph, poses.tracked_objects(), EstimatorParams(), ["right"]
+    )
+    assert list(ports.hands) == ["right"]
+    assert ports.object_names == [o.name for o in scene_objects]
+    right = ports.hands["right"]
+    builder.ExportInput(right.hand_measurements, "hand_measurements")
+    builder.ExportInput(poses.get_object_observations_input_port(), "observations")
+    builder.ExportOutput(right.target_object_index, "target")
+    builder.ExportOutput(right.grip, "grip")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    diagram.GetInputPort("hand_measurements").FixValue(context, np.zeros(20))
+    diagram.GetInputPort("observations").FixValue(context, np.zeros(18))
+    assert diagram.GetOutputPort("target").Eval(context)[0] == -1
+
+
+def test_simulated_mustard_pinch_is_identified_before_contact(mustard_pinch):
+    scenario, inputs = mustard_pinch
+    result = RunScenario(scenario, inputs=inputs)
+    (outcome,) = RunOutcomes(result)
+    trial = outcome.trial
+    assert trial.hand == "right" and trial.target == "006_mustard_bottle"
+    assert trial.grip == "pinch"
+    assert outcome.target_identified, outcome
+    assert outcome.grip_identified, outcome
+    # The idle left hand never commits to anything.
+    left = result.hands["left"].outputs["target_object_index"]
+    assert np.all(left == -1)
+
+
+def test_meshcat_adds_a_visualizer_per_hand(mustard_pinch):
+    from pydrake.geometry import Meshcat
+
+    scenario, inputs = mustard_pinch
+    meshcat = Meshcat()
+    diagram = MakeIgripDiagram(scenario, meshcat, inputs=inputs)
+    for hand in ("left", "right"):
+        visualizer = diagram.GetSubsystemByName(f"{hand}/intent_visualizer")
+        assert visualizer.path == f"/igrip/{hand}"
+    # Publishing evaluates every input: an unconnected one would throw.
+    context = diagram.CreateDefaultContext()
+    diagram.ForcedPublish(context)
+    assert meshcat.HasPath("/igrip/left/hand") and meshcat.HasPath("/igrip/right/hand")
+    assert meshcat.HasPath("/drake/objects")

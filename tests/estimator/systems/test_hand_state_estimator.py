@@ -1,0 +1,141 @@
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from igrip_drake.estimator.systems.hand_state_estimator import (
+    MEASUREMENT_BUFFER,
+    MEASUREMENT_SIZE,
+    HandStateEstimator,
+    HandStateEstimatorParams,
+)
+
+PERIOD = 1 / 30
+
+
+class Harness:
+    """Feeds frames to the estimator one tick at a time."""
+
+    def __init__(self, params=None):
+        self.system = HandStateEstimator(params or HandStateEstimatorParams(), PERIOD)
+        self.context = self.system.CreateDefaultContext()
+        self.frames = []
+
+    def Tick(self, t, frames):
+        """frames: list of (stamp, p or None) newly delivered at tick t."""
+        for stamp, p in frames:
+            valid = p is not None
+            self.frames.append([*(p if valid else (0, 0, 0)), stamp, float(valid)])
+        rows = np.zeros((MEASUREMENT_BUFFER, MEASUREMENT_SIZE))
+        rows[:, 3] = -np.inf
+        newest = self.frames[-MEASUREMENT_BUFFER:]
+        if newest:
+            rows[-len(newest) :] = newest
+        self.context.SetTime(t)
+        self.system.get_hand_measurements_input_port().FixValue(
+            self.context, rows.ravel()
+        )
+        self.context.SetDiscreteState(
+            self.system.EvalUniquePeriodicDiscreteUpdate(self.context)
+        )
+
+    def State(self):
+        return self.system.get_estimated_hand_state_output_port().Eval(self.context)
+
+    def Tracking(self):
+        return self.system.get_hand_tracking_output_port().Eval(self.context)
+
+
+def test_ports():
+    system = HandStateEstimator(HandStateEstimatorParams(), PERIOD)
+    assert system.get_hand_measurements_input_port().size() == 20
+    assert system.GetOutputPort("estimated_hand_state").size() == 9
+    assert system.GetOutputPort("hand_state_covariance").size() == 81
+    assert system.GetOutputPort("hand_tracking").size() == 2
+
+
+def test_untracked_until_first_measurement():
+    h = Harness()
+    h.Tick(0.0, [])
+    assert h.Tracking()[0] == 0
+    h.Tick(PERIOD, [(0.02, (0.1, 0.2, 0.3))])
+    assert_allclose(h.Tracking(), [1, 0.02])
+    assert_allclose(h.State()[:3], [0.1, 0.2, 0.3])
+
+
+def Line(t):
+    return np.array([0.1, 0.0, 0.05]) + np.array([0.5, 0.2, 0.0]) * t
+
+
+def test_constant_velocity_with_irregular_timestamps():
+    h = Harness()
+    stamps = np.cumsum(np.tile([0.02, 0.05], 20))
+    for stamp in stamps:
+        h.Tick(stamp + 0.001, [(stamp, Line(stamp))])
+    x = h.State()
+    assert_allclose(x[:3], Line(stamps[-1]), atol=1e-3)
+    assert_allclose(x[3:6], [0.5, 0.2, 0.0], atol=0.02)
+
+
+def test_two_frames_in_one_tick_are_both_used():
+    h = Harness()
+    for k in range(30):
+        stamps = [k * 2 * PERIOD, (k * 2 + 1) * PERIOD]
+        h.Tick(stamps[-1], [(s, Line(s)) for s in stamps])
+    assert_allclose(h.Tracking()[1], 59 * PERIOD)
+    assert_allclose(h.State()[3:6], [0.5, 0.2, 0.0], atol=0.02)
+
+
+def test_predicts_through_dropouts():
+    h = Harness()
+    for k in range(30):
+        h.Tick(k * PERIOD, [(k * PERIOD, Line(k * PERIOD))])
+    for k in range(30, 36):  # six frames without the hand
+        h.Tick(k * PERIOD, [(k * PERIOD, None)])
+    assert h.Tracking()[0] == 1
+    assert_allclose(h.Tracking()[1], 35 * PERIOD)
+    assert_allclose(h.State()[:3], Line(35 * PERIOD), atol=0.01)
+
+
+def test_rejects_an_outlier():
+    h = Harness()
+    for k in range(30):
+        t = k * PERIOD
+        p = Line(t) + (np.array([0.0, 0.08, 0.0]) if k == 25 else 0.0)
+        h.Tick(t, [(t, p)])
+    assert_allclose(h.State()[:3], Line(29 * PERIOD), atol=0.005)
+
+
+def test_follows_a_real_jump_after_repeated_rejections():
+    params = HandStateEstimatorParams()
+    h = Harness(params)
+    for k in range(40):
+        t = k * PERIOD
+        p = Line(t) + (np.array([0.0, 0.2, 0.0]) if k >= 30 else 0.0)
+        h.Tick(t, [(t, p)])
+    assert_allclose(h.State()[:3], Line(39 * PERIOD) + [0, 0.2, 0], atol=0.01)
+
+
+def test_tracking_lost_after_long_gap_and_restarts():
+    params = HandStateEstimatorParams(reset_after=0.5)
+    h = Harness(params)
+    for k in range(10):
+        h.Tick(k * PERIOD, [(k * PERIOD, Line(k * PERIOD))])
+    for k in range(10, 30):
+        h.Tick(k * PERIOD, [(k * PERIOD, None)])
+    assert h.Tracking()[0] == 0
+    h.Tick(30 * PERIOD, [(30 * PERIOD, (0.4, 0.4, 0.4))])
+    assert h.Tracking()[0] == 1
+    assert_allclose(h.State(), [0.4, 0.4, 0.4, 0, 0, 0, 0, 0, 0])
+
+
+@pytest.mark.parametrize("noise", [0.005])
+def test_noise_is_smoothed(noise):
+    rng = np.random.default_rng(0)
+    h = Harness()
+    errors = []
+    for k in range(90):
+        t = k * PERIOD
+        h.Tick(t, [(t, Line(t) + rng.normal(0, noise, 3))])
+        if k > 30:
+            errors.append(np.linalg.norm(h.State()[:3] - Line(t)))
+    assert np.sqrt(np.mean(np.square(errors))) < noise * np.sqrt(3)

@@ -1,0 +1,97 @@
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from pydrake.geometry import Role, SceneGraph
+from pydrake.math import RigidTransform
+
+from igrip_drake.estimator.systems.object_pose_source import (
+    ObjectPoseSource,
+    ObjectPoseSourceParams,
+    PoseVector,
+)
+from igrip_drake.estimator.wires import OBSERVATION_SIZE
+
+
+@pytest.fixture
+def source(scene_objects):
+    scene_graph = SceneGraph()
+    system = ObjectPoseSource(scene_graph, scene_objects, ObjectPoseSourceParams(), 0.1)
+    return scene_graph, system
+
+
+def Observation(placed, offset=(0, 0, 0), stamp=0.0):
+    """A detection of X_WO with R displaced by `offset` (m)."""
+    X_WR = placed.X_WR.copy()
+    X_WR[:3, 3] += offset
+    X_WO = X_WR @ np.linalg.inv(placed.model.X_OR)
+    return np.concatenate([PoseVector(X_WO), [stamp, 1.0]])
+
+
+def test_registers_geometry_with_roles(source, scene_objects):
+    scene_graph, system = source
+    inspector = scene_graph.model_inspector()
+    tracked = system.tracked_objects()
+    assert [t.name for t in tracked] == [o.name for o in scene_objects]
+    assert [t.render_label for t in tracked] == [1, 2]
+    for t in tracked:
+        ids = inspector.GetGeometries(t.frame_id)
+        assert len(ids) == 2
+        (proximity,) = t.proximity_geometry_ids
+        assert inspector.GetProximityProperties(proximity) is not None
+        roles = [
+            r
+            for g in ids
+            for r in (Role.kIllustration, Role.kPerception)
+            if inspector.GetProperties(g, r) is not None
+        ]
+        assert set(roles) == {Role.kIllustration, Role.kPerception}
+
+
+def Run(system, observations_per_tick):
+    context = system.CreateDefaultContext()
+    for observations in observations_per_tick:
+        system.get_object_observations_input_port().FixValue(
+            context, np.ravel(observations)
+        )
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+    return system.get_object_poses_output_port().Eval(context).reshape(-1, 7), context
+
+
+def test_initial_poses_without_detections(source, scene_objects):
+    _, system = source
+    poses, context = Run(system, [np.zeros(2 * OBSERVATION_SIZE)])
+    for pose, placed in zip(poses, scene_objects, strict=True):
+        assert_allclose(pose, PoseVector(placed.X_WR), atol=1e-12)
+    frame_poses = system.get_geometry_pose_output_port().Eval(context)
+    for t, placed in zip(system.tracked_objects(), scene_objects, strict=True):
+        X = frame_poses.value(t.frame_id)
+        assert X.IsNearlyEqualTo(RigidTransform(placed.X_WR), 1e-12)
+
+
+def test_noisy_detections_are_smoothed(source, scene_objects):
+    _, system = source
+    rng = np.random.default_rng(1)
+    ticks = []
+    for k in range(60):
+        ticks.append(
+            [
+                Observation(o, rng.normal(0, 0.015, 3), stamp=0.1 * (k + 1))
+                for o in scene_objects
+            ]
+        )
+    poses, _ = Run(system, ticks)
+    for pose, placed in zip(poses, scene_objects, strict=True):
+        assert np.linalg.norm(pose[:3] - placed.X_WR[:3, 3]) < 0.01
+
+
+def test_a_single_wrong_detection_is_ignored_a_move_is_adopted(source, scene_objects):
+    _, system = source
+    moved = [0.1, 0.0, 0.0]
+    one_wrong = [[Observation(scene_objects[0], moved, 0.1), np.zeros(9)]]
+    poses, _ = Run(system, one_wrong)
+    assert_allclose(poses[0, :3], scene_objects[0].X_WR[:3, 3], atol=1e-9)
+    moves = [
+        [Observation(scene_objects[0], moved, 0.1 * k), np.zeros(9)] for k in (1, 2, 3)
+    ]
+    poses, _ = Run(system, moves)
+    assert_allclose(poses[0, :3], scene_objects[0].X_WR[:3, 3] + moved, atol=1e-9)

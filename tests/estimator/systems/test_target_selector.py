@@ -1,0 +1,111 @@
+import numpy as np
+from numpy.testing import assert_allclose
+
+from igrip_drake.estimator.systems.target_selector import (
+    NO_TARGET,
+    TargetSelector,
+    TargetSelectorParams,
+)
+
+N = 3
+
+
+class Harness:
+    def __init__(self, params=None):
+        self.system = TargetSelector(N, params or TargetSelectorParams(), 1 / 30)
+        self.context = self.system.CreateDefaultContext()
+
+    def Step(self, metrics, speed=0.5, tracked=1.0, ticks=1, velocity_std=0.01):
+        s = self.system
+        s.get_intent_metrics_input_port().FixValue(self.context, np.ravel(metrics))
+        s.get_estimated_hand_state_input_port().FixValue(
+            self.context, [0, 0, 0, speed, 0, 0, 0, 0, 0]
+        )
+        s.get_hand_tracking_input_port().FixValue(self.context, [tracked, 0])
+        s.get_hand_state_covariance_input_port().FixValue(
+            self.context, np.diag(np.repeat([1e-4, velocity_std**2, 1.0], 3)).ravel()
+        )
+        for _ in range(ticks):
+            self.context.SetDiscreteState(
+                s.EvalUniquePeriodicDiscreteUpdate(self.context)
+            )
+        return int(s.GetOutputPort("target_object_index").Eval(self.context)[0])
+
+    def Output(self, name):
+        return self.system.GetOutputPort(name).Eval(self.context)
+
+
+def Metrics(rays, approach, distance, future):
+    return np.array([rays, approach, distance, future], dtype=float)
+
+
+FAR = [0.4, 0.4, 0.4]
+
+
+def test_ports():
+    system = TargetSelector(N, TargetSelectorParams(), 1 / 30)
+    assert system.GetInputPort("intent_metrics").size() == 4 * N
+    for name, size in [
+        ("target_object_index", 1),
+        ("target_confidence", 1),
+        ("object_confidences", N),
+        ("target_probabilities", N + 1),
+        ("metric_confidences", 4 * N),
+        ("last_intent_metrics", 4 * N),
+    ]:
+        assert system.GetOutputPort(name).size() == size
+
+
+def test_fast_reach_commits_to_the_object_in_the_rays():
+    h = Harness()
+    metrics = Metrics([0.0, 0.5, 0.0], [0.0, -0.5, 0.1], FAR, [0.4, 0.2, 0.4])
+    assert h.Step(metrics, ticks=1) == NO_TARGET  # integration takes time
+    assert h.Step(metrics, ticks=20) == 1
+    probabilities = h.Output("target_probabilities")
+    assert_allclose(probabilities.sum(), 1.0)
+    assert np.argmax(probabilities) == 1
+    assert_allclose(h.Output("last_intent_metrics"), metrics.ravel())
+    confidences = h.Output("object_confidences")
+    assert np.all((0 <= confidences) & (confidences <= 1))
+    assert_allclose(h.Output("target_confidence")[0], confidences[1])
+
+
+def test_slow_hand_near_an_object_commits_by_distance():
+    h = Harness()
+    metrics = Metrics([0, 0, 0], [0, 0, 0], [0.4, 0.4, 0.01], [0.4, 0.4, 0.01])
+    assert h.Step(metrics, speed=0.02, ticks=20) == 2
+
+
+def test_hand_at_rest_far_away_has_no_target():
+    h = Harness()
+    metrics = Metrics([0, 0, 0], [0, 0, 0], [0.35, 0.3, 0.4], [0.35, 0.3, 0.4])
+    assert h.Step(metrics, speed=0.01, ticks=60) == NO_TARGET
+    assert h.Output("target_probabilities")[-1] > 0.5
+
+
+def test_hysteresis_keeps_the_target_against_a_small_lead():
+    h = Harness()
+    first = Metrics([0.5, 0.0, 0.0], [-0.5, 0, 0], FAR, [0.1, 0.4, 0.4])
+    assert h.Step(first, ticks=20) == 0
+    close_call = Metrics([0.24, 0.26, 0.0], [-0.4, -0.42, 0], FAR, [0.2, 0.2, 0.4])
+    assert h.Step(close_call, ticks=30) == 0
+    clear_lead = Metrics([0.0, 0.5, 0.0], [0.0, -0.5, 0], FAR, [0.4, 0.1, 0.4])
+    assert h.Step(clear_lead, ticks=30) == 1
+
+
+def test_lost_hand_releases_the_target():
+    h = Harness()
+    metrics = Metrics([0.5, 0.0, 0.0], [-0.5, 0, 0], FAR, [0.1, 0.4, 0.4])
+    assert h.Step(metrics, ticks=20) == 0
+    assert h.Step(metrics, tracked=0.0) == NO_TARGET
+
+
+def test_uncertain_velocity_does_not_count_as_transport():
+    """After a dropout the filter's velocity is a guess: with the velocity
+    uncertainty subtracted, a fast but uncertain hand is treated as slow, so
+    the rays and heading (fast cues) do not commit it."""
+    params = TargetSelectorParams(speed_uncertainty_gain=2.0)
+    metrics = Metrics([0.0, 0.5, 0.0], [0.0, -0.5, 0.1], FAR, FAR)
+    sure, unsure = Harness(params), Harness(params)
+    assert sure.Step(metrics, ticks=30, velocity_std=0.02) == 1
+    assert unsure.Step(metrics, ticks=30, velocity_std=0.3) == NO_TARGET

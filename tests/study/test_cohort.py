@@ -1,0 +1,140 @@
+import json
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from igrip_drake.app.runner import RunScenario
+from igrip_drake.app.scenario import Scenario
+from igrip_drake.cli import main
+from igrip_drake.study import cohort
+
+
+def test_participant_trials_are_balanced_and_seeded():
+    names = ["a", "b", "c", "d"]
+    params = cohort.CohortParams(trials_per_participant=128, idle_per_participant=6)
+    trials = cohort.ParticipantTrials(names, params, np.random.default_rng(3))
+    reaches = [t for t in trials if t.kind == "reach"]
+    assert len(reaches) == 128 and len(trials) == 134
+    conditions = Counter(
+        (t.hand, t.target, t.grip, t.executed, t.camera_side) for t in reaches
+    )
+    assert len(conditions) == 64 and set(conditions.values()) == {2}
+    assert Counter(t.kind for t in trials if t.kind != "reach") == {
+        "rest": 2,
+        "manipulation": 2,
+        "empty_reach": 2,
+    }
+    again = cohort.ParticipantTrials(names, params, np.random.default_rng(3))
+    assert again == trials
+
+
+def test_tasks_are_deterministic_and_cover_the_cohort():
+    params = cohort.CohortParams(participants=3, trials_per_participant=20)
+    tasks = cohort.CohortTasks(Scenario(), params)
+    again = cohort.CohortTasks(Scenario(), params)
+    assert [(t.label, t.session_seed, t.trials) for t in tasks] == [
+        (t.label, t.session_seed, t.trials) for t in again
+    ]
+    assert sum(len(t.trials) for t in tasks) == 3 * (20 + 6)
+    assert {t.participant for t in tasks} == {"P01", "P02", "P03"}
+
+
+@pytest.fixture(scope="module")
+def small_task_log():
+    params = cohort.CohortParams(
+        participants=1, trials_per_participant=6, idle_per_participant=1
+    )
+    (task,) = cohort.CohortTasks(Scenario(), params)
+    inputs = cohort._Inputs(task)
+    return task, RunScenario(task.scenario, inputs=inputs)
+
+
+def test_replay_reproduces_the_online_selector(small_task_log):
+    task, result = small_task_log
+    params = task.scenario.estimator.target_selector
+    period = task.scenario.estimator.update_period
+    for log in result.hands.values():
+        online = cohort.MethodTargets(log, "igrip", params, period)
+        # The ablation machinery with the full weights is i-GRIP itself.
+        replayed = cohort.MethodTargets(log, "_replay_check", params, period)
+        np.testing.assert_array_equal(replayed, online)
+
+
+def test_small_cohort_end_to_end(tmp_path, capsys):
+    json_path = tmp_path / "summary.json"
+    status = main(
+        [
+            "evaluate",
+            "--participants",
+            "2",
+            "--trials",
+            "8",
+            "--idle",
+            "3",
+            "--out",
+            str(tmp_path / "out"),
+            "--json",
+            str(json_path),
+            "--quiet",
+        ]
+    )
+    assert status == 0
+    summary = json.loads(json_path.read_text())
+    for key in (
+        "target_success_paper",
+        "grip_success_paper",
+        "mean_delay_target_s",
+        "mean_delay_grip_s",
+        "strict_success",
+        "false_activations_per_min",
+        "trials",
+    ):
+        assert key in summary
+    assert summary["trials"] == 16
+    assert set(summary["methods"]) == set(cohort.METHODS)
+    assert 0.0 <= summary["strict_success"] <= 1.0
+    # i-GRIP beats always-committing baselines on false activations.
+    methods = summary["methods"]
+    assert (
+        summary["false_activations_per_min"]
+        < methods["nearest_object"]["false_activations_per_min"]
+    )
+    out = tmp_path / "out"
+    for name in ("report.md", "trials.csv", "accuracy_vs_tau.png", "delays.png"):
+        assert (out / name).stat().st_size > 0
+    rows = (out / "trials.csv").read_text().splitlines()
+    assert len(rows) == 1 + 16 * len(cohort.METHODS)
+    assert "strict success" in (out / "report.md").read_text()
+    assert "i-GRIP on 16 reaches" in capsys.readouterr().out
+
+
+def test_evaluate_bad_recordings_folder(tmp_path, capsys):
+    assert main(["evaluate", "--recordings", str(tmp_path / "nope"), "--quiet"]) == 2
+    assert "no such folder" in capsys.readouterr().err
+    assert main(["evaluate", "--recordings", str(tmp_path), "--quiet"]) == 2
+    assert "no recordings" in capsys.readouterr().err
+
+
+def test_evaluate_recordings(tmp_path, capsys):
+    folder = tmp_path / "recordings"
+    folder.mkdir()
+    path = folder / "mustard.jsonl"
+    assert main(["simulate", "--scenario_name", "mustard_pinch", "-o", str(path)]) == 0
+    json_path = tmp_path / "summary.json"
+    status = main(
+        [
+            "evaluate",
+            "--recordings",
+            str(folder),
+            "--out",
+            str(tmp_path / "out"),
+            "--json",
+            str(json_path),
+            "--quiet",
+        ]
+    )
+    assert status == 0
+    summary = json.loads(json_path.read_text())
+    assert summary["trials"] == 1
+    assert "1 recording(s)" in capsys.readouterr().out
