@@ -7,10 +7,11 @@ used by HandStateEstimator (filtering) and TrajectoryPredictor (prediction).
 from __future__ import annotations
 
 import numpy as np
+from filterpy.common import Q_continuous_white_noise
 
-STATE_SIZE = 9
+from igrip_drake.estimator.wires import STATE_SIZE, HandState
 
-H_POSITION = np.hstack([np.eye(3), np.zeros((3, 6))])
+H_POSITION = np.eye(3, STATE_SIZE)
 """Measurement matrix: the camera sees the hand's position only."""
 
 
@@ -21,16 +22,11 @@ def TransitionMatrix(dt: float) -> np.ndarray:
 
 
 def ProcessNoise(dt: float, jerk_psd: float) -> np.ndarray:
-    """Q(dt) for white-noise jerk of spectral density `jerk_psd` (m²/s⁵)."""
-    dt2, dt3 = dt * dt, dt * dt * dt
-    block = np.array(
-        [
-            [dt3 * dt2 / 20.0, dt2 * dt2 / 8.0, dt3 / 6.0],
-            [dt2 * dt2 / 8.0, dt3 / 3.0, dt2 / 2.0],
-            [dt3 / 6.0, dt2 / 2.0, dt],
-        ]
+    """Q(dt) for white-noise jerk of spectral density `jerk_psd` (m²/s⁵),
+    laid out as the state [p (3), v (3), a (3)]."""
+    return Q_continuous_white_noise(
+        dim=3, dt=dt, spectral_density=jerk_psd, block_size=3, order_by_dim=False
     )
-    return jerk_psd * np.kron(block, np.eye(3))
 
 
 def ExtrapolateMotion(
@@ -47,7 +43,8 @@ def ExtrapolateMotion(
     Returns:
       (p, v): arrays (len(times), 3), the future positions and velocities.
     """
-    p0, v0, a0 = x[0:3], x[3:6], x[6:9]
+    state = HandState(x)
+    p0, v0, a0 = state.position, state.velocity, state.acceleration
     tau = acceleration_decay
     t = np.asarray(times, dtype=float)[:, None]
     decay = np.exp(-t / tau)

@@ -2,30 +2,76 @@
 systems. Producers and consumers import this module, never each other.
 
 Every layout is a `namedview` over a flat vector, so that an entry is read
-by name (``HandMeasurement(row).valid``), never by a literal offset.
+by name (``HandMeasurement(row).valid``), never by a literal offset; the
+views whose entries make up a 3-vector (a position, a velocity) also read
+and write it as one array (``HandState(x).velocity``).
 """
+
+from collections.abc import Sequence
 
 import numpy as np
 from pydrake.common.containers import namedview
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import InputPort, LeafSystem
 
-HandMeasurement = namedview("HandMeasurement", ["x", "y", "z", "timestamp", "valid"])
-"""One camera frame of one hand: p_WH (m, W), capture timestamp (s), valid
-(1 = the hand was seen in that frame)."""
+from igrip_drake.estimator.objects import GRIPS
 
-MEASUREMENT_SIZE = len(HandMeasurement.get_fields())
+
+def _Span(fields: Sequence[str], first: str, last: str) -> property:
+    """A property reading and writing the consecutive `fields` from `first`
+    to `last` as one array (aliasing the viewed vector)."""
+    span = slice(fields.index(first), fields.index(last) + 1)
+
+    def Set(view, value) -> None:
+        view[span] = value
+
+    return property(lambda view: view[span], Set)
+
+
+_MEASUREMENT_FIELDS = ("x", "y", "z", "timestamp", "valid")
+
+
+class HandMeasurement(namedview("HandMeasurement", _MEASUREMENT_FIELDS)):
+    """One camera frame of one hand: p_WH (m, W) as `position`, capture
+    `timestamp` (s), `valid` (1 = the hand was seen in that frame)."""
+
+    position = _Span(_MEASUREMENT_FIELDS, "x", "z")
+
+
+MEASUREMENT_SIZE = len(_MEASUREMENT_FIELDS)
 
 MEASUREMENT_BUFFER = 4
 """Frames per `hand_measurements` input (newest last), so that a tick that
 sees two new camera frames processes both."""
 
-ObjectObservation = namedview(
-    "ObjectObservation",
-    ["x", "y", "z", "qw", "qx", "qy", "qz", "timestamp", "detected"],
-)
-"""One object's newest detection: p_WO (m, W), quaternion (w, x, y, z) of
-R_WO, capture timestamp (s), detected (1 once the object has been seen)."""
+_POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 
-OBSERVATION_SIZE = len(ObjectObservation.get_fields())
+
+class ObjectPose(namedview("ObjectPose", _POSE_FIELDS)):
+    """An object pose X_WR (or X_WO): `position` p (3, m) and the
+    `quaternion` (w, x, y, z) of its rotation."""
+
+    position = _Span(_POSE_FIELDS, "x", "z")
+    quaternion = _Span(_POSE_FIELDS, "qw", "qz")
+
+
+POSE_SIZE = len(_POSE_FIELDS)
+
+_OBSERVATION_FIELDS = (*_POSE_FIELDS, "timestamp", "detected")
+
+
+class ObjectObservation(namedview("ObjectObservation", _OBSERVATION_FIELDS)):
+    """One object's newest detection: its `pose` X_WO (an ObjectPose's
+    entries, `position` and `quaternion`), capture `timestamp` (s),
+    `detected` (1 once the object has been seen)."""
+
+    pose = _Span(_OBSERVATION_FIELDS, "x", "qz")
+    position = _Span(_OBSERVATION_FIELDS, "x", "z")
+    quaternion = _Span(_OBSERVATION_FIELDS, "qw", "qz")
+
+
+OBSERVATION_SIZE = len(_OBSERVATION_FIELDS)
 
 HandTracking = namedview("HandTracking", ["tracked", "estimate_time"])
 """Whether the hand estimate is usable (1/0) and the time of its
@@ -33,18 +79,70 @@ estimate (s)."""
 
 TRACKING_SIZE = len(HandTracking.get_fields())
 
-STATE_SIZE = 9
-"""Estimated hand state [p_WH (3), v_WH (3), a_WH (3)] in W (m, m/s, m/s²)."""
+_HAND_STATE_FIELDS = ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
+
+
+class HandState(namedview("HandState", _HAND_STATE_FIELDS)):
+    """The estimated hand state in W: `position` p_WH (m), `velocity` v_WH
+    (m/s), `acceleration` a_WH (m/s²)."""
+
+    position = _Span(_HAND_STATE_FIELDS, "x", "z")
+    velocity = _Span(_HAND_STATE_FIELDS, "vx", "vz")
+    acceleration = _Span(_HAND_STATE_FIELDS, "ax", "az")
+
+
+STATE_SIZE = len(_HAND_STATE_FIELDS)
+
+FUTURE_POINT_SIZE = 6
+"""Per point of a `future_trajectory` (K points, nearest first): p_WF (3, m)
+and v_WF (3, m/s) in W; FuturePositions and FutureVelocities read them."""
+
+
+def FuturePositions(trajectory: np.ndarray) -> np.ndarray:
+    """The (K, 3) positions p_WF of a `future_trajectory` vector."""
+    return np.reshape(trajectory, (-1, FUTURE_POINT_SIZE))[:, 0:3]
+
+
+def FutureVelocities(trajectory: np.ndarray) -> np.ndarray:
+    """The (K, 3) velocities v_WF of a `future_trajectory` vector."""
+    return np.reshape(trajectory, (-1, FUTURE_POINT_SIZE))[:, 3:6]
+
 
 METRIC_NAMES = ("rays", "distance_derivative", "distance", "future_distance")
 """The four i-GRIP metrics, in the order of every per-object metric block."""
 
 NUM_METRICS = len(METRIC_NAMES)
 
-POSE_SIZE = 7
-"""An object pose: p_WO (3, m) and the quaternion (w, x, y, z) of R_WO."""
+NO_GRIP = 0
+PALMAR = 1 + GRIPS.index("palmar")
+PINCH = 1 + GRIPS.index("pinch")
+"""Grip codes on the `grip` and `object_grips` wires: 0 none, else the
+index in GRIPS + 1 (1 palmar, 2 pinch)."""
 
 
 def Tracked(tracking: np.ndarray) -> bool:
     """Whether a `hand_tracking` vector says the hand is tracked."""
-    return bool(tracking[0] > 0.5)
+    return bool(HandTracking(tracking).tracked > 0.5)
+
+
+def PoseVector(X: np.ndarray) -> np.ndarray:
+    """The ObjectPose entries [p (3), quaternion wxyz (4)] of a 4×4 pose."""
+    q = RigidTransform(X).rotation().ToQuaternion()
+    return np.concatenate([X[:3, 3], [q.w(), q.x(), q.y(), q.z()]])
+
+
+def PoseMatrix(pose: np.ndarray) -> RigidTransform:
+    """The RigidTransform of ObjectPose entries [p (3), quaternion wxyz (4)]."""
+    view = ObjectPose(pose)
+    q = np.asarray(view.quaternion, dtype=float)
+    return RigidTransform(Quaternion(q / np.linalg.norm(q)), view.position)
+
+
+def DeclareHandEstimateInputPorts(system: LeafSystem) -> tuple[InputPort, InputPort]:
+    """Declares on `system` the two inputs of a consumer of one hand's
+    estimate, in this order: `estimated_hand_state` (HandState, STATE_SIZE)
+    and `hand_tracking` (HandTracking, TRACKING_SIZE). Returns the ports."""
+    return (
+        system.DeclareVectorInputPort("estimated_hand_state", STATE_SIZE),
+        system.DeclareVectorInputPort("hand_tracking", TRACKING_SIZE),
+    )

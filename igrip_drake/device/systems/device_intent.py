@@ -4,9 +4,10 @@ for a grip, close at contact, open again."""
 import dataclasses
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from igrip_drake.estimator.motion_model import STATE_SIZE
+from igrip_drake.estimator.wires import PALMAR, PINCH, STATE_SIZE, HandState
 
 OPEN, PRESHAPE, CLOSED = 0, 1, 2
 """The device's modes."""
@@ -116,13 +117,21 @@ _POSTURES = (
 )
 """DeviceIntentParams' postures, in the order of the `device_state` codes."""
 
-# Layout of the discrete state.
-_MODE, _GRIP, _OBJECT = 0, 1, 2  # mode, its grip (0 when open), object (-1)
-_CANDIDATE_OBJECT, _CANDIDATE_GRIP = 3, 4  # the decision being timed
-_CANDIDATE_SINCE = 5  # when it was first seen (s)
-_LOST_SINCE = 6  # when the pre-shaped object stopped being the target (nan)
-_RELEASED = 7  # the object just let go of, until it stops being the target
-_STATE_SIZE = 8
+DeviceStatus = namedview("DeviceStatus", ["mode", "grip", "object"])
+"""DeviceIntent's state group of what the device does: its mode (OPEN,
+PRESHAPE, CLOSED), the mode's grip (1 palmar, 2 pinch; 0 when open) and the
+object pre-shaped for or held (-1 when open)."""
+
+Candidate = namedview("Candidate", ["object", "grip", "since"])
+"""DeviceIntent's state group of the decision being timed: the target and
+its grip (-1, 0 for none) and since when (s) they have been decided."""
+
+DeviceHistory = namedview("DeviceHistory", ["lost_since", "released"])
+"""DeviceIntent's state group of what it remembers: when the pre-shaped
+object stopped being the target (s, nan while it is the target), and the
+object just let go of, until it stops being the target (-1 for none)."""
+
+_GRIPS = (PALMAR, PINCH)
 
 
 class DeviceIntent(LeafSystem):
@@ -180,6 +189,9 @@ class DeviceIntent(LeafSystem):
         closed.
       device_object: the object pre-shaped for or held (-1 when open).
 
+    State (discrete groups): the DeviceStatus, the Candidate decision and
+    the DeviceHistory.
+
     Args:
       num_objects: N.
       params: DeviceIntentParams.
@@ -203,31 +215,30 @@ class DeviceIntent(LeafSystem):
         self._hand_state = self.DeclareVectorInputPort(
             "estimated_hand_state", STATE_SIZE
         )
-        initial = np.zeros(_STATE_SIZE)
-        initial[[_OBJECT, _CANDIDATE_OBJECT, _RELEASED]] = -1.0
-        initial[[_CANDIDATE_SINCE, _LOST_SINCE]] = np.nan
-        self._state = self.DeclareDiscreteState(initial)
+        self._status = self.DeclareDiscreteState(np.array([OPEN, 0.0, -1.0]))
+        self._candidate = self.DeclareDiscreteState(np.array([-1.0, 0.0, np.nan]))
+        self._history = self.DeclareDiscreteState(np.array([np.nan, -1.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
-        state_ticket = {self.discrete_state_ticket(self._state)}
+        status_ticket = {self.discrete_state_ticket(self._status)}
         self._command = self.DeclareVectorOutputPort(
             "digit_command",
             self._postures.shape[1],
             self.CalcDigitCommand,
-            prerequisites_of_calc=state_ticket,
+            prerequisites_of_calc=status_ticket,
         )
         self._device_state = self.DeclareVectorOutputPort(
             "device_state",
             1,
             lambda c, o: o.SetFromVector([self._Code(c)]),
-            prerequisites_of_calc=state_ticket,
+            prerequisites_of_calc=status_ticket,
         )
         self._device_object = self.DeclareVectorOutputPort(
             "device_object",
             1,
-            lambda c, o: o.SetFromVector(self._State(c)[_OBJECT : _OBJECT + 1]),
-            prerequisites_of_calc=state_ticket,
+            lambda c, o: o.SetFromVector([self._Status(c).object]),
+            prerequisites_of_calc=status_ticket,
         )
 
     def get_target_object_index_input_port(self):
@@ -258,60 +269,85 @@ class DeviceIntent(LeafSystem):
     def num_digit_joints(self) -> int:
         return self._postures.shape[1]
 
-    def _State(self, context: Context) -> np.ndarray:
-        return context.get_discrete_state(self._state).get_value()
+    def _Status(self, context: Context) -> DeviceStatus:
+        return DeviceStatus(context.get_discrete_state(self._status).get_value())
 
     def _Code(self, context: Context) -> int:
-        s = self._State(context)
-        return DeviceStateCode(int(s[_MODE]), int(s[_GRIP]))
+        status = self._Status(context)
+        return DeviceStateCode(int(status.mode), int(status.grip))
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
-        p = self._params
-        s = self._State(context).copy()
+        # discrete_state holds the current state: each step changes its views.
+        status = DeviceStatus(discrete_state.get_mutable_value(self._status))
+        candidate = Candidate(discrete_state.get_mutable_value(self._candidate))
+        history = DeviceHistory(discrete_state.get_mutable_value(self._history))
         t = context.get_time()
         target = int(round(self._target.Eval(context)[0]))
         grip = int(round(self._grip.Eval(context)[0]))
         confidence = float(self._confidence.Eval(context)[0])
-
-        # The decision being timed: a target, its grip, confidently.
-        decided = 0 <= target < self._n and grip in (1, 2)
-        decided = decided and confidence >= p.confidence_threshold
-        candidate = (target, grip) if decided else (-1, 0)
-        if candidate != (int(s[_CANDIDATE_OBJECT]), int(s[_CANDIDATE_GRIP])):
-            s[_CANDIDATE_OBJECT], s[_CANDIDATE_GRIP] = candidate
-            s[_CANDIDATE_SINCE] = t
-        stable = decided and t - s[_CANDIDATE_SINCE] >= p.dwell_time - self._slack
-
-        if target != int(s[_RELEASED]):
-            s[_RELEASED] = -1.0
-
-        mode, obj = int(s[_MODE]), int(s[_OBJECT])
+        stable = self._TimeDecision(candidate, t, target, grip, confidence)
+        if target != int(history.released):
+            history.released = -1.0
+        mode = int(status.mode)
         if mode == OPEN:
-            if stable and target != int(s[_RELEASED]):
-                s[_MODE], s[_OBJECT], s[_GRIP] = PRESHAPE, target, grip
-                s[_LOST_SINCE] = np.nan
+            if stable and target != int(history.released):
+                status.mode, status.object, status.grip = PRESHAPE, target, grip
+                history.lost_since = np.nan
         elif mode == PRESHAPE:
-            distance = self._distances.Eval(context)[obj]
-            speed = float(np.linalg.norm(self._hand_state.Eval(context)[3:6]))
-            if distance <= p.contact_distance and speed <= p.contact_speed:
-                s[_MODE] = CLOSED
-                if target == obj and grip in (1, 2):
-                    s[_GRIP] = grip  # the grip decided at arrival is the surest
-            elif target != obj:
-                if np.isnan(s[_LOST_SINCE]):
-                    s[_LOST_SINCE] = t
-                if t - s[_LOST_SINCE] >= p.loss_time - self._slack:
-                    s[_MODE], s[_OBJECT], s[_GRIP] = OPEN, -1, 0
-            else:
-                s[_LOST_SINCE] = np.nan
-                if stable:
-                    s[_GRIP] = grip
+            self._UpdatePreshape(context, status, history, stable, target, grip)
         else:  # CLOSED
-            distance = self._distances.Eval(context)[obj]
-            if np.isfinite(distance) and distance >= p.release_distance:
-                s[_MODE], s[_OBJECT], s[_GRIP] = OPEN, -1, 0
-                s[_RELEASED] = obj
-        discrete_state.set_value(self._state, s)
+            distance = self._distances.Eval(context)[int(status.object)]
+            if np.isfinite(distance) and distance >= self._params.release_distance:
+                history.released = status.object
+                status.mode, status.object, status.grip = OPEN, -1, 0
+
+    def _TimeDecision(
+        self,
+        candidate: Candidate,
+        t: float,
+        target: int,
+        grip: int,
+        confidence: float,
+    ) -> bool:
+        """Times the decision (target, grip) in `candidate`; whether it is
+        decided confidently and has been for dwell_time."""
+        p = self._params
+        decided = 0 <= target < self._n and grip in _GRIPS
+        decided = decided and confidence >= p.confidence_threshold
+        decision = (target, grip) if decided else (-1, 0)
+        if decision != (int(candidate.object), int(candidate.grip)):
+            candidate.object, candidate.grip = decision
+            candidate.since = t
+        return decided and t - candidate.since >= p.dwell_time - self._slack
+
+    def _UpdatePreshape(
+        self,
+        context: Context,
+        status: DeviceStatus,
+        history: DeviceHistory,
+        stable: bool,
+        target: int,
+        grip: int,
+    ) -> None:
+        """PRESHAPE's transitions: close at contact, open on a lost target,
+        follow a stably decided grip."""
+        p, t, obj = self._params, context.get_time(), int(status.object)
+        distance = self._distances.Eval(context)[obj]
+        hand = HandState(self._hand_state.Eval(context))
+        speed = float(np.linalg.norm(hand.velocity))
+        if distance <= p.contact_distance and speed <= p.contact_speed:
+            status.mode = CLOSED
+            if target == obj and grip in _GRIPS:
+                status.grip = grip  # the grip decided at arrival is the surest
+        elif target != obj:
+            if np.isnan(history.lost_since):
+                history.lost_since = t
+            if t - history.lost_since >= p.loss_time - self._slack:
+                status.mode, status.object, status.grip = OPEN, -1, 0
+        else:
+            history.lost_since = np.nan
+            if stable:
+                status.grip = grip
 
     def CalcDigitCommand(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._postures[self._Code(context)])

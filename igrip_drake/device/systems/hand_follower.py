@@ -5,7 +5,11 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from igrip_drake.estimator.motion_model import STATE_SIZE
+from igrip_drake.estimator.wires import (
+    DeclareHandEstimateInputPorts,
+    HandState,
+    Tracked,
+)
 
 
 class HandFollower(LeafSystem):
@@ -41,10 +45,7 @@ class HandFollower(LeafSystem):
 
     def __init__(self, initial_position: Sequence[float], update_period: float):
         super().__init__()
-        self._hand_state = self.DeclareVectorInputPort(
-            "estimated_hand_state", STATE_SIZE
-        )
-        self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
+        self._hand_state, self._tracking = DeclareHandEstimateInputPorts(self)
         self._held = self.DeclareDiscreteState(np.asarray(initial_position, float))
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
@@ -63,14 +64,14 @@ class HandFollower(LeafSystem):
         return self._desired
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
-        if self._tracking.Eval(context)[0] > 0.5:
-            discrete_state.set_value(
-                self._held, self._hand_state.Eval(context)[0:3].copy()
-            )
+        if Tracked(self._tracking.Eval(context)):
+            hand = HandState(self._hand_state.Eval(context))
+            discrete_state.set_value(self._held, hand.position.copy())
 
     def CalcDesiredState(self, context: Context, output: BasicVector) -> None:
-        if self._tracking.Eval(context)[0] > 0.5:
-            output.SetFromVector(self._hand_state.Eval(context)[0:6])
+        if Tracked(self._tracking.Eval(context)):
+            hand = HandState(self._hand_state.Eval(context))
+            output.SetFromVector(np.concatenate([hand.position, hand.velocity]))
         else:
             held = context.get_discrete_state(self._held).get_value()
             output.SetFromVector(np.concatenate([held, np.zeros(3)]))

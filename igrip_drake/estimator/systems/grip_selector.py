@@ -8,12 +8,17 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from igrip_drake.estimator.motion_model import STATE_SIZE
-from igrip_drake.estimator.objects import GRIPS, TrackedObject
-
-NO_GRIP = 0
-PALMAR = 1 + GRIPS.index("palmar")
-PINCH = 1 + GRIPS.index("pinch")
+from igrip_drake.estimator.objects import TrackedObject
+from igrip_drake.estimator.wires import (
+    FUTURE_POINT_SIZE,
+    NO_GRIP,
+    PALMAR,
+    PINCH,
+    DeclareHandEstimateInputPorts,
+    FuturePositions,
+    HandState,
+    Tracked,
+)
 
 REFERENCE_POINTS = ("heading", "hand", "future_mean", "future_end")
 
@@ -114,6 +119,11 @@ class GripSelector(LeafSystem):
       object_grips: grip(h|o^j) per object (N), same codes.
       hand_heights: the smoothed reference height in each R^j (m, N).
 
+    State (discrete groups; zeros while the hand is not tracked):
+      object grips: grip(h|o^j), output as object_grips.
+      heights: the smoothed heights, output as hand_heights.
+      heights valid: 1 once the heights hold a value to smooth from.
+
     Args:
       objects: the tracked objects, in the order of the target indices.
       num_future_points: K, as in TrajectoryPredictorParams.
@@ -143,40 +153,31 @@ class GripSelector(LeafSystem):
         self._update_period = update_period
         self._target = self.DeclareVectorInputPort("target_object_index", 1)
         self._trajectory = self.DeclareVectorInputPort(
-            "future_trajectory", 6 * num_future_points
+            "future_trajectory", FUTURE_POINT_SIZE * num_future_points
         )
-        self._state_input = self.DeclareVectorInputPort(
-            "estimated_hand_state", STATE_SIZE
-        )
-        self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
+        self._state_input, self._tracking = DeclareHandEstimateInputPorts(self)
         self._query = self.DeclareAbstractInputPort(
             "query_object", AbstractValue.Make(QueryObject())
         )
-        # State: [object grips (N), smoothed heights (N), heights valid (1)].
-        self._state = self.DeclareDiscreteState(np.zeros(2 * self._n + 1))
+        self._grips_group = self.DeclareDiscreteState(self._n)
+        self._heights_group = self.DeclareDiscreteState(self._n)
+        self._heights_valid = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
-        ticket = {self.discrete_state_ticket(self._state)}
-        n = self._n
         self._grip = self.DeclareVectorOutputPort(
             "grip",
             1,
             self.CalcGrip,
-            prerequisites_of_calc=ticket | {self._target.ticket()},
+            prerequisites_of_calc={
+                self.discrete_state_ticket(self._grips_group),
+                self._target.ticket(),
+            },
         )
-        self._object_grips = self.DeclareVectorOutputPort(
-            "object_grips",
-            n,
-            lambda c, o: o.SetFromVector(self._State(c)[:n]),
-            prerequisites_of_calc=ticket,
+        self._object_grips = self.DeclareStateOutputPort(
+            "object_grips", self._grips_group
         )
-        self._heights = self.DeclareVectorOutputPort(
-            "hand_heights",
-            n,
-            lambda c, o: o.SetFromVector(self._State(c)[n : 2 * n]),
-            prerequisites_of_calc=ticket,
-        )
+        self._heights = self.DeclareStateOutputPort("hand_heights", self._heights_group)
 
     def get_target_object_index_input_port(self):
         return self._target
@@ -202,21 +203,21 @@ class GripSelector(LeafSystem):
     def get_hand_heights_output_port(self):
         return self._heights
 
-    def _State(self, context: Context) -> np.ndarray:
-        return context.get_discrete_state(self._state).get_value()
+    def _Group(self, context: Context, group) -> np.ndarray:
+        return context.get_discrete_state(group).get_value()
 
     def _Heights(self, context: Context) -> np.ndarray:
         """The reference height in every object frame (unsmoothed)."""
         query: QueryObject = self._query.Eval(context)
         X_RW = [query.GetPoseInWorld(f).inverse() for f in self._frame_ids]
-        x = self._state_input.Eval(context)
+        x = HandState(self._state_input.Eval(context))
         p = self._params
         if p.reference_point == "heading":
             return np.array(
                 [
                     ArrivalHeight(
-                        X.multiply(x[:3]),
-                        X.rotation().multiply(x[3:6]),
+                        X.multiply(x.position),
+                        X.rotation().multiply(x.velocity),
                         radius,
                         p.approach_clearance,
                         p.max_lookahead,
@@ -225,33 +226,36 @@ class GripSelector(LeafSystem):
                 ]
             )
         if p.reference_point == "hand":
-            p_WQ = x[:3]
+            p_WQ = x.position
         else:
-            future = self._trajectory.Eval(context).reshape(self._num_points, 6)
+            future = FuturePositions(self._trajectory.Eval(context))
             last = p.reference_point == "future_end"
-            p_WQ = future[-1, :3] if last else future[:, :3].mean(axis=0)
+            p_WQ = future[-1] if last else future.mean(axis=0)
         return np.array([X.multiply(p_WQ)[2] for X in X_RW])
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
-        n = self._n
-        s = self._State(context)
-        if self._tracking.Eval(context)[0] < 0.5:
-            discrete_state.set_value(self._state, np.zeros(2 * n + 1))
+        if not Tracked(self._tracking.Eval(context)):
+            for group in (self._grips_group, self._heights_group, self._heights_valid):
+                discrete_state.get_mutable_vector(group).SetZero()
             return
-        previous, smoothed = s[:n].astype(int), s[n : 2 * n]
+        previous = self._Group(context, self._grips_group).astype(int)
+        smoothed = self._Group(context, self._heights_group)
         heights = self._Heights(context)
-        if s[2 * n] > 0.5:
+        if self._Group(context, self._heights_valid)[0] > 0.5:
             alpha = 1.0 - np.exp(-self._update_period / self._params.time_constant)
             heights = smoothed + alpha * (heights - smoothed)
         grips = np.array(
             [
                 ClassifyGrip(z, g, zones.palmar, zones.pinch)
                 for z, g, zones in zip(heights, previous, self._zones, strict=True)
-            ]
+            ],
+            dtype=float,
         )
-        discrete_state.set_value(self._state, np.concatenate([grips, heights, [1.0]]))
+        discrete_state.set_value(self._grips_group, grips)
+        discrete_state.set_value(self._heights_group, heights)
+        discrete_state.set_value(self._heights_valid, [1.0])
 
     def CalcGrip(self, context: Context, output) -> None:
         target = int(self._target.Eval(context)[0])
-        grips = self._State(context)[: self._n]
+        grips = self._Group(context, self._grips_group)
         output.SetFromVector([grips[target] if 0 <= target < self._n else NO_GRIP])

@@ -4,17 +4,19 @@ import dataclasses
 
 import numpy as np
 from filterpy.kalman import predict, update
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from igrip_drake.estimator import motion_model
-from igrip_drake.estimator.motion_model import STATE_SIZE
-
-MEASUREMENT_BUFFER = 4
-"""Frames per `hand_measurements` input (newest last), so that a tick that
-sees two new camera frames processes both."""
-
-MEASUREMENT_SIZE = 5
-"""Per frame: p_WH (3, m), capture timestamp (s), valid (1 = hand seen)."""
+from igrip_drake.estimator.wires import (
+    MEASUREMENT_BUFFER,
+    MEASUREMENT_SIZE,
+    STATE_SIZE,
+    TRACKING_SIZE,
+    HandMeasurement,
+    HandState,
+    HandTracking,
+)
 
 
 @dataclasses.dataclass
@@ -43,15 +45,19 @@ class HandStateEstimatorParams:
     reset_after: float = 0.5
 
 
-# Layout of the discrete state.
-_X = slice(0, STATE_SIZE)
-_P = slice(STATE_SIZE, STATE_SIZE + STATE_SIZE * STATE_SIZE)
-_T_FILTER = _P.stop  # time of the estimate (s)
-_T_SEEN = _T_FILTER + 1  # newest processed frame's timestamp (s)
-_T_MEASURED = _T_FILTER + 2  # newest accepted measurement's timestamp (s)
-_TRACKED = _T_FILTER + 3  # 1 when tracking
-_REJECTIONS = _T_FILTER + 4  # consecutive rejected measurements
-_STATE_SIZE = _T_FILTER + 5
+FilterStatus = namedview(
+    "FilterStatus",
+    [
+        "estimate_time",
+        "newest_frame_time",
+        "newest_measurement_time",
+        "tracked",
+        "rejections",
+    ],
+)
+"""HandStateEstimator's bookkeeping state group: the time of the estimate,
+of the newest processed frame and of the newest accepted measurement (s,
+−inf before the first), tracked (0/1), consecutive rejected measurements."""
 
 
 class HandStateEstimator(LeafSystem):
@@ -84,6 +90,11 @@ class HandStateEstimator(LeafSystem):
       hand_state_covariance: the 9×9 covariance, row-major (81).
       hand_tracking: [tracked (0/1), estimate time (s)].
 
+    State (discrete groups):
+      estimate: the HandState, output as estimated_hand_state.
+      covariance: P, output as hand_state_covariance.
+      status: the FilterStatus.
+
     Args:
       params: HandStateEstimatorParams.
       update_period: the tick (s): the camera period, or shorter.
@@ -95,31 +106,22 @@ class HandStateEstimator(LeafSystem):
         self._measurements = self.DeclareVectorInputPort(
             "hand_measurements", MEASUREMENT_BUFFER * MEASUREMENT_SIZE
         )
-        initial = np.zeros(_STATE_SIZE)
-        initial[_P] = np.eye(STATE_SIZE).ravel()
-        initial[_T_FILTER] = initial[_T_SEEN] = initial[_T_MEASURED] = -np.inf
-        self._state = self.DeclareDiscreteState(initial)
+        self._x = self.DeclareDiscreteState(STATE_SIZE)
+        self._P = self.DeclareDiscreteState(np.eye(STATE_SIZE).ravel())
+        status = FilterStatus(np.zeros(len(FilterStatus.get_fields())))
+        status.estimate_time = -np.inf
+        status.newest_frame_time = status.newest_measurement_time = -np.inf
+        self._status = self.DeclareDiscreteState(status[:])
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
-        state_ticket = {self.discrete_state_ticket(self._state)}
-        self._estimate = self.DeclareVectorOutputPort(
-            "estimated_hand_state",
-            STATE_SIZE,
-            self.CalcEstimatedHandState,
-            prerequisites_of_calc=state_ticket,
-        )
-        self._covariance = self.DeclareVectorOutputPort(
-            "hand_state_covariance",
-            STATE_SIZE * STATE_SIZE,
-            self.CalcHandStateCovariance,
-            prerequisites_of_calc=state_ticket,
-        )
+        self._estimate = self.DeclareStateOutputPort("estimated_hand_state", self._x)
+        self._covariance = self.DeclareStateOutputPort("hand_state_covariance", self._P)
         self._tracking = self.DeclareVectorOutputPort(
             "hand_tracking",
-            2,
+            TRACKING_SIZE,
             self.CalcHandTracking,
-            prerequisites_of_calc=state_ticket,
+            prerequisites_of_calc={self.discrete_state_ticket(self._status)},
         )
 
     def get_hand_measurements_input_port(self):
@@ -134,57 +136,71 @@ class HandStateEstimator(LeafSystem):
     def get_hand_tracking_output_port(self):
         return self._tracking
 
+    def _Status(self, context: Context) -> FilterStatus:
+        return FilterStatus(context.get_discrete_state(self._status).get_value())
+
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
-        s = context.get_discrete_state(self._state).get_value().copy()
+        status = FilterStatus(
+            context.get_discrete_state(self._status).get_value().copy()
+        )
+        x = context.get_discrete_state(self._x).get_value().copy()
+        P = context.get_discrete_state(self._P).get_value()
+        P = P.reshape(STATE_SIZE, STATE_SIZE).copy()
         frames = self._measurements.Eval(context).reshape(
             MEASUREMENT_BUFFER, MEASUREMENT_SIZE
         )
+        for frame in map(HandMeasurement, frames):
+            if frame.timestamp > status.newest_frame_time:
+                x, P = self._ProcessFrame(frame, x, P, status)
+        discrete_state.set_value(self._x, x)
+        discrete_state.set_value(self._P, P.ravel())
+        discrete_state.set_value(self._status, status[:])
+
+    def _ProcessFrame(
+        self, frame: HandMeasurement, x: np.ndarray, P: np.ndarray, status: FilterStatus
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The filter (x, P) after one new frame; updates `status` in place."""
         params = self._params
-        x, P = s[_X].copy(), s[_P].reshape(STATE_SIZE, STATE_SIZE).copy()
-        for p_WH, stamp, valid in zip(
-            frames[:, :3], frames[:, 3], frames[:, 4], strict=True
-        ):
-            if not stamp > s[_T_SEEN]:
-                continue
-            s[_T_SEEN] = stamp
-            seen = valid > 0.5 and np.all(np.isfinite(p_WH))
-            if s[_TRACKED] and stamp - s[_T_MEASURED] > params.reset_after:
-                s[_TRACKED] = 0.0
-            if not s[_TRACKED]:
-                if seen:
-                    x, P = self._Initial(p_WH)
-                    s[_T_FILTER] = s[_T_MEASURED] = stamp
-                    s[_TRACKED], s[_REJECTIONS] = 1.0, 0.0
-                continue
-            dt = stamp - s[_T_FILTER]
-            x, P = predict(
-                x,
-                P,
-                F=motion_model.TransitionMatrix(dt),
-                Q=motion_model.ProcessNoise(dt, params.jerk_psd),
-            )
-            s[_T_FILTER] = stamp
-            if not seen:
-                continue
-            H = motion_model.H_POSITION
-            R = np.eye(3) * params.measurement_noise**2
-            innovation = p_WH - H @ x
-            S = H @ P @ H.T + R
-            if innovation @ np.linalg.solve(S, innovation) > params.gate_chi2:
-                s[_REJECTIONS] += 1
-                if s[_REJECTIONS] >= params.max_consecutive_rejections:
-                    x, P = self._Initial(p_WH)
-                    s[_T_MEASURED], s[_REJECTIONS] = stamp, 0.0
-                continue
-            x, P = update(x, P, p_WH, R, H)
-            s[_T_MEASURED], s[_REJECTIONS] = stamp, 0.0
-        s[_X], s[_P] = x, P.ravel()
-        discrete_state.set_value(self._state, s)
+        stamp, p_WH = frame.timestamp, frame.position
+        status.newest_frame_time = stamp
+        seen = frame.valid > 0.5 and np.all(np.isfinite(p_WH))
+        since_measured = stamp - status.newest_measurement_time
+        if status.tracked and since_measured > params.reset_after:
+            status.tracked = 0.0
+        if not status.tracked:
+            if seen:
+                x, P = self._Initial(p_WH)
+                status.estimate_time = status.newest_measurement_time = stamp
+                status.tracked, status.rejections = 1.0, 0.0
+            return x, P
+        dt = stamp - status.estimate_time
+        x, P = predict(
+            x,
+            P,
+            F=motion_model.TransitionMatrix(dt),
+            Q=motion_model.ProcessNoise(dt, params.jerk_psd),
+        )
+        status.estimate_time = stamp
+        if not seen:
+            return x, P
+        H = motion_model.H_POSITION
+        R = np.eye(3) * params.measurement_noise**2
+        innovation = p_WH - H @ x
+        S = H @ P @ H.T + R
+        if innovation @ np.linalg.solve(S, innovation) > params.gate_chi2:
+            status.rejections += 1
+            if status.rejections >= params.max_consecutive_rejections:
+                x, P = self._Initial(p_WH)
+                status.newest_measurement_time, status.rejections = stamp, 0.0
+            return x, P
+        x, P = update(x, P, p_WH, R, H)
+        status.newest_measurement_time, status.rejections = stamp, 0.0
+        return x, P
 
     def _Initial(self, p_WH: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         params = self._params
         x = np.zeros(STATE_SIZE)
-        x[:3] = p_WH
+        HandState(x).position = p_WH
         variances = np.repeat(
             [
                 params.measurement_noise**2,
@@ -195,13 +211,9 @@ class HandStateEstimator(LeafSystem):
         )
         return x, np.diag(variances)
 
-    def CalcEstimatedHandState(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(context.get_discrete_state(self._state).get_value()[_X])
-
-    def CalcHandStateCovariance(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(context.get_discrete_state(self._state).get_value()[_P])
-
     def CalcHandTracking(self, context: Context, output: BasicVector) -> None:
-        s = context.get_discrete_state(self._state).get_value()
-        stamp = s[_T_FILTER] if s[_TRACKED] else 0.0
-        output.SetFromVector([s[_TRACKED], stamp])
+        status = self._Status(context)
+        tracking = HandTracking(np.zeros(TRACKING_SIZE))
+        tracking.tracked = status.tracked
+        tracking.estimate_time = status.estimate_time if status.tracked else 0.0
+        output.SetFromVector(tracking[:])

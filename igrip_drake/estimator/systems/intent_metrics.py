@@ -18,12 +18,15 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValuePro
 from pydrake.systems.sensors import CameraInfo
 
 from igrip_drake.estimator.cones import ConeCameraRotation, ConeMask, PixelRays_C
-from igrip_drake.estimator.motion_model import STATE_SIZE
 from igrip_drake.estimator.objects import TrackedObject
-
-NUM_METRICS = 4
-METRIC_NAMES = ("rays", "distance_derivative", "distance", "future_distance")
-"""Order of the metric blocks in `intent_metrics`."""
+from igrip_drake.estimator.wires import (
+    FUTURE_POINT_SIZE,
+    METRIC_NAMES,  # noqa: F401 (re-exported until app/ and study/ import wires)
+    NUM_METRICS,
+    DeclareHandEstimateInputPorts,
+    HandState,
+    Tracked,
+)
 
 
 @dataclasses.dataclass
@@ -170,10 +173,9 @@ class IntentMetrics(LeafSystem):
         self._rays_C = PixelRays_C(n, n, fov)[self._mask]
 
         self._trajectory = self.DeclareVectorInputPort(
-            "future_trajectory", 6 * num_future_points
+            "future_trajectory", FUTURE_POINT_SIZE * num_future_points
         )
-        self._state = self.DeclareVectorInputPort("estimated_hand_state", STATE_SIZE)
-        self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
+        self._state, self._tracking = DeclareHandEstimateInputPorts(self)
         self._query = self.DeclareAbstractInputPort(
             "query_object", AbstractValue.Make(QueryObject())
         )
@@ -224,13 +226,15 @@ class IntentMetrics(LeafSystem):
         return int(self._mask.sum())
 
     def _CalcResult(self, context: Context, value: AbstractValue) -> None:
-        if self._tracking.Eval(context)[0] < 0.5:
+        if not Tracked(self._tracking.Eval(context)):
             value.set_value(IntentMetricsResult.Empty(self._num_objects))
             return
         query: QueryObject = self._query.Eval(context)
-        x = self._state.Eval(context)
-        future = self._trajectory.Eval(context).reshape(self._num_points, 6)
-        p_WH, v_WH = x[0:3], x[3:6]
+        x = HandState(self._state.Eval(context))
+        future = self._trajectory.Eval(context).reshape(
+            self._num_points, FUTURE_POINT_SIZE
+        )
+        p_WH, v_WH = x.position, x.velocity
         metrics = np.empty((NUM_METRICS, self._num_objects))
         metrics[0], origins, directions, impacts, impact_objects = self._CastRays(
             query, future

@@ -4,7 +4,6 @@ import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
     FramePoseVector,
@@ -20,13 +19,17 @@ from pydrake.geometry import (
     SceneGraph,
 )
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from igrip_drake.estimator.objects import PlacedObject, TrackedObject
-from igrip_drake.estimator.wires import OBSERVATION_SIZE
-
-POSE_SIZE = 7
-"""Per object: p_WR (3, m), quaternion (w, x, y, z) of R_WR."""
+from igrip_drake.estimator.wires import (
+    OBSERVATION_SIZE,
+    POSE_SIZE,
+    ObjectObservation,
+    ObjectPose,
+    PoseMatrix,
+    PoseVector,
+)
 
 
 @dataclasses.dataclass
@@ -44,18 +47,6 @@ class ObjectPoseSourceParams:
     time_constant: float = 0.5
     jump_distance: float = 0.06
     jump_count: int = 3
-
-
-def PoseVector(X: np.ndarray) -> np.ndarray:
-    """[p (3), quaternion wxyz (4)] of a 4×4 pose."""
-    q = RigidTransform(X).rotation().ToQuaternion()
-    return np.concatenate([X[:3, 3], [q.w(), q.x(), q.y(), q.z()]])
-
-
-def PoseMatrix(pose: np.ndarray) -> RigidTransform:
-    """The RigidTransform of [p (3), quaternion wxyz (4)]."""
-    q = np.asarray(pose[3:7], dtype=float)
-    return RigidTransform(Quaternion(q / np.linalg.norm(q)), pose[:3])
 
 
 class ObjectPoseSource(LeafSystem):
@@ -83,7 +74,13 @@ class ObjectPoseSource(LeafSystem):
       object_observations: per object [p_WO (3), q_WO (4), timestamp,
         detected] (OBSERVATION_SIZE each), e.g. from RecordingSource.
       geometry_pose: FramePoseVector for SceneGraph's source pose port.
-      object_poses: per object X_WR as [p (3), q wxyz (4)] (7N).
+      object_poses: per object X_WR as an ObjectPose (POSE_SIZE each).
+
+    State (discrete groups, per object):
+      poses: the held X_WR, output as object_poses.
+      detection times: the timestamp of the newest fused detection (s,
+        −inf before the first).
+      pending jumps: consecutive detections far from the held pose.
 
     Args:
       scene_graph: where the objects are registered.
@@ -112,27 +109,21 @@ class ObjectPoseSource(LeafSystem):
         self._observations = self.DeclareVectorInputPort(
             "object_observations", OBSERVATION_SIZE * self._n
         )
-        # State per object: pose (7), last fused stamp (1), pending jumps (1).
-        initial = np.array(
-            [np.concatenate([PoseVector(o.X_WR), [-np.inf, 0.0]]) for o in objects]
-        ).reshape(-1)
-        self._state = self.DeclareDiscreteState(initial)
+        self._poses_group = self.DeclareDiscreteState(
+            np.concatenate([PoseVector(o.X_WR) for o in objects])
+        )
+        self._times_group = self.DeclareDiscreteState(np.full(self._n, -np.inf))
+        self._jumps_group = self.DeclareDiscreteState(self._n)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
-        ticket = {self.discrete_state_ticket(self._state)}
         self._geometry_pose = self.DeclareAbstractOutputPort(
             "geometry_pose",
             lambda: AbstractValue.Make(FramePoseVector()),
             self.CalcGeometryPose,
-            prerequisites_of_calc=ticket,
+            prerequisites_of_calc={self.discrete_state_ticket(self._poses_group)},
         )
-        self._poses = self.DeclareVectorOutputPort(
-            "object_poses",
-            POSE_SIZE * self._n,
-            self.CalcObjectPoses,
-            prerequisites_of_calc=ticket,
-        )
+        self._poses = self.DeclareStateOutputPort("object_poses", self._poses_group)
 
     def _Register(
         self, scene_graph: SceneGraph, placed: PlacedObject, label: int
@@ -183,44 +174,60 @@ class ObjectPoseSource(LeafSystem):
     def get_object_poses_output_port(self):
         return self._poses
 
-    def _States(self, context: Context) -> np.ndarray:
-        return context.get_discrete_state(self._state).get_value().reshape(self._n, 9)
+    def _Poses(self, context: Context) -> np.ndarray:
+        """The held poses X_WR, (N, POSE_SIZE)."""
+        poses = context.get_discrete_state(self._poses_group).get_value()
+        return poses.reshape(self._n, POSE_SIZE)
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
-        p = self._params
-        states = self._States(context).copy()
+        poses = self._Poses(context).copy()
+        times = context.get_discrete_state(self._times_group).get_value().copy()
+        jumps = context.get_discrete_state(self._jumps_group).get_value().copy()
         observations = self._observations.Eval(context).reshape(
             self._n, OBSERVATION_SIZE
         )
-        for state, observation, X_OR in zip(
-            states, observations, self._X_OR, strict=True
-        ):
-            stamp = observation[7]
-            if observation[8] < 0.5 or not stamp > state[7]:
+        for j, observation in enumerate(map(ObjectObservation, observations)):
+            stamp = observation.timestamp
+            if observation.detected < 0.5 or not stamp > times[j]:
                 continue
-            dt = stamp - state[7] if np.isfinite(state[7]) else np.inf
-            state[7] = stamp
-            X_WR = PoseMatrix(observation[:7]).multiply(X_OR)
-            detected = PoseVector(X_WR.GetAsMatrix4())
-            if np.linalg.norm(detected[:3] - state[:3]) > p.jump_distance:
-                state[8] += 1
-                if state[8] < p.jump_count:
-                    continue
-                alpha = 1.0  # the object moved: adopt the detection.
-            else:
-                alpha = 1.0 - np.exp(-dt / p.time_constant)
-            state[8] = 0.0
-            if detected[3:] @ state[3:7] < 0.0:
-                detected[3:] *= -1.0  # the same rotation, on the near side.
-            state[:7] = state[:7] + alpha * (detected - state[:7])
-            state[3:7] /= np.linalg.norm(state[3:7])
-        discrete_state.set_value(self._state, states.ravel())
+            dt = stamp - times[j] if np.isfinite(times[j]) else np.inf
+            times[j] = stamp
+            poses[j], jumps[j] = self._Fused(
+                poses[j], jumps[j], observation, self._X_OR[j], dt
+            )
+        discrete_state.set_value(self._poses_group, poses.ravel())
+        discrete_state.set_value(self._times_group, times)
+        discrete_state.set_value(self._jumps_group, jumps)
+
+    def _Fused(
+        self,
+        pose: np.ndarray,
+        jumps: float,
+        observation: ObjectObservation,
+        X_OR: RigidTransform,
+        dt: float,
+    ) -> tuple[np.ndarray, float]:
+        """The held pose X_WR and the pending jumps after a new detection,
+        `dt` (s) after the previous one."""
+        p = self._params
+        X_WR = PoseMatrix(observation.pose).multiply(X_OR)
+        detected = PoseVector(X_WR.GetAsMatrix4())
+        held, new = ObjectPose(pose), ObjectPose(detected)
+        if np.linalg.norm(new.position - held.position) > p.jump_distance:
+            jumps += 1
+            if jumps < p.jump_count:
+                return pose, jumps
+            alpha = 1.0  # the object moved: adopt the detection.
+        else:
+            alpha = 1.0 - np.exp(-dt / p.time_constant)
+        if new.quaternion @ held.quaternion < 0.0:
+            new.quaternion = -new.quaternion  # the same rotation, near side.
+        fused = ObjectPose(pose + alpha * (detected - pose))
+        fused.quaternion = fused.quaternion / np.linalg.norm(fused.quaternion)
+        return fused[:], 0.0
 
     def CalcGeometryPose(self, context: Context, value: AbstractValue) -> None:
         poses = FramePoseVector()
-        for frame_id, state in zip(self._frame_ids, self._States(context), strict=True):
-            poses.set_value(frame_id, PoseMatrix(state[:7]))
+        for frame_id, pose in zip(self._frame_ids, self._Poses(context), strict=True):
+            poses.set_value(frame_id, PoseMatrix(pose))
         value.set_value(poses)
-
-    def CalcObjectPoses(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._States(context)[:, :7].ravel())

@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
-from igrip_drake.estimator.systems.intent_metrics import METRIC_NAMES, NUM_METRICS
+from igrip_drake.estimator.wires import METRIC_NAMES, NUM_METRICS
 
 _DISTANCE_ROW = METRIC_NAMES.index("distance")
 

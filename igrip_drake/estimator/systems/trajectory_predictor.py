@@ -5,7 +5,13 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
-from igrip_drake.estimator.motion_model import STATE_SIZE, ExtrapolateMotion
+from igrip_drake.estimator.motion_model import ExtrapolateMotion
+from igrip_drake.estimator.wires import (
+    FUTURE_POINT_SIZE,
+    DeclareHandEstimateInputPorts,
+    HandState,
+    Tracked,
+)
 
 
 @dataclasses.dataclass
@@ -59,10 +65,11 @@ class TrajectoryPredictor(LeafSystem):
     def __init__(self, params: TrajectoryPredictorParams):
         super().__init__()
         self._params = params
-        self._state = self.DeclareVectorInputPort("estimated_hand_state", STATE_SIZE)
-        self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
+        self._state, self._tracking = DeclareHandEstimateInputPorts(self)
         self._trajectory = self.DeclareVectorOutputPort(
-            "future_trajectory", 6 * params.num_points, self.CalcFutureTrajectory
+            "future_trajectory",
+            FUTURE_POINT_SIZE * params.num_points,
+            self.CalcFutureTrajectory,
         )
         self._horizon = self.DeclareVectorOutputPort(
             "prediction_horizon", 1, self.CalcPredictionHorizon
@@ -81,13 +88,13 @@ class TrajectoryPredictor(LeafSystem):
         return self._horizon
 
     def _Horizon(self, context: Context) -> float:
-        if self._tracking.Eval(context)[0] < 0.5:
+        if not Tracked(self._tracking.Eval(context)):
             return 0.0
-        speed = np.linalg.norm(self._state.Eval(context)[3:6])
+        speed = np.linalg.norm(HandState(self._state.Eval(context)).velocity)
         return min(self._params.max_horizon, self._params.horizon_per_speed * speed)
 
     def CalcFutureTrajectory(self, context: Context, output: BasicVector) -> None:
-        if self._tracking.Eval(context)[0] < 0.5:
+        if not Tracked(self._tracking.Eval(context)):
             output.SetZero()
             return
         n = self._params.num_points

@@ -9,6 +9,8 @@ from igrip_drake.estimator.wires import (
     MEASUREMENT_BUFFER,
     MEASUREMENT_SIZE,
     OBSERVATION_SIZE,
+    HandMeasurement,
+    ObjectObservation,
 )
 from igrip_drake.inputs.recording import Recording
 
@@ -88,13 +90,16 @@ class RecordingSource(LeafSystem):
     def CalcMeasurements(self, hand: str, context: Context, output: BasicVector):
         newest = self._NewestFrame(context)
         rows = np.zeros((MEASUREMENT_BUFFER, MEASUREMENT_SIZE))
-        rows[:, 3] = -np.inf
-        indices = np.arange(newest - MEASUREMENT_BUFFER + 1, newest + 1)
-        present = indices >= 0
-        p = self._hands[hand][indices[present]]
-        rows[present, :3] = np.nan_to_num(p)
-        rows[present, 3] = self._times[indices[present]]
-        rows[present, 4] = np.all(np.isfinite(p), axis=1)
+        first = newest - MEASUREMENT_BUFFER + 1
+        frames = zip(range(first, newest + 1), map(HandMeasurement, rows), strict=True)
+        for k, frame in frames:
+            if k < 0:
+                frame.timestamp = -np.inf
+                continue
+            p = self._hands[hand][k]
+            frame.position = np.nan_to_num(p)
+            frame.timestamp = self._times[k]
+            frame.valid = np.all(np.isfinite(p))
         output.SetFromVector(rows.ravel())
 
     def CalcObjectObservations(self, context: Context, output: BasicVector):
@@ -103,8 +108,9 @@ class RecordingSource(LeafSystem):
         if newest >= 0:
             for j, k in enumerate(self._last_detection[newest]):
                 if k >= 0:
-                    values[j, :3] = self._positions[k, j]
-                    values[j, 3:7] = self._quaternions[k, j]
-                    values[j, 7] = self._times[k]
-                    values[j, 8] = 1.0
+                    observation = ObjectObservation(values[j])
+                    observation.position = self._positions[k, j]
+                    observation.quaternion = self._quaternions[k, j]
+                    observation.timestamp = self._times[k]
+                    observation.detected = 1.0
         output.SetFromVector(values.ravel())

@@ -3,14 +3,12 @@ import pytest
 from numpy.testing import assert_allclose
 
 from igrip_drake.estimator.systems.grip_selector import (
-    NO_GRIP,
-    PALMAR,
-    PINCH,
     ArrivalHeight,
     ClassifyGrip,
     GripSelector,
     GripSelectorParams,
 )
+from igrip_drake.estimator.wires import NO_GRIP, PALMAR, PINCH
 
 K = 2
 

@@ -3,11 +3,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 from igrip_drake.estimator.systems.hand_state_estimator import (
-    MEASUREMENT_BUFFER,
-    MEASUREMENT_SIZE,
     HandStateEstimator,
     HandStateEstimatorParams,
 )
+from igrip_drake.estimator.wires import MEASUREMENT_BUFFER, MEASUREMENT_SIZE
 
 PERIOD = 1 / 30
 

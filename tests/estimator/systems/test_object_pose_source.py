@@ -7,9 +7,8 @@ from pydrake.math import RigidTransform
 from igrip_drake.estimator.systems.object_pose_source import (
     ObjectPoseSource,
     ObjectPoseSourceParams,
-    PoseVector,
 )
-from igrip_drake.estimator.wires import OBSERVATION_SIZE
+from igrip_drake.estimator.wires import OBSERVATION_SIZE, PoseVector
 
 
 @pytest.fixture

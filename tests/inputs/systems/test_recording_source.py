@@ -1,7 +1,7 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from igrip_drake.estimator.systems.hand_state_estimator import MEASUREMENT_BUFFER
+from igrip_drake.estimator.wires import MEASUREMENT_BUFFER, MEASUREMENT_SIZE
 from igrip_drake.inputs.recording import Recording
 from igrip_drake.inputs.systems.recording_source import RecordingSource
 
@@ -33,7 +33,7 @@ def At(system, t):
     context.SetTime(t)
     right = system.get_measurements_output_port("right").Eval(context)
     objects = system.get_object_observations_output_port().Eval(context)
-    return right.reshape(MEASUREMENT_BUFFER, 5), objects
+    return right.reshape(MEASUREMENT_BUFFER, MEASUREMENT_SIZE), objects
 
 
 def test_nothing_before_the_first_frame_arrives():
