@@ -6,16 +6,15 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 
 from igrip_drake.estimator.objects import TrackedObject
-from igrip_drake.estimator.systems.grip_selector import PINCH
 from igrip_drake.estimator.systems.intent_metrics import (
     IntentMetricsParams,
     IntentMetricsResult,
 )
-from igrip_drake.estimator.systems.object_pose_source import PoseVector
+from igrip_drake.estimator.wires import PINCH, PoseVector
+from igrip_drake.visualization.meshcat_writer import MeshcatWriter
 from igrip_drake.visualization.systems.intent_visualizer import (
     IntentVisualizer,
     IntentVisualizerParams,
-    MeshcatWriter,
 )
 
 K = 3
