@@ -111,3 +111,18 @@ def test_heading_predicts_a_pinch_while_still_low(grip_scene, scene_objects):
     level = np.array([0.0, 0.5, 0.0])
     scene2 = grip_scene("heading")
     assert Step(scene2, p_WH, target=0, v_WH=level)[0] == PALMAR
+
+
+def test_object_grips_and_heights_are_state(grip_scene, scene_objects):
+    scene = grip_scene()
+    system = scene.system
+    assert system.num_discrete_state_groups() == 3
+    p = scene_objects[0].X_WR[:3, 3] + [0.05, 0, scene_objects[0].model.z_max_R]
+    _, grips, heights = Step(scene, p, target=0)
+    state = scene.system_context.get_discrete_state()
+    assert_allclose(grips, state.get_value(0))
+    assert_allclose(heights, state.get_value(1))
+    for i in range(system.num_input_ports()):
+        for name in ("object_grips", "hand_heights"):
+            o = system.GetOutputPort(name).get_index()
+            assert not system.HasDirectFeedthrough(i, o)

@@ -138,3 +138,16 @@ def test_noise_is_smoothed(noise):
         if k > 30:
             errors.append(np.linalg.norm(h.State()[:3] - Line(t)))
     assert np.sqrt(np.mean(np.square(errors))) < noise * np.sqrt(3)
+
+
+def test_outputs_are_state_and_depend_on_no_input():
+    h = Harness()
+    h.Tick(0.0, [(0.0, (0.1, 0.2, 0.3))])
+    h.Tick(PERIOD, [(PERIOD, (0.11, 0.2, 0.3))])
+    system = h.system
+    # One group each for the estimate, its covariance and the bookkeeping.
+    assert system.num_discrete_state_groups() == 3
+    assert_allclose(h.State(), h.context.get_discrete_state(0).get_value())
+    for o in range(system.num_output_ports()):
+        assert not system.HasDirectFeedthrough(0, o)
+    assert_allclose(h.Tracking(), [1.0, PERIOD])

@@ -94,3 +94,12 @@ def test_a_single_wrong_detection_is_ignored_a_move_is_adopted(source, scene_obj
     ]
     poses, _ = Run(system, moves)
     assert_allclose(poses[0, :3], scene_objects[0].X_WR[:3, 3] + moved, atol=1e-9)
+
+
+def test_object_poses_is_the_pose_state_group(source, scene_objects):
+    _, system = source
+    poses, context = Run(system, [np.zeros(2 * OBSERVATION_SIZE)])
+    # Poses, the newest detection times and the pending jumps.
+    assert system.num_discrete_state_groups() == 3
+    assert_allclose(poses.ravel(), context.get_discrete_state(0).get_value())
+    assert not system.HasDirectFeedthrough(0, 1)
