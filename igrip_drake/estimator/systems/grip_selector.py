@@ -146,7 +146,6 @@ class GripSelector(LeafSystem):
             )
         self._params = params
         self._n = len(objects)
-        self._num_points = num_future_points
         self._frame_ids = [o.frame_id for o in objects]
         self._zones = [o.model.grip_zones for o in objects]
         self._radii = [o.model.radius for o in objects]
