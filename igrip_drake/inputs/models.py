@@ -68,8 +68,14 @@ class ModelError(Exception):
 
 
 def ModelsDir() -> Path:
-    """The repository's top-level `models/` folder (catalogue, package.xml)."""
-    return Path(__file__).resolve().parents[2] / "models"
+    """The folder of the catalogue, package.xml and the device's SDFormat:
+    `igrip_drake/_models` in an installed wheel (the top-level `models/`
+    shipped as package data, see setup.py), else the checkout's `models/`."""
+    package = Path(__file__).resolve().parents[1]
+    for folder in (package / "_models", package.parent / "models"):
+        if (folder / "package.xml").is_file():
+            return folder
+    raise ModelError(f"{package.parent / 'models'}: no models folder (package.xml)")
 
 
 def DefaultCacheDir() -> Path:
