@@ -2,44 +2,31 @@
 trial, when the device pre-shaped and closed relative to contact."""
 
 import dataclasses
-from collections.abc import Callable
 
 import numpy as np
-from pydrake.geometry import Meshcat
 
-from igrip_drake.app.diagrams.device_demo import MakeDeviceDemoDiagram
-from igrip_drake.app.runner import SimulateLogged
-from igrip_drake.app.scenario import LoadScenarioInputs, Scenario, ScenarioInputs
+from igrip_drake.app.diagrams.device_demo import DEVICE_OUTPUTS, MakeDeviceDemoDiagram
+from igrip_drake.app.runner import LOGGED_OUTPUTS, HandLog, RunResult, RunScenario
+from igrip_drake.app.scenario import Scenario
 from igrip_drake.device.systems.device_intent import DEVICE_STATES
 from igrip_drake.estimator.objects import GRIPS
 from igrip_drake.inputs.recording import Trial
 
-LOGGED_OUTPUTS = (
-    "device_state",
-    "device_object",
-    "digit_command",
-    "digit_state",
-    "carrier_state",
-    "estimated_hand_state",
-    "hand_tracking",
-    "target_object_index",
-    "grip",
-    "target_confidence",
-    "target_distance",
-)
-"""Per-hand outputs of the device demo logged at each estimator tick."""
+DEVICE_LOGGED_OUTPUTS = LOGGED_OUTPUTS + DEVICE_OUTPUTS
+"""Per-hand outputs of the device demo logged at each estimator tick: a
+run's, and the device's."""
 
 
-@dataclasses.dataclass
-class DeviceLog:
-    """One hand's logged outputs: name -> (T, size) array, at `times`."""
-
-    times: np.ndarray
-    outputs: dict[str, np.ndarray]
-
-    @property
-    def codes(self) -> np.ndarray:
-        return self.outputs["device_state"][:, 0].astype(int)
+def RunDeviceDemo(scenario: Scenario, **options) -> RunResult:
+    """RunScenario on the device demo's diagram (MakeDeviceDemoDiagram),
+    logging DEVICE_LOGGED_OUTPUTS; `options` are RunScenario's (inputs,
+    meshcat, realtime_rate, progress)."""
+    return RunScenario(
+        scenario,
+        make_diagram=MakeDeviceDemoDiagram,
+        outputs=DEVICE_LOGGED_OUTPUTS,
+        **options,
+    )
 
 
 @dataclasses.dataclass
@@ -89,12 +76,12 @@ def _Grip(code: int) -> str | None:
     return GRIPS[(code - 1) % 2] if code > 0 else None
 
 
-def DeviceTrialEvents(log: DeviceLog, trial: Trial) -> DeviceEvents:
+def DeviceTrialEvents(log: HandLog, trial: Trial) -> DeviceEvents:
     """The device's transitions within the trial's segment
     [start_time, end_time]."""
     window = (log.times >= trial.start_time) & (log.times <= trial.end_time)
     t = log.times[window]
-    codes = log.codes[window]
+    codes = log.outputs["device_state"][window, 0].astype(int)
     objects = log.outputs["device_object"][window, 0].astype(int)
     previous = np.concatenate([[0], codes[:-1]])
     preshaped = np.flatnonzero((previous == 0) & np.isin(codes, (1, 2)))
@@ -123,55 +110,14 @@ def DeviceTrialEvents(log: DeviceLog, trial: Trial) -> DeviceEvents:
     )
 
 
-@dataclasses.dataclass
-class DeviceDemoResult:
-    """A device demo run: its inputs, logs and timing."""
-
-    scenario: Scenario
-    inputs: ScenarioInputs
-    hands: dict[str, DeviceLog]
-    simulated_time: float
-    wall_time: float
-
-    @property
-    def object_names(self) -> list[str]:
-        return [o.name for o in self.inputs.objects]
-
-    def Events(self) -> list[DeviceEvents]:
-        """The device's events in each ground-truth trial of a device hand
-        that was simulated up to its contact (or the end of its idle)."""
-        return [
-            DeviceTrialEvents(self.hands[trial.hand], trial)
-            for trial in self.inputs.recording.trials
-            if trial.hand in self.hands and trial.contact_time <= self.simulated_time
-        ]
-
-
-def RunDeviceDemo(
-    scenario: Scenario,
-    *,
-    inputs: ScenarioInputs | None = None,
-    meshcat: Meshcat | None = None,
-    realtime_rate: float = 0.0,
-    progress: Callable[[float, float], None] | None = None,
-) -> DeviceDemoResult:
-    """Simulates the device demo diagram (MakeDeviceDemoDiagram).
-
-    Args:
-      scenario: what to run.
-      inputs: already prepared inputs (LoadScenarioInputs), if any.
-      meshcat: drawn into when given (the caller starts it, and records).
-      realtime_rate: 1 paces the run at real time (for live viewing).
-      progress: called with (simulated time, total) about once a second.
-    """
-    if inputs is None:
-        inputs = LoadScenarioInputs(scenario)
-    diagram = MakeDeviceDemoDiagram(scenario, meshcat, inputs=inputs)
-    end, wall, logs = SimulateLogged(
-        diagram, scenario, inputs, LOGGED_OUTPUTS, realtime_rate, progress
-    )
-    hands = {hand: DeviceLog(*log) for hand, log in logs.items()}
-    return DeviceDemoResult(scenario, inputs, hands, end, wall)
+def DeviceRunEvents(result: RunResult) -> list[DeviceEvents]:
+    """The device's events in each ground-truth trial of a device hand that
+    was simulated up to its contact (or the end of its idle)."""
+    return [
+        DeviceTrialEvents(result.hands[trial.hand], trial)
+        for trial in result.inputs.recording.trials
+        if trial.hand in result.hands and trial.contact_time <= result.simulated_time
+    ]
 
 
 def _Relative(t: float | None, contact: float) -> str:
@@ -182,7 +128,7 @@ def _Mark(right: bool, in_time: bool) -> str:
     return "WRONG" if not right else "ok" if in_time else "late"
 
 
-def FormatDeviceReport(result: DeviceDemoResult) -> str:
+def FormatDeviceReport(result: RunResult) -> str:
     """Per trial: when the device pre-shaped (and for which grip) and when
     it closed and opened, relative to contact; then a summary."""
     names = result.object_names
@@ -192,7 +138,7 @@ def FormatDeviceReport(result: DeviceDemoResult) -> str:
         f"  {'#':>2} {'hand':5} {'trial':22} {'grip':6}  {'first pre-shape':22}"
         f" {'at contact':17} {'closed':18} {'opened':8}",
     ]
-    events = result.Events()
+    events = DeviceRunEvents(result)
     for i, e in enumerate(events, 1):
         trial = e.trial
         contact = trial.contact_time

@@ -1,4 +1,6 @@
-"""Runs a scenario through the estimator diagram and collects its outputs."""
+"""Runs a scenario through a diagram (the estimator's, or the device demo's)
+and collects its per-hand outputs: the one run path of `igrip run`,
+`igrip device-demo` and the study."""
 
 from __future__ import annotations
 
@@ -16,25 +18,17 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
 from igrip_drake.app.scenario import LoadScenarioInputs, Scenario, ScenarioInputs
+from igrip_drake.estimator.diagrams.igrip_estimator import HAND_STATE_OUTPUTS
 from igrip_drake.estimator.objects import GRIPS
 from igrip_drake.estimator.systems.intent_metrics import METRIC_NAMES, NUM_METRICS
 
-LOGGED_OUTPUTS = (
-    "estimated_hand_state",
-    "hand_state_covariance",
-    "hand_tracking",
-    "target_object_index",
-    "target_confidence",
-    "object_confidences",
-    "target_probabilities",
-    "metric_confidences",
-    "last_intent_metrics",
-    "grip",
-    "object_grips",
-    "hand_heights",
-)
-"""Hand outputs logged each tick: all read the systems' state, so logging
-them casts no extra rays."""
+LOGGED_OUTPUTS = HAND_STATE_OUTPUTS
+"""The hand outputs a run logs at each tick: those that read the systems'
+state, so logging them casts no extra rays."""
+
+MakeDiagram = Callable[..., Diagram]
+"""A builder of a run's diagram: (scenario, meshcat, inputs=) -> Diagram
+(MakeIgripDiagram, MakeDeviceDemoDiagram) exporting "<hand>/<name>"."""
 
 
 @dataclasses.dataclass
@@ -71,15 +65,22 @@ class RunResult:
 def RunScenario(
     scenario: Scenario,
     *,
+    make_diagram: MakeDiagram = MakeIgripDiagram,
+    outputs: Sequence[str] = LOGGED_OUTPUTS,
     inputs: ScenarioInputs | None = None,
     meshcat: Meshcat | None = None,
     realtime_rate: float = 0.0,
     progress: Callable[[float, float], None] | None = None,
 ) -> RunResult:
-    """Simulates the estimator diagram over the scenario's source.
+    """Simulates a diagram of the scenario over its source, logging each
+    hand's "<hand>/<name>" outputs for the `outputs` names at every
+    estimator tick.
 
     Args:
       scenario: what to run.
+      make_diagram: the diagram's builder (the estimator's by default; the
+        device demo's in RunDeviceDemo).
+      outputs: the per-hand outputs to log.
       inputs: already prepared inputs (LoadScenarioInputs), if any.
       meshcat: drawn into when given (the caller starts it).
       realtime_rate: 1 paces the run at real time (for live viewing).
@@ -87,28 +88,7 @@ def RunScenario(
     """
     if inputs is None:
         inputs = LoadScenarioInputs(scenario)
-    diagram = MakeIgripDiagram(scenario, meshcat, inputs=inputs)
-    end, wall, logs = SimulateLogged(
-        diagram, scenario, inputs, LOGGED_OUTPUTS, realtime_rate, progress
-    )
-    hands = {hand: HandLog(*log) for hand, log in logs.items()}
-    return RunResult(scenario, inputs, hands, end, wall)
-
-
-def SimulateLogged(
-    system: Diagram,
-    scenario: Scenario,
-    inputs: ScenarioInputs,
-    names: Sequence[str],
-    realtime_rate: float = 0.0,
-    progress: Callable[[float, float], None] | None = None,
-) -> tuple[float, float, dict[str, tuple[np.ndarray, dict[str, np.ndarray]]]]:
-    """Simulates `system` over the scenario's input, logging each hand's
-    "<hand>/<name>" outputs at every tick.
-
-    Returns:
-      (simulated time, wall time, hand -> (tick times, name -> (T, size))).
-    """
+    system = make_diagram(scenario, meshcat, inputs=inputs)
     builder = DiagramBuilder()
     builder.AddSystem(system)
     period = scenario.estimator.update_period
@@ -117,13 +97,30 @@ def SimulateLogged(
             name: LogVectorOutput(
                 system.GetOutputPort(f"{hand}/{name}"), builder, publish_period=period
             )
-            for name in names
+            for name in outputs
         }
         for hand in scenario.hands
     }
     simulator = Simulator(builder.Build())
     simulator.set_target_realtime_rate(realtime_rate)
     end = scenario.duration or float(inputs.recording.received_times[-1]) + period
+    wall = _AdvanceTo(simulator, end, progress)
+    context = simulator.get_context()
+    hands = {}
+    for hand, by_name in loggers.items():
+        found = {name: logger.FindLog(context) for name, logger in by_name.items()}
+        times = found[outputs[0]].sample_times()
+        hands[hand] = HandLog(times, {n: log.data().T for n, log in found.items()})
+    return RunResult(scenario, inputs, hands, end, wall)
+
+
+def _AdvanceTo(
+    simulator: Simulator,
+    end: float,
+    progress: Callable[[float, float], None] | None,
+) -> float:
+    """Initializes and advances the simulator to `end`, a second at a time;
+    returns the wall time (s)."""
     start_wall = time.perf_counter()
     simulator.Initialize()
     t = 0.0
@@ -132,14 +129,7 @@ def SimulateLogged(
         simulator.AdvanceTo(t)
         if progress is not None:
             progress(t, end)
-    wall = time.perf_counter() - start_wall
-    context = simulator.get_context()
-    logs = {}
-    for hand, by_name in loggers.items():
-        found = {name: logger.FindLog(context) for name, logger in by_name.items()}
-        times = found[names[0]].sample_times()
-        logs[hand] = (times, {n: log.data().T for n, log in found.items()})
-    return end, wall, logs
+    return time.perf_counter() - start_wall
 
 
 def WriteLog(result: RunResult, path: Path) -> None:

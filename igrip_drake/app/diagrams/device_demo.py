@@ -85,14 +85,15 @@ def MakeDeviceDemoDiagram(
         intent = AddDeviceController(
             builder, plant, models[hand], ports, device, period
         )
-        for name in ("device_state", "device_object", "digit_command"):
-            builder.ExportOutput(intent.GetOutputPort(name), f"{hand}/{name}")
-        builder.ExportOutput(
-            plant.get_state_output_port(models[hand].instance), f"{hand}/digit_state"
-        )
-        builder.ExportOutput(
-            plant.get_state_output_port(models[hand].carrier), f"{hand}/carrier_state"
-        )
+        exports = {
+            "digit_state": plant.get_state_output_port(models[hand].instance),
+            "carrier_state": plant.get_state_output_port(models[hand].carrier),
+        }
+        for name in DEVICE_OUTPUTS:
+            if name not in exports:
+                exports[name] = intent.GetOutputPort(name)
+        for name in DEVICE_OUTPUTS:
+            builder.ExportOutput(exports[name], f"{hand}/{name}")
     diagram = builder.Build()
     diagram.set_name("igrip_device_demo")
     return diagram

@@ -28,18 +28,6 @@ from igrip_drake.estimator.systems.object_pose_source import ObjectPoseSource
 from igrip_drake.inputs.systems.recording_source import RecordingSource
 from igrip_drake.visualization.systems.intent_visualizer import IntentVisualizer
 
-VISUALIZED_OUTPUTS = (
-    "estimated_hand_state",
-    "hand_tracking",
-    "future_trajectory",
-    "ray_casts",
-    "target_object_index",
-    "object_confidences",
-    "grip",
-    "hand_heights",
-)
-"""The hand outputs an IntentVisualizer reads (its inputs of the same names)."""
-
 
 def MakeIgripDiagram(
     scenario: Scenario,
@@ -196,8 +184,13 @@ def AddIgripVisualizers(
                 period,
             ),
         )
-        for name in VISUALIZED_OUTPUTS:
-            builder.Connect(ports.outputs[name], visualizer.GetInputPort(name))
-        builder.Connect(object_poses, visualizer.get_object_poses_input_port())
+        # Every input by name: the objects' poses, and the hand outputs of
+        # the same names.
+        for i in range(visualizer.num_input_ports()):
+            port = visualizer.get_input_port(i)
+            name = port.get_name()
+            builder.Connect(
+                object_poses if name == "object_poses" else ports.outputs[name], port
+            )
         visualizers.append(visualizer)
     return visualizers

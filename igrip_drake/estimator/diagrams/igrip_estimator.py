@@ -21,14 +21,10 @@ from igrip_drake.estimator.systems.target_distance import TargetDistance
 from igrip_drake.estimator.systems.target_selector import TargetSelector
 from igrip_drake.estimator.systems.trajectory_predictor import TrajectoryPredictor
 
-HAND_OUTPUTS = (
+HAND_STATE_OUTPUTS = (
     "estimated_hand_state",
     "hand_state_covariance",
     "hand_tracking",
-    "future_trajectory",
-    "prediction_horizon",
-    "intent_metrics",
-    "ray_casts",
     "target_object_index",
     "target_confidence",
     "object_confidences",
@@ -38,9 +34,22 @@ HAND_OUTPUTS = (
     "grip",
     "object_grips",
     "hand_heights",
+)
+"""The hand outputs that read a system's state: evaluating them (logging
+them at every tick) casts no ray and computes nothing."""
+
+HAND_COMPUTED_OUTPUTS = (
+    "future_trajectory",
+    "prediction_horizon",
+    "intent_metrics",
+    "ray_casts",
     "target_distance",
     "object_distances",
 )
+"""The hand outputs computed from their inputs when evaluated (the rays, the
+predicted trajectory, the distances)."""
+
+HAND_OUTPUTS = HAND_STATE_OUTPUTS + HAND_COMPUTED_OUTPUTS
 """The outputs of one hand's estimator chain, exported as "<hand>/<name>"."""
 
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from igrip_drake.app.device_runner import RunDeviceDemo
+from igrip_drake.app.device_runner import DeviceRunEvents, RunDeviceDemo
 from igrip_drake.app.diagrams.device_demo import (
     DEVICE_OUTPUTS,
     DIGIT_JOINTS,
@@ -84,7 +84,7 @@ def test_device_geometry_is_invisible_to_the_estimator(scenario_inputs):
 
 
 def test_pinch_reach_preshapes_to_pinch_before_contact_then_closes(demo_run):
-    reach, *_ = demo_run.Events()
+    reach, *_ = DeviceRunEvents(demo_run)
     trial = reach.trial
     assert trial.target == "006_mustard_bottle" and trial.grip == "pinch"
     assert reach.preshape_grip == "pinch"
@@ -111,7 +111,7 @@ def test_pinch_reach_preshapes_to_pinch_before_contact_then_closes(demo_run):
 
 
 def test_rest_and_passing_by_never_close(demo_run):
-    _, rest, passing = demo_run.Events()
+    _, rest, passing = DeviceRunEvents(demo_run)
     assert (rest.trial.kind, passing.trial.kind) == ("rest", "empty_reach")
     for idle in (rest, passing):
         assert idle.closures == 0
