@@ -1,13 +1,20 @@
-"""The `igrip` command line."""
+"""The `igrip` command line.
+
+Each subcommand is a function that adds its parser (`_RunCommand`, ...,
+listed in SUBCOMMANDS) and a handler taking the parsed arguments; the
+options several subcommands share are defined once, in OPTIONS, and added by
+name (AddOptions).
+"""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from igrip_drake.app.progress import ProgressBar
 from igrip_drake.app.scenario import (
     DEFAULT_SCENARIO_FILE,
     LoadScenario,
@@ -22,10 +29,60 @@ from igrip_drake.visualization.replay import ReplayError
 
 USER_ERRORS = (ScenarioError, RecordingError, ModelError, ReplayError)
 
+OPTIONS: dict[str, dict] = {
+    "--scenario_file": dict(
+        metavar="PATH", help="scenario YAML (default: the embedded simulated scene)"
+    ),
+    "--scenario_name": dict(
+        metavar="NAME",
+        help="top-level key of the scenario in the file (the embedded file has"
+        " 'default', 'mustard_pinch' and 'device_demo')",
+    ),
+    "--scenario_text": dict(
+        metavar="YAML",
+        help="YAML applied on top of the loaded scenario, e.g."
+        " '{estimator: {target_selector: {commit_threshold: 0.5}}}'",
+    ),
+    "--seed": dict(
+        type=int,
+        help="seed of the simulated source (evaluate: the cohort's, default 0)",
+    ),
+    "--duration": dict(type=float, metavar="S", help="stop after S seconds"),
+    "--meshcat": dict(
+        action="store_true",
+        help="watch it live in Meshcat (prints the URL; real time by default)",
+    ),
+    "--html": dict(
+        metavar="PATH",
+        help="write the run as a self-contained HTML replay (plays offline)",
+    ),
+    "--realtime_rate": dict(
+        type=float,
+        metavar="R",
+        help="pace the run at R times real time (default: 1 with --meshcat,"
+        " otherwise as fast as possible)",
+    ),
+    "--quiet": dict(action="store_true", help="no progress bar"),
+}
+"""The options several subcommands take: name -> add_argument's keywords."""
+
+SCENARIO_OPTIONS = ("--scenario_file", "--scenario_name", "--scenario_text")
+"""What names a scenario."""
+
+VIEWING_OPTIONS = ("--seed", "--duration", "--meshcat", "--html", "--realtime_rate")
+"""What a viewed run takes besides its scenario (RunViewed)."""
+
+
+def AddOptions(parser: argparse.ArgumentParser, *names: str) -> None:
+    """Adds the shared options `names` (keys of OPTIONS) to `parser`."""
+    for name in names:
+        parser.add_argument(name, **OPTIONS[name])
+
 
 def _Scenario(args: argparse.Namespace, default_name: str = "default") -> Scenario:
-    """The scenario named by the arguments (`default_name` of the embedded
-    file if none)."""
+    """The scenario the arguments name (`default_name` of the embedded file
+    if none), with --scenario_text applied on top, then --recording, --seed
+    and --duration."""
     if args.scenario_file is None:
         scenario = LoadScenario(
             filename=DEFAULT_SCENARIO_FILE,
@@ -35,6 +92,12 @@ def _Scenario(args: argparse.Namespace, default_name: str = "default") -> Scenar
         scenario = LoadScenario(
             filename=args.scenario_file, scenario_name=args.scenario_name
         )
+    if args.scenario_text:
+        try:
+            scenario = LoadScenario(data=args.scenario_text, defaults=scenario)
+        except ScenarioError as e:
+            message = str(e).replace("<scenario data>", "--scenario_text", 1)
+            raise ScenarioError(message) from None
     if getattr(args, "recording", None):
         scenario.source = Recorded(file=str(Path(args.recording).resolve()))
         if args.scenario_file is None:
@@ -48,18 +111,9 @@ def _Scenario(args: argparse.Namespace, default_name: str = "default") -> Scenar
     return scenario
 
 
-def _Progress(enabled: bool):
-    if not enabled or not sys.stderr.isatty():
-        return None
-
-    def report(t: float, end: float) -> None:
-        done = int(30 * t / end)
-        sys.stderr.write(f"\r  [{'#' * done}{'.' * (30 - done)}] {t:6.1f}/{end:.1f} s")
-        if t >= end:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-    return report
+def _Progress(args: argparse.Namespace, unit: str, decimals: int):
+    """The progress bar (drawn on a terminal only), unless --quiet."""
+    return None if args.quiet else ProgressBar(unit, decimals)
 
 
 def _Run(args: argparse.Namespace) -> int:
@@ -103,7 +157,7 @@ def _RunViewed(args: argparse.Namespace, run, scenario, inputs, report):
         inputs=inputs,
         meshcat=meshcat,
         realtime_rate=realtime_rate,
-        progress=_Progress(not args.quiet),
+        progress=_Progress(args, "s", 1),
     )
     print(report(result))
     print(
@@ -141,17 +195,17 @@ def _StartMeshcat(args: argparse.Namespace):
 
 
 def _FinishMeshcat(args: argparse.Namespace, meshcat) -> None:
-    from igrip_drake.visualization.replay import ReplayHtml
+    from igrip_drake.visualization.replay import ReplayHtml, WriteReplay
 
-    html = ReplayHtml(meshcat)  # also publishes the recording to the browser
+    # Both publish the recording to the browser.
     if args.html:
-        path = Path(args.html)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(html, encoding="utf-8")
+        size = WriteReplay(meshcat, Path(args.html))
         print(
-            f"igrip: replay written to {path} ({path.stat().st_size / 1e6:.1f} MB);"
+            f"igrip: replay written to {args.html} ({size / 1e6:.1f} MB);"
             " open it in a browser, it plays offline"
         )
+    else:
+        ReplayHtml(meshcat)
     if args.meshcat and sys.stdin.isatty():
         input(
             "igrip: the run can be replayed from Meshcat's Animations controls;"
@@ -215,7 +269,6 @@ def _Evaluate(args: argparse.Namespace) -> int:
     from igrip_drake.study.cohort import (
         CohortParams,
         CohortTasks,
-        ProgressBar,
         RecordingTasks,
         RunStudy,
     )
@@ -250,32 +303,40 @@ def _Evaluate(args: argparse.Namespace) -> int:
             f" idle segments each), seed {params.seed}"
         )
     print(f"igrip: evaluating {source}: {len(tasks)} tasks")
-    progress = None if args.quiet else ProgressBar()
+    progress = _Progress(args, "tasks", 0)
     study = RunStudy(tasks, jobs=args.jobs, progress=progress, source=source)
     out = Path(args.out)
     summary = WriteStudy(study, out, Path(args.json) if args.json else None)
-    g = summary["methods"]["igrip"]
-
-    def pct(x):
-        return f"{100 * x:5.1f} %"
-
-    print(
-        f"i-GRIP on {g['trials']} reaches ({g['idle_minutes']:.1f} min idle):\n"
-        f"  paper rule (longest streak) target {pct(g['target_success_paper'])}"
-        f"  grip {pct(g['grip_success_paper'])}"
-        f"  (paper: 89.9 % / 94.8 %)\n"
-        f"  mean delay   target {g['mean_delay_target_s']:.2f} s"
-        f"  grip {g['mean_delay_grip_s']:.2f} s  (paper: 0.52 s / 0.39 s)\n"
-        f"  strict       {pct(g['strict_success'])}"
-        f"  joint strict {pct(g['joint_success_strict'])}\n"
-        f"  false activations {g['false_activations_per_min']:.3f} per minute idle"
-    )
+    print(_StudySummary(summary["methods"]["igrip"]))
     print(
         f"igrip: wall time {study.wall_time:.0f} s on {study.jobs} process(es);"
         f" report in {out / 'report.md'}"
         + (f", JSON in {args.json}" if args.json else "")
     )
     return 0
+
+
+def _StudySummary(g: dict) -> str:
+    """i-GRIP's figures of a study summary, beside the paper's (PAPER)."""
+    from igrip_drake.study.report import PAPER
+
+    def pct(x):
+        return f"{100 * x:5.1f} %"
+
+    return (
+        f"i-GRIP on {g['trials']} reaches ({g['idle_minutes']:.1f} min idle):\n"
+        f"  paper rule (longest streak) target {pct(g['target_success_paper'])}"
+        f"  grip {pct(g['grip_success_paper'])}"
+        f"  (paper: {100 * PAPER['target_success_paper']:.1f} %"
+        f" / {100 * PAPER['grip_success_paper']:.1f} %)\n"
+        f"  mean delay   target {g['mean_delay_target_s']:.2f} s"
+        f"  grip {g['mean_delay_grip_s']:.2f} s"
+        f"  (paper: {PAPER['mean_delay_target_s']:.2f} s"
+        f" / {PAPER['mean_delay_grip_s']:.2f} s)\n"
+        f"  strict       {pct(g['strict_success'])}"
+        f"  joint strict {pct(g['joint_success_strict'])}\n"
+        f"  false activations {g['false_activations_per_min']:.3f} per minute idle"
+    )
 
 
 def _Models(args: argparse.Namespace) -> int:
@@ -291,51 +352,11 @@ def _Models(args: argparse.Namespace) -> int:
     return 0
 
 
-def _Parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="igrip",
-        description="i-GRIP: which object a hand reaches for, and with which grip.",
-    )
-    commands = parser.add_subparsers(dest="command", required=True)
+Commands = argparse._SubParsersAction
+"""What each subcommand's function adds its parser to."""
 
-    def scenario_options(p: argparse.ArgumentParser) -> None:
-        p.add_argument(
-            "--scenario_file",
-            metavar="PATH",
-            help="scenario YAML (default: the embedded simulated scene)",
-        )
-        p.add_argument(
-            "--scenario_name",
-            metavar="NAME",
-            help="top-level key of the scenario in the file"
-            " (the embedded file has 'default', 'mustard_pinch' and 'device_demo')",
-        )
 
-    def viewing_options(p: argparse.ArgumentParser) -> None:
-        """What a simulated run takes: seed, duration, Meshcat, replay, pace."""
-        p.add_argument("--seed", type=int, help="seed of a simulated source")
-        p.add_argument(
-            "--duration", type=float, metavar="S", help="stop after S seconds"
-        )
-        p.add_argument(
-            "--meshcat",
-            action="store_true",
-            help="watch it live in Meshcat (prints the URL; real time by default)",
-        )
-        p.add_argument(
-            "--html",
-            metavar="PATH",
-            help="write the run as a self-contained HTML replay (plays offline)",
-        )
-        p.add_argument(
-            "--realtime_rate",
-            type=float,
-            metavar="R",
-            help="pace the run at R times real time (default: 1 with --meshcat,"
-            " otherwise as fast as possible)",
-        )
-        p.add_argument("--quiet", action="store_true", help="no progress bar")
-
+def _RunCommand(commands: Commands) -> None:
     run = commands.add_parser(
         "run",
         help="run the estimator on a scenario or a recording",
@@ -343,7 +364,7 @@ def _Parser() -> argparse.ArgumentParser:
         " were decided, against ground truth when the input has it. With no"
         " arguments: the default simulated scene.",
     )
-    scenario_options(run)
+    AddOptions(run, *SCENARIO_OPTIONS)
     run.add_argument(
         "--recording",
         metavar="PATH",
@@ -358,22 +379,25 @@ def _Parser() -> argparse.ArgumentParser:
         metavar="PATH",
         help="also write the input streams (e.g. the simulated ones) as a recording",
     )
-    viewing_options(run)
+    AddOptions(run, *VIEWING_OPTIONS, "--quiet")
     run.set_defaults(handler=_Run)
 
+
+def _SimulateCommand(commands: Commands) -> None:
     simulate = commands.add_parser(
         "simulate",
         help="write a simulated session as a recording",
         description="Simulates the scenario's reaches and writes them, with ground"
         " truth, as a recording file.",
     )
-    scenario_options(simulate)
-    simulate.add_argument("--seed", type=int, help="seed of the simulation")
+    AddOptions(simulate, *SCENARIO_OPTIONS, "--seed")
     simulate.add_argument(
         "--output", "-o", required=True, metavar="PATH", help="recording to write"
     )
     simulate.set_defaults(handler=_Simulate)
 
+
+def _DeviceDemoCommand(commands: Commands) -> None:
     device = commands.add_parser(
         "device-demo",
         help="i-GRIP driving a simulated assistive hand",
@@ -384,10 +408,11 @@ def _Parser() -> argparse.ArgumentParser:
         " embedded 'device_demo' scenario (reaches of both grips with both hands,"
         " a rest and reaches past the objects).",
     )
-    scenario_options(device)
-    viewing_options(device)
+    AddOptions(device, *SCENARIO_OPTIONS, *VIEWING_OPTIONS, "--quiet")
     device.set_defaults(handler=_DeviceDemo)
 
+
+def _EvaluateCommand(commands: Commands) -> None:
     evaluate = commands.add_parser(
         "evaluate",
         help="run the study (simulated cohort or recordings) and report",
@@ -398,7 +423,7 @@ def _Parser() -> argparse.ArgumentParser:
         " rule (both variants), the strict rule and the other metrics of"
         " BENCHMARK.md §3 for i-GRIP, the baselines and the ablations.",
     )
-    scenario_options(evaluate)
+    AddOptions(evaluate, *SCENARIO_OPTIONS)
     evaluate.add_argument(
         "--recordings", metavar="DIR", help="evaluate these recordings (*.jsonl)"
     )
@@ -409,7 +434,7 @@ def _Parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--idle", type=int, default=6, metavar="N", help="idle segments per participant"
     )
-    evaluate.add_argument("--seed", type=int, help="seed of the cohort (default 0)")
+    AddOptions(evaluate, "--seed")
     evaluate.add_argument(
         "--jobs", type=int, metavar="N", help="processes (default: the cores)"
     )
@@ -420,9 +445,11 @@ def _Parser() -> argparse.ArgumentParser:
         help="report.md, trials.csv, plots (default out/evaluation)",
     )
     evaluate.add_argument("--json", metavar="PATH", help="also write the summary JSON")
-    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    AddOptions(evaluate, "--quiet")
     evaluate.set_defaults(handler=_Evaluate)
 
+
+def _ModelsCommand(commands: Commands) -> None:
     models = commands.add_parser(
         "models",
         help="prepare the object models and show their cylinders and grip zones",
@@ -430,6 +457,8 @@ def _Parser() -> argparse.ArgumentParser:
     models.add_argument("names", nargs="*", help="catalogue names (default: all)")
     models.set_defaults(handler=_Models)
 
+
+def _ScreenshotCommand(commands: Commands) -> None:
     screenshot = commands.add_parser(
         "screenshot",
         help="screenshot an HTML replay with a headless Chromium",
@@ -453,6 +482,29 @@ def _Parser() -> argparse.ArgumentParser:
         "--show_controls", action="store_true", help="keep Meshcat's control panel"
     )
     screenshot.set_defaults(handler=_Screenshot)
+
+
+SUBCOMMANDS: tuple[Callable[[Commands], None], ...] = (
+    _RunCommand,
+    _SimulateCommand,
+    _DeviceDemoCommand,
+    _EvaluateCommand,
+    _ModelsCommand,
+    _ScreenshotCommand,
+)
+"""The subcommands, in the order of `igrip --help`: each adds its parser,
+with a `handler` default taking the parsed arguments and returning the exit
+status."""
+
+
+def _Parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="igrip",
+        description="i-GRIP: which object a hand reaches for, and with which grip.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+    for add in SUBCOMMANDS:
+        add(commands)
     return parser
 
 

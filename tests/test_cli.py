@@ -143,3 +143,66 @@ def test_run_live_in_meshcat_prints_the_url(capsys):
     # simulator waits before each step, not after the last: 1 tick early.
     factor = float(re.search(r"real-time factor ([0-9.]+)", out).group(1))
     assert factor <= 1.3
+
+
+def test_scenario_text_overrides_the_loaded_scenario(capsys):
+    # The override applies on top of mustard_pinch (its source and trial
+    # stay), then --duration on top of the override.
+    argv = ["run", "--scenario_name", "mustard_pinch", "--quiet"]
+    text = "{duration: 1.5, estimator: {target_selector: {commit_threshold: 0.99}}}"
+    assert main([*argv, "--scenario_text", text]) == 0
+    out = capsys.readouterr().out
+    assert "igrip: 1.5 s simulated" in out
+    assert "1 ground-truth trial(s)" in out
+    assert main([*argv, "--scenario_text", text, "--duration", "0.5"]) == 0
+    assert "igrip: 0.5 s simulated" in capsys.readouterr().out
+
+
+def test_bad_scenario_text_is_one_line_naming_the_option(capsys):
+    argv = ["run", "--quiet", "--scenario_text", "{estimator: {update_period: 0}}"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("igrip: error: --scenario_text: estimator.update_period")
+    assert "\n" not in err
+
+
+def test_a_parameter_the_constructor_rejects_is_one_line(capsys):
+    text = "{estimator: {grip_selector: {reference_point: knee}}}"
+    argv = ["run", "--scenario_name", "mustard_pinch", "--scenario_text", text]
+    assert main([*argv, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "estimator.grip_selector.reference_point" in err and "knee" in err
+    assert "\n" not in err
+
+
+def test_every_subcommand_shares_the_common_options():
+    from igrip_drake.cli import SCENARIO_OPTIONS, _Parser
+
+    parser = _Parser()
+    commands = parser._subparsers._group_actions[0].choices
+    for name in ("run", "simulate", "device-demo", "evaluate"):
+        options = {o for a in commands[name]._actions for o in a.option_strings}
+        assert set(SCENARIO_OPTIONS) | {"--seed"} <= options, name
+
+
+def test_study_summary_quotes_the_papers_figures():
+    from igrip_drake.cli import _StudySummary
+    from igrip_drake.study.report import PAPER
+
+    figures = dict.fromkeys(
+        (
+            "target_success_paper",
+            "grip_success_paper",
+            "mean_delay_target_s",
+            "mean_delay_grip_s",
+            "strict_success",
+            "joint_success_strict",
+            "false_activations_per_min",
+            "idle_minutes",
+        ),
+        0.5,
+    )
+    text = _StudySummary({**figures, "trials": 10})
+    paper = f"(paper: {100 * PAPER['target_success_paper']:.1f} %"
+    assert paper in text and "(paper: 89.9 % / 94.8 %)" in text
+    assert "(paper: 0.52 s / 0.39 s)" in text

@@ -5,7 +5,10 @@ dataclasses below (a misspelt key is an error). The source is a tagged union:
 ``source: !Simulated {...}`` or ``source: !Recorded {file: ...}``.
 """
 
+import copy
 import dataclasses
+import functools
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +19,6 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from igrip_drake.device.diagrams.assistive_hand import DeviceParams
 from igrip_drake.estimator.objects import ObjectModel, PlacedObject
 from igrip_drake.estimator.params import EstimatorParams
-from igrip_drake.estimator.systems.grip_selector import REFERENCE_POINTS
 from igrip_drake.inputs.models import ModelError, PrepareObjectModel
 from igrip_drake.inputs.recording import HANDS, ReadRecording, Recording
 from igrip_drake.simulation.simulator import (
@@ -100,18 +102,29 @@ class VisualizationParams:
     )
 
 
-def _DefaultObjects() -> list[ObjectPlacement]:
-    names = [
-        "003_cracker_box",
-        "021_bleach_cleanser",
-        "006_mustard_bottle",
-        "005_tomato_soup_can",
-    ]
-    xs = [-0.24, -0.08, 0.08, 0.24]
-    return [
-        ObjectPlacement(name=n, position=[x, 0.18, 0.0])
-        for n, x in zip(names, xs, strict=True)
-    ]
+@dataclasses.dataclass
+class _Scene:
+    """The `scene` entry of the embedded scenario file: the default objects
+    (read once, by Scenario's default)."""
+
+    objects: list[ObjectPlacement] = dataclasses.field(default_factory=list)
+
+
+@functools.cache
+def _SceneObjects() -> tuple[ObjectPlacement, ...]:
+    scene = yaml_load_typed(
+        schema=_Scene,
+        filename=str(DEFAULT_SCENARIO_FILE),
+        child_name="scene",
+        allow_yaml_with_no_schema=True,
+    )
+    return tuple(scene.objects)
+
+
+def DefaultObjects() -> list[ObjectPlacement]:
+    """The four YCB objects of the study on the table, as the embedded
+    scenario file's `scene` (its YAML anchor) places them."""
+    return [copy.deepcopy(o) for o in _SceneObjects()]
 
 
 @dataclasses.dataclass
@@ -132,7 +145,7 @@ class Scenario:
         LoadScenario to the scenario file's folder).
     """
 
-    objects: list[ObjectPlacement] = dataclasses.field(default_factory=_DefaultObjects)
+    objects: list[ObjectPlacement] = dataclasses.field(default_factory=DefaultObjects)
     hands: list[str] = dataclasses.field(default_factory=lambda: list(HANDS))
     source: Recorded | Simulated = dataclasses.field(default_factory=Simulated)
     estimator: EstimatorParams = dataclasses.field(default_factory=EstimatorParams)
@@ -154,13 +167,18 @@ def LoadScenario(
     filename: str | Path | None = None,
     data: str | None = None,
     scenario_name: str | None = None,
+    defaults: Scenario | None = None,
 ) -> Scenario:
-    """Loads a Scenario from a YAML file or string, strictly.
+    """Loads a Scenario from a YAML file or string, strictly, as Drake's
+    hardware_sim does.
 
     Args:
       filename: a YAML file; relative paths inside resolve against its folder.
       data: YAML text (instead of a file).
       scenario_name: the top-level key holding the scenario, if any.
+      defaults: the scenario the YAML is applied on top of (its values stand
+        where the YAML says nothing); the dataclasses' defaults otherwise.
+        An override is ``LoadScenario(data=text, defaults=loaded)``.
 
     Raises:
       ScenarioError: one line naming the file and what is wrong.
@@ -176,100 +194,129 @@ def LoadScenario(
             filename=str(filename) if filename is not None else None,
             data=data,
             child_name=scenario_name,
+            defaults=defaults if defaults is not None else Scenario(),
         )
     except (RuntimeError, KeyError, ValueError, TypeError, AssertionError) as e:
         message = str(e).strip().splitlines()[0] if str(e).strip() else repr(e)
         if scenario_name is not None and isinstance(e, KeyError):
             message = f"no scenario named {scenario_name!r}"
         raise ScenarioError(f"{where}: {message}") from None
-    if filename is not None and not scenario.base_dir:
+    if filename is not None and scenario.base_dir == (
+        defaults.base_dir if defaults is not None else ""
+    ):
+        # The file did not set its own base_dir: its paths are relative to it.
         scenario.base_dir = str(Path(filename).resolve().parent)
     _Validate(scenario, where)
     return scenario
 
 
 def _Validate(scenario: Scenario, where: str) -> None:
-    """Checks what the schema cannot; raises ScenarioError."""
+    """Checks what neither the schema nor the systems' constructors check
+    (those raise ScenarioError when the diagram is built); raises the first
+    problem as one ScenarioError line naming `where` and the field."""
+    for check in _CHECKS:
+        for field, message in check(scenario):
+            raise ScenarioError(f"{where}: {field}: {message}")
 
-    def fail(field: str, message: str):
-        raise ScenarioError(f"{where}: {field}: {message}")
 
+Problems = Iterator[tuple[str, str]]
+"""(field, message) of each problem a check finds."""
+
+
+def _CheckHands(scenario: Scenario) -> Problems:
     if not scenario.hands:
-        fail("hands", "expected at least one of 'left', 'right'")
+        yield "hands", "expected at least one of 'left', 'right'"
     for hand in scenario.hands:
         if hand not in HANDS:
-            fail("hands", f"expected 'left' or 'right', got {hand!r}")
+            yield "hands", f"expected 'left' or 'right', got {hand!r}"
     if len(set(scenario.hands)) != len(scenario.hands):
-        fail("hands", "a hand is listed twice")
-    names = [o.name for o in scenario.objects]
+        yield "hands", "a hand is listed twice"
+
+
+def _CheckObjects(scenario: Scenario) -> Problems:
     for i, o in enumerate(scenario.objects):
         if not o.name:
-            fail(f"objects[{i}].name", "expected a name")
-        if len(o.position) != 3:
-            fail(f"objects[{i}].position", f"expected 3 numbers, got {len(o.position)}")
-        if len(o.rpy_deg) != 3:
-            fail(f"objects[{i}].rpy_deg", f"expected 3 numbers, got {len(o.rpy_deg)}")
+            yield f"objects[{i}].name", "expected a name"
+        for key in ("position", "rpy_deg"):
+            if len(getattr(o, key)) != 3:
+                got = len(getattr(o, key))
+                yield f"objects[{i}].{key}", f"expected 3 numbers, got {got}"
+    names = [o.name for o in scenario.objects]
     if len(set(names)) != len(names):
-        fail("objects", "an object name is listed twice")
-    if isinstance(scenario.source, Recorded):
-        if not scenario.source.file:
-            fail("source.file", "expected the path of a recording")
-    else:
-        if not scenario.objects:
-            fail("objects", "a simulated scene needs at least one object")
-        for i, trial in enumerate(scenario.source.trials):
-            if trial.hand not in scenario.hands:
-                fail(
-                    f"source.trials[{i}].hand",
-                    f"expected one of the scenario's hands {scenario.hands},"
-                    f" got {trial.hand!r}",
-                )
-            if trial.target and trial.target not in names:
-                fail(
-                    f"source.trials[{i}].target",
-                    f"expected one of the scenario's objects {names},"
-                    f" got {trial.target!r}",
-                )
+        yield "objects", "an object name is listed twice"
+
+
+def _CheckSource(scenario: Scenario) -> Problems:
+    source = scenario.source
+    if isinstance(source, Recorded):
+        if not source.file:
+            yield "source.file", "expected the path of a recording"
+        return
+    names = [o.name for o in scenario.objects]
+    if not names:
+        yield "objects", "a simulated scene needs at least one object"
+    for i, trial in enumerate(source.trials):
+        if trial.hand not in scenario.hands:
+            yield (
+                f"source.trials[{i}].hand",
+                f"expected one of the scenario's hands {scenario.hands},"
+                f" got {trial.hand!r}",
+            )
+        if trial.target and trial.target not in names:
+            yield (
+                f"source.trials[{i}].target",
+                f"expected one of the scenario's objects {names}, got {trial.target!r}",
+            )
+
+
+def _CheckEstimator(scenario: Scenario) -> Problems:
     estimator = scenario.estimator
     if not estimator.update_period > 0:
-        fail("estimator.update_period", "expected a positive period (s)")
-    selector = estimator.target_selector
+        yield "estimator.update_period", "expected a positive period (s)"
     for key in ("fast_weights", "slow_weights"):
-        weights = getattr(selector, key)
+        weights = getattr(estimator.target_selector, key)
         if len(weights) != 4 or min(weights) < 0 or sum(weights) <= 0:
-            fail(
+            yield (
                 f"estimator.target_selector.{key}",
                 "expected 4 non-negative weights (rays, distance derivative,"
                 " distance, future distance) with a positive sum",
             )
     if estimator.trajectory_predictor.num_points < 1:
-        fail("estimator.trajectory_predictor.num_points", "expected at least 1")
+        yield "estimator.trajectory_predictor.num_points", "expected at least 1"
     if estimator.intent_metrics.rays_across < 2:
-        fail("estimator.intent_metrics.rays_across", "expected at least 2")
-    reference = estimator.grip_selector.reference_point
-    if reference not in REFERENCE_POINTS:
-        fail(
-            "estimator.grip_selector.reference_point",
-            f"expected one of {', '.join(REFERENCE_POINTS)}, got {reference!r}",
-        )
+        yield "estimator.intent_metrics.rays_across", "expected at least 2"
+
+
+def _CheckVisualization(scenario: Scenario) -> Problems:
     visualization = scenario.visualization
     for key in ("camera_position", "camera_target"):
         if len(getattr(visualization, key)) != 3:
-            fail(f"visualization.{key}", "expected [x, y, z] (m)")
-    overlay = visualization.overlay
-    for key in ("trail_length", "trail_every", "rim_rays"):
-        if getattr(overlay, key) < 1:
-            fail(f"visualization.overlay.{key}", "expected at least 1")
-    if overlay.max_impacts < 0:
-        fail("visualization.overlay.max_impacts", "expected 0 or more")
+            yield f"visualization.{key}", "expected [x, y, z] (m)"
+    if visualization.overlay.rim_rays < 1:
+        yield "visualization.overlay.rim_rays", "expected at least 1"
+    if visualization.overlay.max_impacts < 0:
+        yield "visualization.overlay.max_impacts", "expected 0 or more"
+
+
+def _CheckRun(scenario: Scenario) -> Problems:
     if scenario.duration < 0:
-        fail("duration", "expected a non-negative duration (s)")
+        yield "duration", "expected a non-negative duration (s)"
     if not scenario.device.time_step > 0:
-        fail("device.time_step", "expected a positive time step (s)")
+        yield "device.time_step", "expected a positive time step (s)"
     try:
         scenario.device.intent.Check()
     except ValueError as e:
-        fail("device.intent", str(e))
+        yield "device.intent", str(e)
+
+
+_CHECKS = (
+    _CheckHands,
+    _CheckObjects,
+    _CheckSource,
+    _CheckEstimator,
+    _CheckVisualization,
+    _CheckRun,
+)
 
 
 @dataclasses.dataclass

@@ -489,13 +489,49 @@ def _ObjectFrame(
 
 def _Build(folder: Path, entry: CatalogueEntry, source: Path, params: dict) -> None:
     """Processes `source` and writes the cache entry `folder` atomically."""
-    mode = entry.proximity
     mesh = _LoadMesh(source)
     steps = [f"loaded {len(mesh.faces)} faces, watertight={_IsSolid(mesh)}"]
     decimated = _Decimate(mesh, params["target_faces"])
     steps.append(
         f"decimated to {len(decimated.faces)} faces, watertight={_IsSolid(decimated)}"
     )
+    visual, proximity, kind = _ProximityMesh(decimated, entry.proximity, source, steps)
+    X_OR = _ObjectFrame(proximity, visual, source)
+    X_RO = np.linalg.inv(X_OR)
+    visual = visual.copy()
+    proximity = proximity.copy()
+    visual.apply_transform(X_RO)
+    proximity.apply_transform(X_RO)
+    if not _IsSolid(proximity):  # A rigid transform cannot break it; be sure.
+        raise ModelError(f"{source}: the proximity mesh broke when moved to R")
+    p_RV = np.asarray(visual.vertices)
+    info = {
+        "pipeline_version": PIPELINE_VERSION,
+        "name": entry.name,
+        "source": str(source),
+        "params": params,
+        "X_OR": X_OR.tolist(),
+        "radius": float(np.max(np.hypot(p_RV[:, 0], p_RV[:, 1]))),
+        "z_min_R": float(np.min(p_RV[:, 2])),
+        "z_max_R": float(np.max(p_RV[:, 2])),
+        "proximity_kind": kind,
+        "faces": {
+            "source": len(mesh.faces),
+            "visual": len(visual.faces),
+            "proximity": len(proximity.faces),
+        },
+        "extents_R": (np.ptp(p_RV, axis=0)).tolist(),
+        "steps": steps,
+    }
+    _WriteEntry(folder, visual, proximity, info, source)
+
+
+def _ProximityMesh(
+    decimated: trimesh.Trimesh, mode: str, source: Path, steps: list[str]
+) -> tuple[trimesh.Trimesh, trimesh.Trimesh, str]:
+    """The (visual, proximity) meshes and the proximity's kind ("mesh",
+    "repaired_mesh", "convex_hull") for the catalogue's `mode`; appends what
+    it did to `steps`."""
     visual = decimated
     if mode == "convex_hull":
         proximity, kind = _ConvexHull(decimated, source), "convex_hull"
@@ -526,39 +562,18 @@ def _Build(folder: Path, entry: CatalogueEntry, source: Path, params: dict) -> N
             f"{source}: the proximity mesh ({kind}) is not a watertight volume;"
             f" Drake would silently ignore it"
         )
+    return visual, proximity, kind
 
-    X_OR = _ObjectFrame(proximity, visual, source)
-    X_RO = np.linalg.inv(X_OR)
-    visual = visual.copy()
-    proximity = proximity.copy()
-    visual.apply_transform(X_RO)
-    proximity.apply_transform(X_RO)
-    if not _IsSolid(proximity):  # A rigid transform cannot break it; be sure.
-        raise ModelError(f"{source}: the proximity mesh broke when moved to R")
-    p_RV = np.asarray(visual.vertices)
-    radius = float(np.max(np.hypot(p_RV[:, 0], p_RV[:, 1])))
-    z_min_R = float(np.min(p_RV[:, 2]))
-    z_max_R = float(np.max(p_RV[:, 2]))
 
-    info = {
-        "pipeline_version": PIPELINE_VERSION,
-        "name": entry.name,
-        "source": str(source),
-        "params": params,
-        "X_OR": X_OR.tolist(),
-        "radius": radius,
-        "z_min_R": z_min_R,
-        "z_max_R": z_max_R,
-        "proximity_kind": kind,
-        "faces": {
-            "source": len(mesh.faces),
-            "visual": len(visual.faces),
-            "proximity": len(proximity.faces),
-        },
-        "extents_R": (np.ptp(p_RV, axis=0)).tolist(),
-        "steps": steps,
-    }
-
+def _WriteEntry(
+    folder: Path,
+    visual: trimesh.Trimesh,
+    proximity: trimesh.Trimesh,
+    info: dict,
+    source: Path,
+) -> None:
+    """Writes the cache entry's files into a temporary folder renamed to
+    `folder` (atomic: a concurrent build's entry wins, complete)."""
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
     try:
@@ -578,7 +593,6 @@ def _Build(folder: Path, entry: CatalogueEntry, source: Path, params: dict) -> N
         raise ModelError(f"{folder}: cannot write the cache entry ({e})") from e
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    _logger.info("%s: prepared (%s) in %s", entry.name, "; ".join(steps), folder)
 
 
 def _ExportObj(mesh: trimesh.Trimesh, path: Path) -> None:

@@ -15,6 +15,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
 
 HANDS = ("left", "right")
 
@@ -110,34 +112,6 @@ class RecordingError(ValueError):
 
     The message is one line: `file:line: field: what was expected, got what`.
     """
-
-
-# --- Quaternion helpers (w, x, y, z), vectorised over leading axes. ---
-
-
-def _QuaternionProduct(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = np.moveaxis(np.asarray(q1, dtype=float), -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(np.asarray(q2, dtype=float), -1, 0)
-    return np.stack(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ],
-        axis=-1,
-    )
-
-
-def _RotationMatrixFromQuaternion(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 # --- Reading. ---
@@ -265,9 +239,8 @@ def _ParseJson(parser: _LineParser, text: str):
 class _Header:
     length_scale: float
     time_scale: float
-    R_WF: np.ndarray
+    q_WF: Quaternion  # R_WF
     p_WF: np.ndarray  # in the file's length unit
-    q_WF: np.ndarray
     hands: list[str]
     objects: list[str]
     metadata: dict
@@ -285,6 +258,28 @@ def _ParseHeader(parser: _LineParser, value) -> _Header:
         required=("type", "format", "version", "units", "hands", "objects"),
         optional=("frame", "metadata"),
     )
+    _CheckFormat(parser, value)
+    units = parser.Object(value["units"], "header.units", required=("length", "time"))
+    length = parser.Choice(units["length"], tuple(LENGTH_UNITS), "header.units.length")
+    time = parser.Choice(units["time"], tuple(TIME_UNITS), "header.units.time")
+    q_WF, p_WF = _ParseFrame(parser, value)
+    metadata = value.get("metadata", {})
+    if not isinstance(metadata, dict):
+        raise parser.Fail(
+            "header.metadata", f"expected an object, got {_Describe(metadata)}"
+        )
+    return _Header(
+        length_scale=LENGTH_UNITS[length],
+        time_scale=TIME_UNITS[time],
+        q_WF=q_WF,
+        p_WF=p_WF,
+        hands=_ParseHeaderHands(parser, value["hands"]),
+        objects=_ParseHeaderObjects(parser, value["objects"]),
+        metadata=metadata,
+    )
+
+
+def _CheckFormat(parser: _LineParser, value: dict) -> None:
     if value["format"] != FORMAT_NAME:
         raise parser.Fail(
             "header.format",
@@ -300,14 +295,17 @@ def _ParseHeader(parser: _LineParser, value) -> _Header:
             "header.version",
             f"unsupported version {version} (this reader supports {FORMAT_VERSION})",
         )
-    units = parser.Object(value["units"], "header.units", required=("length", "time"))
-    length = parser.Choice(units["length"], tuple(LENGTH_UNITS), "header.units.length")
-    time = parser.Choice(units["time"], tuple(TIME_UNITS), "header.units.time")
 
+
+def _ParseFrame(parser: _LineParser, header: dict) -> tuple[Quaternion, np.ndarray]:
+    """The header's frame F in W: (q_WF, p_WF in the file's length unit);
+    identity when the header has none."""
     p_WF = np.zeros(3)
-    q_WF = np.array([1.0, 0.0, 0.0, 0.0])
-    if "frame" in value:
-        frame = parser.Object(value["frame"], "header.frame", optional=("name", "X_WF"))
+    q_WF = [1.0, 0.0, 0.0, 0.0]
+    if "frame" in header:
+        frame = parser.Object(
+            header["frame"], "header.frame", optional=("name", "X_WF")
+        )
         if "name" in frame:
             parser.String(frame["name"], "header.frame.name")
         if "X_WF" in frame:
@@ -319,13 +317,13 @@ def _ParseHeader(parser: _LineParser, value) -> _Header:
             p_WF = np.array(
                 parser.Vector(X_WF["translation"], 3, "header.frame.X_WF.translation")
             )
-            q_WF = np.array(
-                parser.Quaternion(
-                    X_WF["quaternion_wxyz"], "header.frame.X_WF.quaternion_wxyz"
-                )
+            q_WF = parser.Quaternion(
+                X_WF["quaternion_wxyz"], "header.frame.X_WF.quaternion_wxyz"
             )
+    return Quaternion(q_WF), p_WF
 
-    hands = value["hands"]
+
+def _ParseHeaderHands(parser: _LineParser, hands) -> list[str]:
     if not isinstance(hands, list) or not hands:
         raise parser.Fail(
             "header.hands",
@@ -335,7 +333,10 @@ def _ParseHeader(parser: _LineParser, value) -> _Header:
         parser.Choice(hand, HANDS, f"header.hands[{i}]")
         if hand in hands[:i]:
             raise parser.Fail(f"header.hands[{i}]", f"duplicate hand {_Describe(hand)}")
-    objects = value["objects"]
+    return list(hands)
+
+
+def _ParseHeaderObjects(parser: _LineParser, objects) -> list[str]:
     if not isinstance(objects, list):
         raise parser.Fail(
             "header.objects",
@@ -347,21 +348,7 @@ def _ParseHeader(parser: _LineParser, value) -> _Header:
             raise parser.Fail(
                 f"header.objects[{i}]", f"duplicate object {_Describe(name)}"
             )
-    metadata = value.get("metadata", {})
-    if not isinstance(metadata, dict):
-        raise parser.Fail(
-            "header.metadata", f"expected an object, got {_Describe(metadata)}"
-        )
-    return _Header(
-        length_scale=LENGTH_UNITS[length],
-        time_scale=TIME_UNITS[time],
-        R_WF=_RotationMatrixFromQuaternion(q_WF),
-        p_WF=p_WF,
-        q_WF=q_WF,
-        hands=list(hands),
-        objects=list(objects),
-        metadata=metadata,
-    )
+    return list(objects)
 
 
 class _FrameBuffer:
@@ -402,8 +389,10 @@ class _FrameBuffer:
         k = len(self.times)
         self.times.append(t)
         self.received.append(received)
+        self._AddHands(parser, k, value.get("hands", {}))
+        self._AddObjects(parser, k, value.get("objects", {}))
 
-        hands = value.get("hands", {})
+    def _AddHands(self, parser: _LineParser, k: int, hands) -> None:
         if not isinstance(hands, dict):
             raise parser.Fail(
                 "frames.hands", f"expected an object, got {_Describe(hands)}"
@@ -431,7 +420,7 @@ class _FrameBuffer:
                     )
             self.hand_rows.append((k, self.hand_index[hand], p, confidence))
 
-        objects = value.get("objects", {})
+    def _AddObjects(self, parser: _LineParser, k: int, objects) -> None:
         if not isinstance(objects, dict):
             raise parser.Fail(
                 "frames.objects", f"expected an object, got {_Describe(objects)}"
@@ -475,7 +464,8 @@ class _FrameBuffer:
             k, i, p, conf = zip(*self.hand_rows, strict=True)
             p_FH[list(i), list(k)] = p
             c[list(i), list(k)] = conf
-        p_WH = s * (p_FH @ header.R_WF.T + header.p_WF)
+        R_WF = RotationMatrix(header.q_WF).matrix()
+        p_WH = s * (p_FH @ R_WF.T + header.p_WF)
         for i, hand in enumerate(header.hands):
             hands[hand] = p_WH[i]
             confidence[hand] = c[i]
@@ -486,8 +476,10 @@ class _FrameBuffer:
         if self.object_rows:
             k, j, p, q = zip(*self.object_rows, strict=True)
             k, j = list(k), list(j)
-            positions[k, j] = s * (np.array(p) @ header.R_WF.T + header.p_WF)
-            quaternions[k, j] = _QuaternionProduct(header.q_WF, np.array(q))
+            positions[k, j] = s * (np.array(p) @ R_WF.T + header.p_WF)
+            quaternions[k, j] = [
+                header.q_WF.multiply(Quaternion(q_FO)).wxyz() for q_FO in q
+            ]
             detected[k, j] = True
         return Recording(
             times=times,
@@ -655,13 +647,7 @@ def _CheckRecording(recording: Recording) -> None:
         raise ValueError("Recording.times must be finite and strictly increasing")
     if np.shape(recording.received_times) != (n,):
         raise ValueError("Recording.received_times must have shape (N,)")
-    for hand, p in recording.hands.items():
-        if hand not in HANDS:
-            raise ValueError(f"unknown hand {hand!r} (expected one of {HANDS})")
-        if np.shape(p) != (n, 3):
-            raise ValueError(f"Recording.hands[{hand!r}] must have shape (N, 3)")
-        if np.shape(recording.hand_confidence.get(hand, np.ones(n))) != (n,):
-            raise ValueError(f"Recording.hand_confidence[{hand!r}] must be (N,)")
+    _CheckHandArrays(recording, n)
     for name, shape in (
         ("object_positions", (n, m, 3)),
         ("object_quaternions", (n, m, 4)),
@@ -674,6 +660,16 @@ def _CheckRecording(recording: Recording) -> None:
             raise ValueError(f"trial hand {trial.hand!r} is not among the hands")
         if trial.target is not None and trial.target not in recording.object_names:
             raise ValueError(f"trial target {trial.target!r} is not among the objects")
+
+
+def _CheckHandArrays(recording: Recording, n: int) -> None:
+    for hand, p in recording.hands.items():
+        if hand not in HANDS:
+            raise ValueError(f"unknown hand {hand!r} (expected one of {HANDS})")
+        if np.shape(p) != (n, 3):
+            raise ValueError(f"Recording.hands[{hand!r}] must have shape (N, 3)")
+        if np.shape(recording.hand_confidence.get(hand, np.ones(n))) != (n,):
+            raise ValueError(f"Recording.hand_confidence[{hand!r}] must be (N,)")
 
 
 def WriteRecording(
@@ -700,12 +696,6 @@ def WriteRecording(
     if time_unit not in TIME_UNITS:
         raise ValueError(f"time_unit must be one of {tuple(TIME_UNITS)}")
     _CheckRecording(recording)
-    length = _Rounder(_LENGTH_DECIMALS[length_unit])
-    time = _Rounder(_TIME_DECIMALS[time_unit])
-    unit = _Rounder(9)
-    to_length = 1.0 / LENGTH_UNITS[length_unit]
-    to_time = 1.0 / TIME_UNITS[time_unit]
-
     hands = [h for h in HANDS if h in recording.hands]
     header = {
         "type": "header",
@@ -720,70 +710,92 @@ def WriteRecording(
         "objects": list(recording.object_names),
         "metadata": recording.metadata,
     }
-
-    def Dump(value: dict) -> str:
-        return json.dumps(value, allow_nan=False, separators=(",", ":")) + "\n"
-
-    times = time(np.asarray(recording.times) * to_time)
-    received = time(np.asarray(recording.received_times) * to_time)
-    p_H = {h: np.asarray(recording.hands[h]) * to_length for h in hands}
-    confidence = {
-        h: np.asarray(recording.hand_confidence.get(h, np.ones(len(times))))
-        for h in hands
-    }
-    p_O = np.asarray(recording.object_positions) * to_length
-    q_O = np.asarray(recording.object_quaternions)
-    detected = np.asarray(recording.object_detected, dtype=bool)
+    lines = _LineWriter(recording, hands, length_unit, time_unit)
     with open(path, "w", encoding="utf-8") as f:
         f.write(json.dumps(header, allow_nan=False) + "\n")
-        for k, t in enumerate(times):
-            frame = {"type": "frame", "t": t}
-            if received[k] != t:
-                frame["received"] = received[k]
-            frame_hands = {}
-            for h in hands:
-                p = p_H[h][k]
-                if np.all(np.isfinite(p)):
-                    entry = {"p": length(p)}
-                    c = confidence[h][k]
-                    if np.isfinite(c) and c != 1.0:
-                        entry["confidence"] = round(float(c), 6)
-                    frame_hands[h] = entry
-                else:
-                    frame_hands[h] = None
-            frame["hands"] = frame_hands
-            frame_objects = {}
-            for j in np.flatnonzero(detected[k]):
-                if not (
-                    np.all(np.isfinite(p_O[k, j])) and np.all(np.isfinite(q_O[k, j]))
-                ):
-                    raise ValueError(
-                        f"object {recording.object_names[j]!r} is detected at frame"
-                        f" {k} but its pose is not finite"
-                    )
-                frame_objects[recording.object_names[j]] = {
-                    "p": length(p_O[k, j]),
-                    "q": unit(q_O[k, j]),
-                }
-            if frame_objects:
-                frame["objects"] = frame_objects
-            f.write(Dump(frame))
+        for k in range(len(lines.times)):
+            f.write(_Dump(lines.Frame(k)))
         for trial in recording.trials:
-            f.write(
-                Dump(
-                    {
-                        "type": "trial",
-                        "hand": trial.hand,
-                        "target": trial.target,
-                        "grip": trial.grip,
-                        "executed": trial.executed,
-                        "start": time(trial.start_time * to_time)[0],
-                        "onset": time(trial.onset_time * to_time)[0],
-                        "contact": time(trial.contact_time * to_time)[0],
-                        "end": time(trial.end_time * to_time)[0],
-                        "kind": trial.kind,
-                        "camera_side": trial.camera_side,
-                        "participant": trial.participant,
-                    }
+            f.write(_Dump(lines.Trial(trial)))
+
+
+def _Dump(value: dict) -> str:
+    return json.dumps(value, allow_nan=False, separators=(",", ":")) + "\n"
+
+
+class _LineWriter:
+    """The frame and trial lines of a recording, in the file's units,
+    rounded."""
+
+    def __init__(
+        self, recording: Recording, hands: list[str], length_unit: str, time_unit: str
+    ):
+        self.length = _Rounder(_LENGTH_DECIMALS[length_unit])
+        self.time = _Rounder(_TIME_DECIMALS[time_unit])
+        self.unit = _Rounder(9)
+        to_length = 1.0 / LENGTH_UNITS[length_unit]
+        self.to_time = 1.0 / TIME_UNITS[time_unit]
+        self.names = recording.object_names
+        self.times = self.time(np.asarray(recording.times) * self.to_time)
+        self.received = self.time(np.asarray(recording.received_times) * self.to_time)
+        self.p_H = {h: np.asarray(recording.hands[h]) * to_length for h in hands}
+        self.confidence = {
+            h: np.asarray(recording.hand_confidence.get(h, np.ones(len(self.times))))
+            for h in hands
+        }
+        self.p_O = np.asarray(recording.object_positions) * to_length
+        self.q_O = np.asarray(recording.object_quaternions)
+        self.detected = np.asarray(recording.object_detected, dtype=bool)
+
+    def Frame(self, k: int) -> dict:
+        t = self.times[k]
+        frame = {"type": "frame", "t": t}
+        if self.received[k] != t:
+            frame["received"] = self.received[k]
+        frame["hands"] = {h: self._Hand(h, k) for h in self.p_H}
+        objects = {}
+        for j in np.flatnonzero(self.detected[k]):
+            if not (
+                np.all(np.isfinite(self.p_O[k, j]))
+                and np.all(np.isfinite(self.q_O[k, j]))
+            ):
+                raise ValueError(
+                    f"object {self.names[j]!r} is detected at frame"
+                    f" {k} but its pose is not finite"
                 )
-            )
+            objects[self.names[j]] = {
+                "p": self.length(self.p_O[k, j]),
+                "q": self.unit(self.q_O[k, j]),
+            }
+        if objects:
+            frame["objects"] = objects
+        return frame
+
+    def _Hand(self, hand: str, k: int) -> dict | None:
+        p = self.p_H[hand][k]
+        if not np.all(np.isfinite(p)):
+            return None
+        entry = {"p": self.length(p)}
+        c = self.confidence[hand][k]
+        if np.isfinite(c) and c != 1.0:
+            entry["confidence"] = round(float(c), 6)
+        return entry
+
+    def Trial(self, trial: Trial) -> dict:
+        def time(t: float) -> float:
+            return self.time(t * self.to_time)[0]
+
+        return {
+            "type": "trial",
+            "hand": trial.hand,
+            "target": trial.target,
+            "grip": trial.grip,
+            "executed": trial.executed,
+            "start": time(trial.start_time),
+            "onset": time(trial.onset_time),
+            "contact": time(trial.contact_time),
+            "end": time(trial.end_time),
+            "kind": trial.kind,
+            "camera_side": trial.camera_side,
+            "participant": trial.participant,
+        }

@@ -7,6 +7,7 @@ from igrip_drake.app.scenario import (
     LoadScenario,
     ObjectPlacement,
     Recorded,
+    Scenario,
     ScenarioError,
     Simulated,
 )
@@ -114,3 +115,43 @@ def test_placement_stands_the_object_on_the_table(object_models):
     X_WR = placement.X_WR(model)
     assert_allclose(X_WR[:3, 3], [0.1, 0.2, -model.z_min_R])
     assert_allclose(X_WR[:3, :3], np.eye(3))
+
+
+def test_the_default_objects_are_the_scene_of_the_embedded_file():
+    # Written once (the YAML anchor `scene`), read by Scenario's default and
+    # merged into every embedded scenario.
+    scene = LoadScenario(filename=DEFAULT_SCENARIO_FILE, scenario_name="scene")
+    assert Scenario().objects == scene.objects
+    assert len(scene.objects) == 4
+    for name in ("default", "mustard_pinch", "device_demo"):
+        loaded = LoadScenario(filename=DEFAULT_SCENARIO_FILE, scenario_name=name)
+        assert loaded.objects == scene.objects and loaded.hands == ["left", "right"]
+    # Each default is a fresh copy.
+    Scenario().objects[0].position[0] = 9.0
+    assert Scenario().objects == scene.objects
+
+
+def test_defaults_and_an_override_on_top():
+    base = LoadScenario(filename=DEFAULT_SCENARIO_FILE, scenario_name="mustard_pinch")
+    override = LoadScenario(
+        data="{source: !Simulated {seed: 4},"
+        " estimator: {target_selector: {commit_threshold: 0.5}}}",
+        defaults=base,
+    )
+    # What the override says, over what the base says, over the defaults.
+    assert override.source.seed == 4
+    assert override.source.trials == base.source.trials
+    assert override.estimator.target_selector.commit_threshold == 0.5
+    assert override.estimator.update_period == base.estimator.update_period
+    assert override.base_dir == base.base_dir
+    assert base.source.seed == 1  # the defaults are not modified
+    with pytest.raises(ScenarioError, match="<scenario data>: duration"):
+        LoadScenario(data="{duration: -1}", defaults=base)
+
+
+def test_a_file_loaded_on_defaults_resolves_against_itself(tmp_path):
+    base = LoadScenario(filename=DEFAULT_SCENARIO_FILE, scenario_name="default")
+    path = tmp_path / "more.yaml"
+    path.write_text("source: !Recorded {file: run.jsonl}\n")
+    scenario = LoadScenario(filename=path, defaults=base)
+    assert scenario.Resolve(scenario.source.file) == tmp_path / "run.jsonl"

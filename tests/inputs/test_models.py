@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -95,6 +96,19 @@ _TWO_SIDES = [0, 1, 2, 5]
 def test_models_dir():
     assert ModelsDir() == Path(models.__file__).resolve().parents[2] / "models"
     assert (ModelsDir() / "objects.yaml").is_file()
+
+
+def test_models_dir_of_an_installed_wheel(tmp_path, monkeypatch):
+    # A wheel ships models/ as igrip_drake/_models (setup.py), with no
+    # models/ beside the package.
+    package = tmp_path / "site-packages" / "igrip_drake"
+    (package / "inputs").mkdir(parents=True)
+    shutil.copytree(ModelsDir(), package / "_models")
+    monkeypatch.setattr(models, "__file__", str(package / "inputs" / "models.py"))
+    assert ModelsDir() == package / "_models"
+    shutil.rmtree(package / "_models")
+    with pytest.raises(ModelError, match="no models folder"):
+        ModelsDir()
 
 
 def test_catalogue_lists_the_four_objects(catalogue):

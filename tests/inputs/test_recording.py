@@ -207,6 +207,63 @@ def test_optional_fields(tmp_path):
     assert recording.trials == []
 
 
+def _HandQuaternionProduct(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """The reader's former hand-written product (w, x, y, z), the reference."""
+    w1, x1, y1, z1 = np.moveaxis(np.asarray(q1, dtype=float), -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(np.asarray(q2, dtype=float), -1, 0)
+    return np.stack(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ],
+        axis=-1,
+    )
+
+
+def _HandRotationMatrix(q: np.ndarray) -> np.ndarray:
+    """The reader's former hand-written R(q), the reference."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def test_frame_conversion_matches_the_former_quaternion_code(tmp_path):
+    # pydrake's Quaternion and RotationMatrix give what the hand-written
+    # formulas gave, to the last bits, on arbitrary frames and poses.
+    rng = np.random.default_rng(7)
+    unit = [q / np.linalg.norm(q) for q in rng.normal(size=(41, 4))]
+    q_WF, q_FO = unit[0], np.array(unit[1:])
+    p_WF = rng.normal(size=3)
+    p_FO = rng.normal(size=(40, 3))
+    frame = {"X_WF": {"translation": list(p_WF), "quaternion_wxyz": list(q_WF)}}
+    frames = [
+        {
+            "type": "frame",
+            "t": 0.1 * k,
+            "hands": {"right": {"p": list(p_FO[k])}},
+            "objects": {MUSTARD: {"p": list(p_FO[k]), "q": list(q_FO[k])}},
+        }
+        for k in range(40)
+    ]
+    path = _WriteLines(tmp_path, [_Header(frame=frame), *frames])
+    recording = ReadRecording(path)
+    # The reader normalises what it reads, as the former code did.
+    q_FO = np.array([np.array(q) / math.sqrt(sum(c * c for c in q)) for q in q_FO])
+    q_WF = np.array(q_WF) / math.sqrt(sum(c * c for c in q_WF))
+    p_WO = p_FO @ _HandRotationMatrix(q_WF).T + p_WF
+    assert_allclose(recording.object_positions[:, 0], p_WO, rtol=0, atol=1e-15)
+    assert_allclose(recording.hands["right"], p_WO, rtol=0, atol=1e-15)
+    expected = _HandQuaternionProduct(q_WF, q_FO)
+    assert_allclose(recording.object_quaternions[:, 0], expected, rtol=0, atol=1e-15)
+
+
 def _Replace(obj: dict, path: str, value) -> dict:
     """A deep copy of obj with obj[path] = value (path "a.b"); DELETE drops it."""
     obj = json.loads(json.dumps(obj))

@@ -18,6 +18,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from igrip_drake.app.scenario import (
     LoadScenarioInputs,
     Scenario,
+    ScenarioError,
     ScenarioInputs,
 )
 from igrip_drake.estimator.diagrams.igrip_estimator import (
@@ -116,9 +117,12 @@ def AddScenarioEstimator(
                 params.intent_metrics, compute_impacts=True
             ),
         )
-    estimator = AddIgripEstimator(
-        builder, scene_graph, poses.tracked_objects(), params, scenario.hands
-    )
+    try:
+        estimator = AddIgripEstimator(
+            builder, scene_graph, poses.tracked_objects(), params, scenario.hands
+        )
+    except ValueError as e:  # a system's constructor rejects its params
+        raise ScenarioError(f"estimator.{e}") from None
     for hand, ports in estimator.hands.items():
         builder.Connect(
             source.get_measurements_output_port(hand), ports.hand_measurements
@@ -172,9 +176,8 @@ def AddIgripVisualizers(
     )
     visualizers = []
     for hand, ports in estimator.hands.items():
-        visualizer = builder.AddNamedSystem(
-            f"{hand}/intent_visualizer",
-            IntentVisualizer(
+        try:
+            system = IntentVisualizer(
                 meshcat,
                 estimator.objects,
                 hand,
@@ -182,8 +185,10 @@ def AddIgripVisualizers(
                 scenario.estimator.intent_metrics,
                 visualization.overlay,
                 period,
-            ),
-        )
+            )
+        except ValueError as e:  # its constructor rejects its params
+            raise ScenarioError(f"visualization.overlay: {e}") from None
+        visualizer = builder.AddNamedSystem(f"{hand}/intent_visualizer", system)
         # Every input by name: the objects' poses, and the hand outputs of
         # the same names.
         for i in range(visualizer.num_input_ports()):

@@ -1,28 +1,29 @@
 # The scenarios shipped with igrip-drake. `igrip run` plays `default`;
 # `igrip run --scenario_name NAME` another one. Every key not given takes the
-# default of its dataclass in igrip_drake/scenario.py (estimator parameters:
-# the *Params dataclasses of igrip_drake/systems/).
+# default of its dataclass in igrip_drake/app/scenario.py (estimator
+# parameters: the *Params dataclasses of igrip_drake/estimator/).
 
-# Four YCB objects of the study on the table, both hands, a simulated session
-# of reaches to every object with both grips.
-default:
+# The scene every scenario here starts from (merged in with `<<: *scene`):
+# four YCB objects of the study on the table, both hands. Its objects are
+# also the default of Scenario.objects.
+scene: &scene
   objects:
   - {name: 003_cracker_box, position: [-0.24, 0.18, 0.0]}
   - {name: 021_bleach_cleanser, position: [-0.08, 0.18, 0.0]}
   - {name: 006_mustard_bottle, position: [0.08, 0.18, 0.0]}
   - {name: 005_tomato_soup_can, position: [0.24, 0.18, 0.0]}
   hands: [left, right]
+
+# The scene and a simulated session of reaches to every object with both
+# grips.
+default:
+  <<: *scene
   source: !Simulated
     seed: 0
 
 # One executed right-hand pinch of the mustard bottle's cap.
 mustard_pinch:
-  objects:
-  - {name: 003_cracker_box, position: [-0.24, 0.18, 0.0]}
-  - {name: 021_bleach_cleanser, position: [-0.08, 0.18, 0.0]}
-  - {name: 006_mustard_bottle, position: [0.08, 0.18, 0.0]}
-  - {name: 005_tomato_soup_can, position: [0.24, 0.18, 0.0]}
-  hands: [left, right]
+  <<: *scene
   source: !Simulated
     seed: 1
     trials:
@@ -34,12 +35,7 @@ mustard_pinch:
 # never close in those). Meshcat's camera faces the participant, to show the
 # devices' digits (their palms face the objects).
 device_demo:
-  objects:
-  - {name: 003_cracker_box, position: [-0.24, 0.18, 0.0]}
-  - {name: 021_bleach_cleanser, position: [-0.08, 0.18, 0.0]}
-  - {name: 006_mustard_bottle, position: [0.08, 0.18, 0.0]}
-  - {name: 005_tomato_soup_can, position: [0.24, 0.18, 0.0]}
-  hands: [left, right]
+  <<: *scene
   source: !Simulated
     seed: 0
     trials:
