@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 REPLAY ?= out/replay.html
 
-.PHONY: run test lint clean screenshot
+.PHONY: run test wheel-test lint clean screenshot
 
 run: $(STAMP)
 	$(VENV)/bin/igrip run $(ARGS)
@@ -15,6 +15,11 @@ test: $(STAMP)
 	PYTHONWARNINGS=error DRAKE_DEPRECATION_RUNTIME_SEVERITY=error $(PYTHON) -m pytest $(ARGS)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+
+# The wheel as a user gets it: built, installed in a fresh venv outside the
+# checkout, `igrip models` and a short `igrip run` from outside it.
+wheel-test:
+	scripts/wheel-test
 
 # The README's screenshot: the default scene's HTML replay, paused at 28.25 s
 # (the left hand's palmar reach for the mustard bottle), in a headless Chromium.

@@ -18,6 +18,8 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 
+from igrip_drake.estimator.objects import GRIPS
+
 HANDS = ("left", "right")
 
 FORMAT_NAME = "igrip-recording"
@@ -26,9 +28,8 @@ LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
 """Length unit name -> metres per unit."""
 TIME_UNITS = {"s": 1.0, "ms": 1e-3}
 """Time unit name -> seconds per unit."""
-GRIP_NAMES = ("palmar", "pinch")
-TRIAL_KINDS = ("reach", "rest", "manipulation", "empty_reach")
 IDLE_KINDS = ("rest", "manipulation", "empty_reach")
+TRIAL_KINDS = ("reach", *IDLE_KINDS)
 CAMERA_SIDES = ("left", "right")
 
 
@@ -525,7 +526,7 @@ def _ParseTrial(parser: _LineParser, value: dict, header: _Header) -> Trial:
             "trials.target",
             f"expected one of the header's objects or null, got {_Describe(target)}",
         )
-    grip = parser.Choice(value.get("grip"), GRIP_NAMES, "trials.grip", nullable=True)
+    grip = parser.Choice(value.get("grip"), GRIPS, "trials.grip", nullable=True)
     if kind == "reach" and target is None:
         raise parser.Fail("trials.target", 'expected an object name for kind "reach"')
     if kind in IDLE_KINDS:

@@ -11,14 +11,10 @@ from igrip_drake.app.diagrams.device_demo import (
 from igrip_drake.app.scenario import LoadScenario, LoadScenarioInputs, ScenarioError
 from igrip_drake.estimator.diagrams.igrip_estimator import HAND_OUTPUTS
 
-# A right-hand pinch of the mustard bottle's cap, a rest, and a reach to
-# empty table space past the objects (idle segments shortened for speed).
+# The default four objects; a right-hand pinch of the mustard bottle's cap,
+# a rest, and a reach to empty table space past the objects (idle segments
+# shortened for speed).
 SCENARIO = """
-objects:
-- {name: 003_cracker_box, position: [-0.24, 0.18, 0.0]}
-- {name: 021_bleach_cleanser, position: [-0.08, 0.18, 0.0]}
-- {name: 006_mustard_bottle, position: [0.08, 0.18, 0.0]}
-- {name: 005_tomato_soup_can, position: [0.24, 0.18, 0.0]}
 hands: [right]
 source: !Simulated
   seed: 3
