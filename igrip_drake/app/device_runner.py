@@ -140,44 +140,49 @@ def FormatDeviceReport(result: RunResult) -> str:
     ]
     events = DeviceRunEvents(result)
     for i, e in enumerate(events, 1):
-        trial = e.trial
-        contact = trial.contact_time
-        if not e.is_reach:
-            what = f"(idle: {trial.kind})"
-            pre = f"{e.preshapes} pre-shape(s)"
-            closed = f"{e.closures} closure(s)"
-            lines.append(
-                f"  {i:>2} {trial.hand:5} {what:22} {'':6}  {pre:22} {'':17} {closed}"
-            )
-            continue
-        if e.preshape_time is None:
-            pre = "none"
-        else:
-            right = e.preshape_grip == trial.grip and (
-                names[e.preshape_object] == trial.target
-            )
-            pre = (
-                f"{e.preshape_grip} {_Relative(e.preshape_time, contact)}"
-                f" {_Mark(right, e.preshape_time < contact)}"
-            )
-        if e.closed_time is None:
-            closed = "never"
-        else:
-            right = e.closed_grip == trial.grip and names[e.closed_object] == (
-                trial.target
-            )
-            closed = (
-                f"{e.closed_grip} {_Relative(e.closed_time, contact)}"
-                f" {'ok' if right else 'WRONG'}"
-            )
-        at_contact = e.state_at_contact.replace("_", " ").replace(
-            "preshape", "pre-shape"
+        lines.append(_EventLine(i, e, names))
+    lines.append("")
+    lines.append(_Summary(events, names))
+    return "\n".join(line.rstrip() for line in lines)
+
+
+def _EventLine(i: int, e: DeviceEvents, names: list[str]) -> str:
+    """One trial's line of FormatDeviceReport."""
+    trial = e.trial
+    contact = trial.contact_time
+    if not e.is_reach:
+        what = f"(idle: {trial.kind})"
+        pre = f"{e.preshapes} pre-shape(s)"
+        closed = f"{e.closures} closure(s)"
+        return f"  {i:>2} {trial.hand:5} {what:22} {'':6}  {pre:22} {'':17} {closed}"
+    if e.preshape_time is None:
+        pre = "none"
+    else:
+        right = e.preshape_grip == trial.grip and (
+            names[e.preshape_object] == trial.target
         )
-        lines.append(
-            f"  {i:>2} {trial.hand:5} {trial.target:22} {trial.grip or '?':6}"
-            f"  {pre:22} {at_contact:17} {closed:18}"
-            f" {_Relative(e.opened_time, contact):8}"
+        pre = (
+            f"{e.preshape_grip} {_Relative(e.preshape_time, contact)}"
+            f" {_Mark(right, e.preshape_time < contact)}"
         )
+    if e.closed_time is None:
+        closed = "never"
+    else:
+        right = e.closed_grip == trial.grip and names[e.closed_object] == (trial.target)
+        closed = (
+            f"{e.closed_grip} {_Relative(e.closed_time, contact)}"
+            f" {'ok' if right else 'WRONG'}"
+        )
+    at_contact = e.state_at_contact.replace("_", " ").replace("preshape", "pre-shape")
+    return (
+        f"  {i:>2} {trial.hand:5} {trial.target:22} {trial.grip or '?':6}"
+        f"  {pre:22} {at_contact:17} {closed:18}"
+        f" {_Relative(e.opened_time, contact):8}"
+    )
+
+
+def _Summary(events: list[DeviceEvents], names: list[str]) -> str:
+    """The last line of FormatDeviceReport: readiness and closures."""
     reaches = [e for e in events if e.is_reach]
     idle = [e for e in events if not e.is_reach]
     early = [
@@ -195,7 +200,6 @@ def FormatDeviceReport(result: RunResult) -> str:
         and e.closed_grip == e.trial.grip
         and names[e.closed_object] == e.trial.target
     ]
-    lines.append("")
     summary = (
         f"device: ready (right object and grip) at contact in {len(early)}"
         f"/{len(reaches)} reaches, closed on the right object with the right grip"
@@ -207,5 +211,4 @@ def FormatDeviceReport(result: RunResult) -> str:
             f" {sum(e.preshapes for e in idle)} pre-shape(s) in {len(idle)} idle"
             " segment(s)"
         )
-    lines.append(summary)
-    return "\n".join(line.rstrip() for line in lines)
+    return summary

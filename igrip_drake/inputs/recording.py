@@ -548,6 +548,21 @@ def _ParseTrial(parser: _LineParser, value: dict, header: _Header) -> Trial:
     participant = value.get("participant")
     if participant is not None:
         parser.String(participant, "trials.participant")
+    times = _ParseTrialTimes(parser, value)
+    return Trial(
+        hand=hand,
+        target=target,
+        grip=grip,
+        executed=executed,
+        kind=kind,
+        camera_side=camera_side,
+        participant=participant,
+        **{k: v * header.time_scale for k, v in times.items()},
+    )
+
+
+def _ParseTrialTimes(parser: _LineParser, value: dict) -> dict[str, float]:
+    """Trial attribute -> time (file units), checked in order."""
     times = {}
     previous = None
     for key, attribute in _TRIAL_TIMES:
@@ -559,16 +574,7 @@ def _ParseTrial(parser: _LineParser, value: dict, header: _Header) -> Trial:
                 f" got {times[attribute]:g}",
             )
         previous = (key, attribute)
-    return Trial(
-        hand=hand,
-        target=target,
-        grip=grip,
-        executed=executed,
-        kind=kind,
-        camera_side=camera_side,
-        participant=participant,
-        **{k: v * header.time_scale for k, v in times.items()},
-    )
+    return times
 
 
 def ReadRecording(path: str | Path) -> Recording:
