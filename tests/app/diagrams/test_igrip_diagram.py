@@ -9,6 +9,7 @@ from igrip_drake.app.scenario import (
     DEFAULT_SCENARIO_FILE,
     LoadScenario,
     LoadScenarioInputs,
+    ScenarioError,
 )
 from igrip_drake.estimator.diagrams.igrip_estimator import (
     HAND_OUTPUTS,
@@ -99,3 +100,21 @@ def test_meshcat_adds_a_visualizer_per_hand(mustard_pinch):
     diagram.ForcedPublish(context)
     assert meshcat.HasPath("/igrip/left/hand") and meshcat.HasPath("/igrip/right/hand")
     assert meshcat.HasPath("/drake/objects")
+
+
+def test_params_a_constructor_rejects_are_one_line_scenario_errors(mustard_pinch):
+    from pydrake.geometry import Meshcat
+
+    scenario, inputs = mustard_pinch
+    bad = LoadScenario(
+        data="{estimator: {grip_selector: {reference_point: knee}}}",
+        defaults=scenario,
+    )
+    with pytest.raises(ScenarioError, match="estimator.grip_selector.reference_point"):
+        MakeIgripDiagram(bad, inputs=inputs)
+    bad = LoadScenario(
+        data="{visualization: {overlay: {trail_every: 0}}}", defaults=scenario
+    )
+    MakeIgripDiagram(bad, inputs=inputs)  # drawn only with a Meshcat
+    with pytest.raises(ScenarioError, match="visualization.overlay: trail_length"):
+        MakeIgripDiagram(bad, Meshcat(), inputs=inputs)
