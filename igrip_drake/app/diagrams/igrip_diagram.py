@@ -18,6 +18,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from igrip_drake.app.scenario import (
     LoadScenarioInputs,
     Scenario,
+    ScenarioError,
     ScenarioInputs,
 )
 from igrip_drake.estimator.diagrams.igrip_estimator import (
@@ -27,18 +28,6 @@ from igrip_drake.estimator.diagrams.igrip_estimator import (
 from igrip_drake.estimator.systems.object_pose_source import ObjectPoseSource
 from igrip_drake.inputs.systems.recording_source import RecordingSource
 from igrip_drake.visualization.systems.intent_visualizer import IntentVisualizer
-
-VISUALIZED_OUTPUTS = (
-    "estimated_hand_state",
-    "hand_tracking",
-    "future_trajectory",
-    "ray_casts",
-    "target_object_index",
-    "object_confidences",
-    "grip",
-    "hand_heights",
-)
-"""The hand outputs an IntentVisualizer reads (its inputs of the same names)."""
 
 
 def MakeIgripDiagram(
@@ -128,9 +117,12 @@ def AddScenarioEstimator(
                 params.intent_metrics, compute_impacts=True
             ),
         )
-    estimator = AddIgripEstimator(
-        builder, scene_graph, poses.tracked_objects(), params, scenario.hands
-    )
+    try:
+        estimator = AddIgripEstimator(
+            builder, scene_graph, poses.tracked_objects(), params, scenario.hands
+        )
+    except ValueError as e:  # a system's constructor rejects its params
+        raise ScenarioError(f"estimator.{e}") from None
     for hand, ports in estimator.hands.items():
         builder.Connect(
             source.get_measurements_output_port(hand), ports.hand_measurements
@@ -184,9 +176,8 @@ def AddIgripVisualizers(
     )
     visualizers = []
     for hand, ports in estimator.hands.items():
-        visualizer = builder.AddNamedSystem(
-            f"{hand}/intent_visualizer",
-            IntentVisualizer(
+        try:
+            system = IntentVisualizer(
                 meshcat,
                 estimator.objects,
                 hand,
@@ -194,10 +185,17 @@ def AddIgripVisualizers(
                 scenario.estimator.intent_metrics,
                 visualization.overlay,
                 period,
-            ),
-        )
-        for name in VISUALIZED_OUTPUTS:
-            builder.Connect(ports.outputs[name], visualizer.GetInputPort(name))
-        builder.Connect(object_poses, visualizer.get_object_poses_input_port())
+            )
+        except ValueError as e:  # its constructor rejects its params
+            raise ScenarioError(f"visualization.overlay: {e}") from None
+        visualizer = builder.AddNamedSystem(f"{hand}/intent_visualizer", system)
+        # Every input by name: the objects' poses, and the hand outputs of
+        # the same names.
+        for i in range(visualizer.num_input_ports()):
+            port = visualizer.get_input_port(i)
+            name = port.get_name()
+            builder.Connect(
+                object_poses if name == "object_poses" else ports.outputs[name], port
+            )
         visualizers.append(visualizer)
     return visualizers

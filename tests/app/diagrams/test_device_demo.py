@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from igrip_drake.app.device_runner import RunDeviceDemo
+from igrip_drake.app.device_runner import DeviceRunEvents, RunDeviceDemo
 from igrip_drake.app.diagrams.device_demo import (
     DEVICE_OUTPUTS,
     DIGIT_JOINTS,
@@ -11,14 +11,10 @@ from igrip_drake.app.diagrams.device_demo import (
 from igrip_drake.app.scenario import LoadScenario, LoadScenarioInputs, ScenarioError
 from igrip_drake.estimator.diagrams.igrip_estimator import HAND_OUTPUTS
 
-# A right-hand pinch of the mustard bottle's cap, a rest, and a reach to
-# empty table space past the objects (idle segments shortened for speed).
+# The default four objects; a right-hand pinch of the mustard bottle's cap,
+# a rest, and a reach to empty table space past the objects (idle segments
+# shortened for speed).
 SCENARIO = """
-objects:
-- {name: 003_cracker_box, position: [-0.24, 0.18, 0.0]}
-- {name: 021_bleach_cleanser, position: [-0.08, 0.18, 0.0]}
-- {name: 006_mustard_bottle, position: [0.08, 0.18, 0.0]}
-- {name: 005_tomato_soup_can, position: [0.24, 0.18, 0.0]}
 hands: [right]
 source: !Simulated
   seed: 3
@@ -84,7 +80,7 @@ def test_device_geometry_is_invisible_to_the_estimator(scenario_inputs):
 
 
 def test_pinch_reach_preshapes_to_pinch_before_contact_then_closes(demo_run):
-    reach, *_ = demo_run.Events()
+    reach, *_ = DeviceRunEvents(demo_run)
     trial = reach.trial
     assert trial.target == "006_mustard_bottle" and trial.grip == "pinch"
     assert reach.preshape_grip == "pinch"
@@ -111,7 +107,7 @@ def test_pinch_reach_preshapes_to_pinch_before_contact_then_closes(demo_run):
 
 
 def test_rest_and_passing_by_never_close(demo_run):
-    _, rest, passing = demo_run.Events()
+    _, rest, passing = DeviceRunEvents(demo_run)
     assert (rest.trial.kind, passing.trial.kind) == ("rest", "empty_reach")
     for idle in (rest, passing):
         assert idle.closures == 0
