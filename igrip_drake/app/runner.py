@@ -20,7 +20,7 @@ from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
 from igrip_drake.app.scenario import LoadScenarioInputs, Scenario, ScenarioInputs
 from igrip_drake.estimator.diagrams.igrip_estimator import HAND_STATE_OUTPUTS
 from igrip_drake.estimator.objects import GRIPS
-from igrip_drake.estimator.systems.intent_metrics import METRIC_NAMES, NUM_METRICS
+from igrip_drake.estimator.wires import METRIC_NAMES, NUM_METRICS
 
 LOGGED_OUTPUTS = HAND_STATE_OUTPUTS
 """The hand outputs a run logs at each tick: those that read the systems'
