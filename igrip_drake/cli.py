@@ -39,6 +39,7 @@ def _Scenario(args: argparse.Namespace, default_name: str = "default") -> Scenar
         scenario.source = Recorded(file=str(Path(args.recording).resolve()))
         if args.scenario_file is None:
             scenario.objects = []  # take the recording's objects
+            scenario.hands = []  # and its hands
     if getattr(args, "seed", None) is not None:
         if not isinstance(scenario.source, Simulated):
             raise ScenarioError("--seed applies to simulated sources only")
@@ -224,6 +225,8 @@ def _Evaluate(args: argparse.Namespace) -> int:
     base = _Scenario(args)
     if args.recordings:
         folder = Path(args.recordings)
+        if args.scenario_file is None:  # the recordings' objects and hands
+            base.objects, base.hands = [], []
         if not folder.is_dir():
             raise ScenarioError(f"{folder}: no such folder of recordings")
         try:

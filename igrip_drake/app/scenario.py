@@ -122,7 +122,8 @@ class Scenario:
       objects: the objects; with a Recorded source their poses come from the
         recording (placements are ignored), and an empty list takes the
         recording's objects from the catalogue.
-      hands: the hands to estimate.
+      hands: the hands to estimate; empty (the default): a recording's
+        hands, both for a simulated source.
       source: !Simulated or !Recorded.
       estimator: the estimator's parameters.
       device: the assistive hand of `igrip device-demo`.
@@ -133,7 +134,7 @@ class Scenario:
     """
 
     objects: list[ObjectPlacement] = dataclasses.field(default_factory=_DefaultObjects)
-    hands: list[str] = dataclasses.field(default_factory=lambda: list(HANDS))
+    hands: list[str] = dataclasses.field(default_factory=list)
     source: Recorded | Simulated = dataclasses.field(default_factory=Simulated)
     estimator: EstimatorParams = dataclasses.field(default_factory=EstimatorParams)
     device: DeviceParams = dataclasses.field(default_factory=DeviceParams)
@@ -194,8 +195,8 @@ def _Validate(scenario: Scenario, where: str) -> None:
     def fail(field: str, message: str):
         raise ScenarioError(f"{where}: {field}: {message}")
 
-    if not scenario.hands:
-        fail("hands", "expected at least one of 'left', 'right'")
+    if not scenario.hands and not isinstance(scenario.source, Recorded):
+        scenario.hands = list(HANDS)
     for hand in scenario.hands:
         if hand not in HANDS:
             fail("hands", f"expected 'left' or 'right', got {hand!r}")
@@ -303,6 +304,7 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
     """
     source = scenario.source
     if isinstance(source, Simulated):
+        scenario.hands = scenario.hands or list(HANDS)
         placed = [
             PlacedObject(model, placement.X_WR(model))
             for placement in scenario.objects
@@ -317,6 +319,14 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
         return ScenarioInputs(recording, placed)
     path = scenario.Resolve(source.file)
     recording = ReadRecording(path)
+    if not scenario.hands:
+        scenario.hands = list(recording.hands)  # the recording's hands
+    missing = [h for h in scenario.hands if h not in recording.hands]
+    if missing:
+        raise ScenarioError(
+            f"{path}: no stream for the scenario's hand(s) {missing}"
+            f" (the recording has {list(recording.hands)})"
+        )
     placements = {o.name: o for o in scenario.objects}
     if placements and set(placements) != set(recording.object_names):
         raise ScenarioError(

@@ -22,6 +22,7 @@ from igrip_drake.app.scenario import (
     PrepareObject,
     Recorded,
     Scenario,
+    ScenarioError,
     ScenarioInputs,
     Simulated,
 )
@@ -32,7 +33,8 @@ from igrip_drake.estimator.confidence import (
 )
 from igrip_drake.estimator.objects import GRIPS, PlacedObject
 from igrip_drake.estimator.systems.intent_metrics import NUM_METRICS
-from igrip_drake.inputs.recording import Recording, Trial
+from igrip_drake.inputs.models import LoadCatalogue
+from igrip_drake.inputs.recording import ReadRecording, Recording, Trial
 from igrip_drake.simulation.simulator import DrawParticipant, SimulateSession, TrialSpec
 from igrip_drake.study import scoring as ev
 
@@ -143,25 +145,66 @@ def CohortTasks(base: Scenario, params: CohortParams) -> list[_Task]:
 
 
 def RecordingTasks(base: Scenario, folder: Path) -> list[_Task]:
-    """One task per recording (*.jsonl) in `folder`."""
+    """One task per recording (*.jsonl) in `folder`, each checked first.
+
+    The objects are the base scenario's (catalogue names or user meshes)
+    when it lists any, else each recording's own from the catalogue; its
+    hands, if it lists any, else each recording's.
+
+    Raises:
+      FileNotFoundError: no recordings in `folder`.
+      ScenarioError, RecordingError: one line naming the file, before any
+        run: a recording that cannot be read, a hand it lacks, objects
+        other than the scenario's (so a trial's target that is not one of
+        them), or, without the scenario's, not in the catalogue.
+    """
     files = sorted(folder.glob("*.jsonl"))
     if not files:
         raise FileNotFoundError(f"{folder}: no recordings (*.jsonl) there")
+    for f in files:
+        _CheckRecording(base, f)
     return [
         _Task(
-            scenario=base, participant=f.stem, label=f.name, recording=str(f.resolve())
+            scenario=dataclasses.replace(base, source=Recorded(file=str(f.resolve()))),
+            participant=f.stem,
+            label=f.name,
+            recording=str(f.resolve()),
         )
         for f in files
     ]
 
 
+def _CheckRecording(base: Scenario, path: Path) -> None:
+    """Raises ScenarioError (or RecordingError) if `path` cannot be run with
+    the base scenario's objects and hands."""
+    recording = ReadRecording(path)
+    missing = [h for h in base.hands if h not in recording.hands]
+    if missing:
+        raise ScenarioError(
+            f"{path}: no stream for the scenario's hand(s) {missing}"
+            f" (the recording has {list(recording.hands)})"
+        )
+    names = [o.name for o in base.objects]
+    if names and set(names) != set(recording.object_names):
+        raise ScenarioError(
+            f"{path}: objects {sorted(recording.object_names)} differ from the"
+            f" scenario's objects {sorted(names)}"
+        )
+    # Without a scenario's objects, the recording's come from the catalogue.
+    # (The reader has checked that every trial's target is an object.)
+    catalogue = LoadCatalogue()
+    for name in recording.object_names if not names else []:
+        if name not in catalogue:
+            raise ScenarioError(
+                f"{path}: object {name!r} is not in the catalogue: give a"
+                " --scenario_file whose objects name it (and its mesh)"
+            )
+
+
 def _Inputs(task: _Task) -> ScenarioInputs:
     scenario = task.scenario
     if task.recording is not None:
-        scenario = dataclasses.replace(
-            scenario, source=Recorded(file=task.recording), objects=[]
-        )
-        return LoadScenarioInputs(scenario)
+        return LoadScenarioInputs(scenario)  # also sets the recording's hands
     source = scenario.source
     placed = [
         PlacedObject(model, placement.X_WR(model))
