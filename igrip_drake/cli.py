@@ -456,6 +456,9 @@ def _Parser() -> argparse.ArgumentParser:
         "--show_controls", action="store_true", help="keep Meshcat's control panel"
     )
     screenshot.set_defaults(handler=_Screenshot)
+    from igrip_drake.app.live import AddLiveCommands
+
+    AddLiveCommands(commands)
     return parser
 
 

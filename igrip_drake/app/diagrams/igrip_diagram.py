@@ -13,7 +13,7 @@ from pydrake.geometry import (
     Role,
     SceneGraph,
 )
-from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, OutputPort
 
 from igrip_drake.app.scenario import (
     LoadScenarioInputs,
@@ -79,7 +79,7 @@ def MakeIgripDiagram(
 class ScenarioEstimator:
     """What AddScenarioEstimator added: the sources and the estimator."""
 
-    recording_source: RecordingSource
+    recording_source: RecordingSource | LeafSystem
     object_pose_source: ObjectPoseSource
     estimator: IgripEstimatorPorts
 
@@ -90,6 +90,7 @@ def AddScenarioEstimator(
     scenario: Scenario,
     inputs: ScenarioInputs,
     meshcat: Meshcat | None = None,
+    source: LeafSystem | None = None,
 ) -> ScenarioEstimator:
     """The scenario's sources and the estimator, in `builder`.
 
@@ -98,12 +99,15 @@ def AddScenarioEstimator(
     "<hand>/<name>" (HAND_OUTPUTS), the objects' poses as "object_poses".
     With `meshcat`, AddIgripVisualizers draws them, and the rays' impact
     points are rendered (IntentMetricsParams.compute_impacts) unless the
-    overlay draws none (``max_impacts: 0``).
+    overlay draws none (``max_impacts: 0``). `source`, if given, is a
+    system already in `builder` with RecordingSource's output ports (e.g.
+    LcmPoseSource), used instead of a RecordingSource of ``inputs.recording``.
     """
     period = scenario.estimator.update_period
-    source = builder.AddNamedSystem(
-        "recording_source", RecordingSource(inputs.recording, scenario.hands)
-    )
+    if source is None:
+        source = builder.AddNamedSystem(
+            "recording_source", RecordingSource(inputs.recording, scenario.hands)
+        )
     poses = builder.AddNamedSystem(
         "object_pose_source",
         ObjectPoseSource(

@@ -1,0 +1,655 @@
+"""`igrip live` and `igrip publish`: the estimator at real time on an LCM
+stream, with Drake's LCM systems and message types.
+
+In: Drake's `lcmt_viewer_draw` on IGRIP_POSES (LcmPoseSource says how it is
+read). Out: per hand, an `lcmt_drake_signal` on IGRIP_INTENT_<HAND> at every
+estimator tick (IntentSignal says what it holds).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import signal
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from drake import lcmt_drake_signal, lcmt_viewer_draw
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Meshcat, SceneGraph
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem
+from pydrake.systems.lcm import (
+    LcmInterfaceSystem,
+    LcmPublisherSystem,
+    LcmSubscriberSystem,
+)
+from pydrake.systems.primitives import LogVectorOutput
+
+from igrip_drake.app.diagrams.igrip_diagram import AddScenarioEstimator
+from igrip_drake.app.runner import LOGGED_OUTPUTS, HandLog, RunResult
+from igrip_drake.app.scenario import PrepareObject, Scenario, ScenarioInputs
+from igrip_drake.app.systems.intent_signal import IntentSignal
+from igrip_drake.estimator.objects import PlacedObject
+from igrip_drake.estimator.params import EstimatorParams
+from igrip_drake.inputs.recording import Recording
+from igrip_drake.inputs.systems.lcm_pose_source import (
+    HAND_LINKS,
+    LcmPoseSource,
+    LcmPoseSourceParams,
+    LiveFrame,
+    RawSerializer,
+)
+
+POSES_CHANNEL = "IGRIP_POSES"
+PUBLISH_OFFSET = 1e-4
+"""The intent messages of tick T are published at T + PUBLISH_OFFSET (s),
+just after the tick's update (Drake publishes events at T before the
+updates at T)."""
+
+
+def IntentChannel(hand: str) -> str:
+    """The output channel of one hand: IGRIP_INTENT_LEFT / _RIGHT."""
+    return f"IGRIP_INTENT_{hand.upper()}"
+
+
+@dataclasses.dataclass
+class LiveOptions:
+    """How `igrip live` runs.
+
+    Attributes:
+      channel: the input channel.
+      duration: stop after this long (s); 0 runs until SIGINT.
+      stall: no message for this long (s) is reported as a stall.
+      source: LcmPoseSourceParams.
+    """
+
+    channel: str = POSES_CHANNEL
+    duration: float = 0.0
+    stall: float = 1.0
+    source: LcmPoseSourceParams = dataclasses.field(default_factory=LcmPoseSourceParams)
+
+
+@dataclasses.dataclass
+class LiveResult:
+    """What a live run saw and did.
+
+    Attributes:
+      run: the logged outputs, as a RunResult (WriteLog writes it); its
+        recording is what came in (empty of frames if nothing did).
+      frames: the delivered frames, in order.
+      latencies: per frame, message receive → publish of the first intent
+        messages computed from it (s, wall clock).
+      compute: per tick, from its real-time instant to its intent
+        messages being out (s, wall clock): the estimator's time per tick.
+      problems: kind -> (count, first description), from LcmPoseSource.
+    """
+
+    run: RunResult
+    frames: list[LiveFrame]
+    latencies: np.ndarray
+    compute: np.ndarray
+    problems: dict[str, tuple[int, str]]
+
+
+class _LiveMonitor(LeafSystem):
+    """Keeps what came in and times the loop (side effects only: it writes
+    to this Python object, as a file writer would).
+
+    At every poll (as LcmPoseSource's) it copies the newly delivered frames;
+    at every tick, just after the intent messages are published, it notes
+    the wall time for the frames the tick used, and the tick's compute time
+    (from its start, before its updates).
+    """
+
+    def __init__(self, poll: float, period: float):
+        super().__init__()
+        self._delivered = self.DeclareAbstractInputPort(
+            "delivered_frames", AbstractValue.Make((0, ()))
+        )
+        self.frames: list[LiveFrame] = []
+        self.latencies: list[float] = []
+        self.compute: list[float] = []
+        self.last_delivery_wall = -math.inf
+        self._unused: list[float] = []  # receive walls, not yet published
+        self.DeclarePeriodicPublishEvent(poll, poll / 2, self._Poll)
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._TickStart)
+        self.DeclarePeriodicPublishEvent(period, PUBLISH_OFFSET, self._Tick)
+        self._tick_start = math.nan
+
+    def _Poll(self, context: Context) -> None:
+        count, delivered = self._delivered.Eval(context)
+        new = count - len(self.frames)
+        if new > 0:
+            self.frames += [dataclasses.replace(f) for f in delivered[-new:]]
+            self._unused += [f.wall_received for f in delivered[-new:]]
+            self.last_delivery_wall = time.perf_counter()
+
+    def _TickStart(self, context: Context) -> None:
+        self._tick_start = time.perf_counter()  # before the tick's updates
+
+    def _Tick(self, context: Context) -> None:
+        now = time.perf_counter()
+        self.compute.append(now - self._tick_start)
+        self.latencies += [now - wall for wall in self._unused]
+        self._unused = []
+
+
+def PlaceObjects(scenario: Scenario) -> list[PlacedObject]:
+    """The scenario's objects at their placements (the prior of a live
+    scene, before the first detections)."""
+    return [
+        PlacedObject(model, placement.X_WR(model))
+        for placement in scenario.objects
+        for model in [PrepareObject(scenario, placement)]
+    ]
+
+
+@dataclasses.dataclass
+class _LiveDiagram:
+    diagram: object
+    source: LcmPoseSource
+    monitor: _LiveMonitor
+    loggers: dict
+
+
+def _BuildLiveDiagram(
+    scenario: Scenario,
+    objects: list[PlacedObject],
+    lcm: DrakeLcm,
+    options: LiveOptions,
+    origin_ms: int,
+    meshcat: Meshcat | None,
+    add_systems=None,
+    start: float = 0.0,
+) -> _LiveDiagram:
+    """LcmInterfaceSystem → LcmSubscriberSystem → LcmPoseSource → the
+    scenario's estimator → per hand IntentSignal → LcmPublisherSystem."""
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
+    subscriber = builder.AddNamedSystem(
+        "poses_subscriber",
+        LcmSubscriberSystem(options.channel, RawSerializer(), lcm),
+    )
+    names = [o.model.name for o in objects]
+    source = builder.AddNamedSystem(
+        "lcm_pose_source",
+        LcmPoseSource(scenario.hands, names, options.source, origin_ms),
+    )
+    builder.Connect(subscriber.get_output_port(), source.get_poses_message_input_port())
+    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
+    inputs = ScenarioInputs(recording=None, objects=objects)
+    added = AddScenarioEstimator(
+        builder, scene_graph, scenario, inputs, meshcat, source=source
+    )
+    period = scenario.estimator.update_period
+    for hand, ports in added.estimator.hands.items():
+        signal_system = builder.AddNamedSystem(
+            f"{hand}/intent_signal", IntentSignal(names, origin_ms)
+        )
+        for i in range(signal_system.num_input_ports()):
+            port = signal_system.get_input_port(i)
+            builder.Connect(ports.outputs[port.get_name()], port)
+        publisher = builder.AddNamedSystem(
+            f"{hand}/intent_publisher",
+            LcmPublisherSystem.Make(
+                IntentChannel(hand),
+                lcmt_drake_signal,
+                lcm,
+                publish_period=period,
+                publish_offset=PUBLISH_OFFSET,
+            ),
+        )
+        builder.Connect(
+            signal_system.get_signal_output_port(), publisher.get_input_port()
+        )
+    loggers = {
+        hand: {
+            name: LogVectorOutput(ports.outputs[name], builder, publish_period=period)
+            for name in LOGGED_OUTPUTS
+        }
+        for hand, ports in added.estimator.hands.items()
+    }
+    monitor = builder.AddNamedSystem(
+        "live_monitor", _LiveMonitor(options.source.poll_period, period)
+    )
+    builder.Connect(source.get_delivered_frames_output_port(), monitor.get_input_port())
+    if add_systems is not None:
+        add_systems(builder, origin_ms, start)
+    diagram = builder.Build()
+    diagram.set_name("igrip_live")
+    return _LiveDiagram(diagram, source, monitor, loggers)
+
+
+def RunLive(
+    scenario: Scenario,
+    lcm: DrakeLcm,
+    options: LiveOptions | None = None,
+    *,
+    meshcat: Meshcat | None = None,
+    say: Callable[[str], None] = print,
+    add_systems: Callable[[DiagramBuilder, int, float], None] | None = None,
+) -> LiveResult:
+    """Runs the live loop at real time until SIGINT (or `options.duration`,
+    reporting each kind of problem once through `say`. `add_systems`
+    (builder, clock origin (Unix ms), start time (s)) may add systems to the
+    diagram, e.g. a RecordingPublisher on an in-process ``memq://`` LCM.
+
+    The diagram's clock is this machine's Unix time less a whole second
+    taken at the start, so that timestamps on this machine's clock (ms, as
+    `igrip publish` writes them) give true latencies.
+    """
+    options = options or LiveOptions()
+    objects = PlaceObjects(scenario)
+    start = time.time()
+    origin_ms = 1000 * math.floor(start)
+    t_start = time.time() - origin_ms / 1000.0 + 0.05  # once built
+    live = _BuildLiveDiagram(
+        scenario, objects, lcm, options, origin_ms, meshcat, add_systems, t_start
+    )
+    simulator = Simulator(live.diagram)
+    simulator.set_target_realtime_rate(1.0)
+    context = simulator.get_mutable_context()
+    context.SetTime(max(t_start, time.time() - origin_ms / 1000.0))
+    simulator.Initialize()
+    t0, wall0 = context.get_time(), time.perf_counter()
+    stop = _StopOnSigint()
+    say(
+        f"igrip: live on {options.channel}: {len(objects)} objects, hands"
+        f" {', '.join(scenario.hands)}; Ctrl-C ends it"
+    )
+    end = t0 + options.duration if options.duration > 0 else math.inf
+    watch = _Watch(live, options, say)
+    try:
+        t = t0
+        while t < end and not stop.requested:
+            t = min(end, t + 0.1)
+            simulator.AdvanceTo(t)
+            watch.Check(simulator.get_context())
+    finally:
+        stop.Restore()
+    wall = time.perf_counter() - wall0
+    source_context = live.source.GetMyContextFromRoot(simulator.get_context())
+    problems = live.source.Problems(source_context)
+    return _Result(scenario, objects, live, simulator, t - t0, wall, problems)
+
+
+class _StopOnSigint:
+    """SIGINT asks the loop to stop (between steps) instead of raising
+    inside a Drake callback."""
+
+    def __init__(self):
+        self.requested = False
+        self._previous = signal.signal(signal.SIGINT, self._Handle)
+
+    def _Handle(self, signum, frame) -> None:
+        self.requested = True
+
+    def Restore(self) -> None:
+        signal.signal(signal.SIGINT, self._previous)
+
+
+class _Watch:
+    """Reports each new kind of problem once, and stalls as they start and
+    end."""
+
+    def __init__(self, live: _LiveDiagram, options: LiveOptions, say):
+        self._live, self._options, self._say = live, options, say
+        self._reported: set[str] = set()
+        self._stalled_since: float | None = None
+
+    def Check(self, context: Context) -> None:
+        source = self._live.source
+        problems = source.Problems(source.GetMyContextFromRoot(context))
+        for kind, (_, first) in problems.items():
+            if kind not in self._reported:
+                self._reported.add(kind)
+                self._say(f"igrip: live: {first} (reported once; counted)")
+        last = self._live.monitor.last_delivery_wall
+        if not math.isfinite(last):
+            return
+        silent = time.perf_counter() - last
+        if self._stalled_since is None and silent > self._options.stall:
+            self._stalled_since = last
+            self._say(
+                f"igrip: live: stalled: no message on {self._options.channel}"
+                f" for {self._options.stall:g} s"
+            )
+        elif self._stalled_since is not None and silent < self._options.stall:
+            self._say(
+                f"igrip: live: messages again after {last - self._stalled_since:.1f} s"
+            )
+            self._stalled_since = None
+
+
+def _Result(scenario, objects, live, simulator, simulated, wall, problems):
+    context = simulator.get_context()
+    hands = {}
+    for hand, by_name in live.loggers.items():
+        found = {n: logger.FindLog(context) for n, logger in by_name.items()}
+        times = found[LOGGED_OUTPUTS[0]].sample_times()
+        hands[hand] = HandLog(times, {n: log.data().T for n, log in found.items()})
+    names = [o.model.name for o in objects]
+    recording = LiveRecording(live.monitor.frames, scenario.hands, names)
+    run = RunResult(
+        scenario, ScenarioInputs(recording, objects), hands, simulated, wall
+    )
+    return LiveResult(
+        run,
+        live.monitor.frames,
+        np.array(live.monitor.latencies),
+        np.array(live.monitor.compute),
+        problems,
+    )
+
+
+def LiveRecording(frames, hands, object_names) -> Recording:
+    """The delivered frames as a Recording (capture and delivery times on
+    the live clock): `igrip run --recording` of it replays the live run."""
+    n, m = len(frames), len(object_names)
+    hand_p = {h: np.full((n, 3), np.nan) for h in hands}
+    positions = np.full((n, m, 3), np.nan)
+    quaternions = np.full((n, m, 4), np.nan)
+    detected = np.zeros((n, m), dtype=bool)
+    for i, frame in enumerate(frames):
+        for hand, p in frame.hands.items():
+            hand_p[hand][i] = p
+        for j, pose in frame.objects.items():
+            positions[i, j], quaternions[i, j] = pose[:3], pose[3:7]
+            detected[i, j] = True
+    confidence = {
+        h: np.where(np.isnan(p[:, 0]), np.nan, 1.0) for h, p in hand_p.items()
+    }
+    return Recording(
+        times=np.array([f.t for f in frames]),
+        received_times=np.array([f.received for f in frames]),
+        hands=hand_p,
+        hand_confidence=confidence,
+        object_names=list(object_names),
+        object_positions=positions,
+        object_quaternions=quaternions,
+        object_detected=detected,
+        metadata={"source": "igrip live"},
+    )
+
+
+def DrawMessage(recording: Recording, i: int, stamp_ms: int) -> lcmt_viewer_draw:
+    """Frame `i` of a recording as the poses message `igrip live` reads."""
+    names, positions, quaternions = [], [], []
+    for hand, p in recording.hands.items():
+        if np.all(np.isfinite(p[i])):
+            names.append(HAND_LINKS[hand])
+            positions.append(list(p[i]))
+            quaternions.append([1.0, 0.0, 0.0, 0.0])
+    for j, name in enumerate(recording.object_names):
+        if recording.object_detected[i, j]:
+            names.append(name)
+            positions.append(list(recording.object_positions[i, j]))
+            quaternions.append(list(recording.object_quaternions[i, j]))
+    message = lcmt_viewer_draw()
+    message.timestamp = int(stamp_ms)
+    message.num_links = len(names)
+    message.link_name = names
+    message.robot_num = [0] * len(names)
+    message.position = positions
+    message.quaternion = quaternions
+    return message
+
+
+class RecordingPublisher(LeafSystem):
+    """Plays a recording onto the poses channel, as a camera pipeline would.
+
+    Frame i is published (one `lcmt_viewer_draw`, DrawMessage) at the first
+    `period` event at or after ``shift + received_i / rate`` (diagram time),
+    stamped with its capture time ``shift + t_i / rate`` on the clock that
+    `clock_origin_ms` anchors (ms). The events are pure functions of time
+    (no state). It publishes through `lcm` itself (LcmPublisherSystem
+    publishes one message per event; this one publishes the frames due).
+    """
+
+    def __init__(
+        self,
+        recording: Recording,
+        lcm: DrakeLcm,
+        channel: str = POSES_CHANNEL,
+        *,
+        shift: float = 0.0,
+        realtime_rate: float = 1.0,
+        clock_origin_ms: int = 0,
+        period: float = 0.001,
+    ):
+        super().__init__()
+        if not realtime_rate > 0:
+            raise ValueError("realtime_rate must be positive")
+        self._recording, self._lcm, self._channel = recording, lcm, channel
+        due = shift + recording.received_times / realtime_rate
+        self._event = np.ceil(due / period - 1e-6).astype(int)
+        capture = shift + recording.times / realtime_rate
+        self._stamps = int(clock_origin_ms) + np.round(1000.0 * capture).astype(int)
+        self._period = period
+        self.end_time = float(due[-1]) if len(due) else shift
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._Publish)
+
+    def _Publish(self, context: Context) -> None:
+        k = round(context.get_time() / self._period)
+        first, last = np.searchsorted(self._event, [k, k + 1])
+        for i in range(first, last):
+            message = DrawMessage(self._recording, i, int(self._stamps[i]))
+            self._lcm.Publish(self._channel, message.encode())
+
+
+def AlignedShift(now: float, recording: Recording, realtime_rate: float = 1.0):
+    """The first shift (s) that puts a recording's start after `now` + 0.5 s
+    on a whole number of default estimator ticks (1/30 s): live then sees
+    each frame at the tick phase `igrip run` sees it at (with a clock whose
+    whole seconds are ticks, as `igrip live`'s)."""
+    period = EstimatorParams().update_period
+    first = now + 0.5 - recording.received_times[0] / realtime_rate
+    return math.ceil(first / period) * period
+
+
+def PublishRecording(
+    recording: Recording,
+    lcm: DrakeLcm,
+    channel: str = POSES_CHANNEL,
+    realtime_rate: float = 1.0,
+) -> float:
+    """Plays `recording` onto `channel` at real time (scaled by
+    realtime_rate) from about half a second from now (AlignedShift), stamped
+    on this machine's clock (Unix ms); SIGINT stops it. Returns the wall time
+    it took (s)."""
+    origin_ms = 1000 * math.floor(time.time())
+    builder = DiagramBuilder()
+    now = time.time() - origin_ms / 1000.0
+    publisher = builder.AddSystem(
+        RecordingPublisher(
+            recording,
+            lcm,
+            channel,
+            shift=AlignedShift(now, recording, realtime_rate),
+            realtime_rate=realtime_rate,
+            clock_origin_ms=origin_ms,
+        )
+    )
+    simulator = Simulator(builder.Build())
+    simulator.set_target_realtime_rate(1.0)
+    simulator.get_mutable_context().SetTime(time.time() - origin_ms / 1000.0)
+    simulator.Initialize()
+    wall = time.perf_counter()
+    stop = _StopOnSigint()
+    try:
+        t = simulator.get_context().get_time()
+        while t < publisher.end_time + 0.002 and not stop.requested:
+            t = min(publisher.end_time + 0.002, t + 0.1)
+            simulator.AdvanceTo(t)
+    finally:
+        stop.Restore()
+    return time.perf_counter() - wall
+
+
+# --- The command line: `igrip live` and `igrip publish` ----------------------
+
+
+def AddLiveCommands(commands) -> None:
+    """Adds `live` and `publish` to the `igrip` subparsers `commands`."""
+    live = commands.add_parser(
+        "live",
+        help="run the estimator at real time on an LCM stream",
+        description="Reads hand points and object poses (Drake's lcmt_viewer_draw:"
+        " links left_hand, right_hand and the scenario's objects; timestamp ="
+        " capture time in ms) on --channel and publishes, per hand at every"
+        " tick, an lcmt_drake_signal on IGRIP_INTENT_<HAND> (target index,"
+        " target confidence, grip, target distance, the N + 1 probabilities)."
+        " Runs until Ctrl-C (or --duration).",
+    )
+    _LcmOptions(live)
+    live.add_argument(
+        "--scenario_file",
+        metavar="PATH",
+        help="scenario YAML: its objects (catalogue names or meshes), hands and"
+        " estimator parameters (default: the embedded default scene)",
+    )
+    live.add_argument("--scenario_name", metavar="NAME", help="key in the file")
+    live.add_argument("--duration", type=float, default=0.0, metavar="S")
+    live.add_argument("--meshcat", action="store_true", help="watch it in Meshcat")
+    live.add_argument("--log_file", metavar="PATH", help="per-frame CSV log")
+    live.add_argument(
+        "--write_recording",
+        metavar="PATH",
+        help="write what came in as a recording (igrip run --recording replays it)",
+    )
+    live.add_argument(
+        "--report_latency",
+        action="store_true",
+        help="print receive → publish latency and per-tick compute figures",
+    )
+    live.add_argument(
+        "--play",
+        metavar="RECORDING",
+        help="also play this recording onto --channel from within the loop"
+        " (a self-contained trial, e.g. with --lcm_url memq://); stops after it",
+    )
+    live.set_defaults(handler=_Live)
+    publish = commands.add_parser(
+        "publish",
+        help="play a recording onto the LCM poses channel at real time",
+        description="Publishes each frame of a recording at its received time as"
+        " the lcmt_viewer_draw `igrip live` reads, stamped with its capture time"
+        " on this machine's clock (ms).",
+    )
+    _LcmOptions(publish)
+    publish.add_argument("--recording", required=True, metavar="PATH")
+    publish.add_argument(
+        "--realtime_rate", type=float, default=1.0, metavar="R", help="default 1"
+    )
+    publish.set_defaults(handler=_Publish)
+
+
+def _LcmOptions(parser) -> None:
+    parser.add_argument(
+        "--lcm_url",
+        metavar="URL",
+        help="LCM URL (default: Drake's, $LCM_DEFAULT_URL or udpm://239.255.76.67:7667)",
+    )
+    parser.add_argument(
+        "--channel", default=POSES_CHANNEL, help=f"poses channel ({POSES_CHANNEL})"
+    )
+
+
+def _Live(args) -> int:
+    from pydrake.geometry import StartMeshcat
+
+    from igrip_drake.app.runner import WriteLog
+    from igrip_drake.app.scenario import DEFAULT_SCENARIO_FILE, LoadScenario
+    from igrip_drake.inputs.recording import HANDS, ReadRecording, WriteRecording
+
+    scenario = LoadScenario(
+        filename=args.scenario_file or DEFAULT_SCENARIO_FILE,
+        scenario_name=args.scenario_name or (None if args.scenario_file else "default"),
+    )
+    scenario.hands = scenario.hands or list(HANDS)
+    lcm = DrakeLcm(args.lcm_url) if args.lcm_url else DrakeLcm()
+    options = LiveOptions(channel=args.channel, duration=args.duration)
+    add_systems = None
+    if args.play:
+        played = ReadRecording(args.play)
+        length = float(played.received_times[-1] - played.received_times[0])
+        options.duration = length + 1.5
+
+        def add_systems(builder, origin_ms, start):
+            shift = AlignedShift(start, played)
+            builder.AddSystem(
+                RecordingPublisher(
+                    played, lcm, args.channel, shift=shift, clock_origin_ms=origin_ms
+                )
+            )
+
+    meshcat = StartMeshcat() if args.meshcat else None
+    if meshcat is not None:
+        print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
+    say = lambda line: print(line, flush=True)  # noqa: E731
+    result = RunLive(
+        scenario, lcm, options, meshcat=meshcat, say=say, add_systems=add_systems
+    )
+    _PrintSummary(result, args.report_latency)
+    if args.log_file:
+        WriteLog(result.run, Path(args.log_file))
+        print(f"igrip: per-frame log written to {args.log_file}")
+    if args.write_recording:
+        if result.frames:
+            WriteRecording(result.run.inputs.recording, Path(args.write_recording))
+            print(f"igrip: input recording written to {args.write_recording}")
+        else:
+            print("igrip: no frame came in: no recording written")
+    return 0
+
+
+def _PrintSummary(result: LiveResult, latency: bool) -> None:
+    run = result.run
+    ticks = len(result.compute)
+    print(
+        f"igrip: live: {len(result.frames)} frames in, {ticks} ticks out, over"
+        f" {run.simulated_time:.1f} s (wall {run.wall_time:.1f} s)"
+    )
+    for kind, (count, first) in sorted(result.problems.items()):
+        print(f"igrip: live: {count} × {kind}: first: {first}")
+    for hand, log in run.hands.items():
+        targets = log.target_names(run.object_names)
+        changes = int(np.sum(targets[1:] != targets[:-1])) if len(targets) else 0
+        print(f"igrip: live: {hand} hand: {changes} target change(s)")
+    if latency and len(result.latencies) and ticks:
+        ms = 1000.0 * result.latencies
+        compute = 1000.0 * result.compute[1:]  # the first tick sets up VTK
+        period = 1000.0 * run.scenario.estimator.update_period
+        print(
+            f"igrip: latency (message receive → intent publish) over"
+            f" {len(ms)} frames: median {np.median(ms):.1f} ms, p95"
+            f" {np.percentile(ms, 95):.1f} ms, max {ms.max():.1f} ms\n"
+            f"igrip: compute per tick (both hands) over {len(compute)} ticks:"
+            f" median {np.median(compute):.1f} ms, p95"
+            f" {np.percentile(compute, 95):.1f} ms, max {compute.max():.1f} ms;"
+            f" {int(np.sum(compute > period))} tick(s) over the {period:.1f} ms"
+            " period"
+        )
+
+
+def _Publish(args) -> int:
+    from igrip_drake.inputs.recording import ReadRecording
+
+    recording = ReadRecording(args.recording)
+    if not args.realtime_rate > 0:
+        from igrip_drake.app.scenario import ScenarioError
+
+        raise ScenarioError("--realtime_rate: expected a positive rate")
+    lcm = DrakeLcm(args.lcm_url) if args.lcm_url else DrakeLcm()
+    print(
+        f"igrip: publishing {recording.num_frames} frames of {args.recording} on"
+        f" {args.channel}",
+        flush=True,
+    )
+    wall = PublishRecording(recording, lcm, args.channel, args.realtime_rate)
+    print(f"igrip: published in {wall:.1f} s")
+    return 0

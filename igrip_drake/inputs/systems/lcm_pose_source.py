@@ -1,0 +1,333 @@
+"""A live camera pipeline over LCM as the estimator's input streams.
+
+Messages are Drake's own `lcmt_viewer_draw` (from the `drake` Python
+package), received by Drake's LcmSubscriberSystem; LcmPoseSource turns them
+into the same wire vectors RecordingSource outputs, so the estimator cannot
+tell a live stream from a recording.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from drake import lcmt_viewer_draw
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
+from pydrake.systems.lcm import SerializerInterface
+
+from igrip_drake.estimator.wires import (
+    MEASUREMENT_BUFFER,
+    MEASUREMENT_SIZE,
+    OBSERVATION_SIZE,
+)
+
+HAND_LINKS = {"left": "left_hand", "right": "right_hand"}
+"""The link of each hand point in a poses message."""
+
+PROBLEM_KINDS = ("malformed", "unknown_link:<name>", "out_of_order", "gap", "clock")
+"""What LcmPoseSource notes (each kind once, with a count): a message that
+does not decode or holds non-finite values or a zero quaternion; a link that
+is neither a hand nor a scenario object (per name); a timestamp not after
+the previous one; a gap between timestamps; timestamps not on this
+machine's clock."""
+
+
+class RawSerializer(SerializerInterface):
+    """Keeps each LCM message as the bytes that came, with the wall time
+    (time.perf_counter, s) it came at, for LcmSubscriberSystem: decoding (and
+    rejecting what does not decode) is left to the consumer, so that a
+    malformed message cannot raise inside LCM's handler."""
+
+    def __init__(self):
+        SerializerInterface.__init__(self)
+
+    def CreateDefaultValue(self):
+        return AbstractValue.Make(RawMessage())
+
+    def Deserialize(self, buffer, abstract_value):
+        abstract_value.set_value(RawMessage(bytes(buffer), time.perf_counter()))
+
+    def Serialize(self, abstract_value):
+        return abstract_value.get_value().data
+
+
+@dataclasses.dataclass(frozen=True)
+class RawMessage:
+    """One received LCM message: its bytes and its receive wall time (s)."""
+
+    data: bytes = b""
+    wall: float = math.nan
+
+
+@dataclasses.dataclass
+class LiveFrame:
+    """One delivered message: capture time `t` and delivery time `received`
+    (s, the diagram's clock); hand -> p_WH; object index -> X_WO as
+    [p (3), q wxyz (4)]; the message's timestamp (ms, the sender's clock)
+    and the wall time it was received (time.perf_counter, s)."""
+
+    t: float
+    received: float
+    hands: dict[str, np.ndarray]
+    objects: dict[int, np.ndarray]
+    stamp_ms: int = 0
+    wall_received: float = math.nan
+
+
+@dataclasses.dataclass
+class _Held:
+    """LcmPoseSource's abstract state (replaced, never mutated, on update)."""
+
+    last_message: bytes = b""
+    offset_ms: int | None = None  # sender ms - 1000 * diagram time
+    last_stamp_ms: int | None = None
+    pending: tuple[LiveFrame, ...] = ()  # received, not yet due (t > now)
+    rows: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
+    observations: np.ndarray | None = None
+    delivered: tuple[LiveFrame, ...] = ()  # by the latest update
+    num_delivered: int = 0
+    problems: dict[str, tuple[int, str]] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass
+class LcmPoseSourceParams:
+    """Parameters of LcmPoseSource.
+
+    Attributes:
+      poll_period: how often received messages are taken in (s); the poll
+        times are offset by half a period (odd milliseconds at 2 ms), so
+        that they never coincide with an estimator tick of 1/30 s.
+      gap: a timestamp this much after the previous one (s) is noted as a
+        gap (lost messages).
+      clock_tolerance: timestamps within this of the diagram's clock (s)
+        are taken as on this machine's clock; others relative to the first
+        message (as if it came without latency).
+    """
+
+    poll_period: float = 0.002
+    gap: float = 0.2
+    clock_tolerance: float = 10.0
+
+
+class LcmPoseSource(LeafSystem):
+    """Outputs, at time t, what the LCM stream had delivered by t.
+
+    .. pydrake_system::
+
+        name: LcmPoseSource
+        input_ports:
+        - poses_message
+        output_ports:
+        - <hand>_measurements (one per hand)
+        - object_observations
+        - delivered_frames
+
+    Every `poll_period` an unrestricted update takes in the newest message
+    (the raw bytes of an `lcmt_viewer_draw` from an LcmSubscriberSystem with
+    RawSerializer): links "left_hand" / "right_hand" give the hand points
+    (positions; quaternions ignored), links named as the objects give X_WO
+    of their source-mesh frame O, and the message timestamp (ms, as Drake's
+    publishers write it) the capture time. A hand or object absent from a
+    message is missing in that frame. The timestamp is mapped to the
+    diagram's clock (`clock_origin_ms` + 1000 t is this machine's Unix
+    time in ms); a frame is delivered once its capture time has come, at
+    the poll time, which is its `received` time.
+
+    Ports:
+      poses_message: RawMessage: the bytes of one lcmt_viewer_draw.
+      <hand>_measurements, object_observations: as RecordingSource.
+      delivered_frames: (frames delivered so far, the LiveFrames the latest
+        poll delivered), for a recorder.
+
+    Args:
+      hands: the hands to output ("left", "right").
+      object_names: the scenario's objects, in order.
+      params: LcmPoseSourceParams.
+      clock_origin_ms: Unix time (ms) of the diagram's time 0.
+    """
+
+    def __init__(
+        self,
+        hands: Sequence[str],
+        object_names: Sequence[str],
+        params: LcmPoseSourceParams | None = None,
+        clock_origin_ms: int = 0,
+    ):
+        super().__init__()
+        self._hands = list(hands)
+        self._names = list(object_names)
+        self._index = {name: j for j, name in enumerate(self._names)}
+        self._params = params or LcmPoseSourceParams()
+        self._origin_ms = int(clock_origin_ms)
+        self._message = self.DeclareAbstractInputPort(
+            "poses_message", AbstractValue.Make(RawMessage())
+        )
+        self._held = self.DeclareAbstractState(AbstractValue.Make(self._Initial()))
+        period = self._params.poll_period
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, period / 2, self._Poll)
+        ticket = {self.abstract_state_ticket(self._held)}
+        self._measurement_ports = {
+            hand: self.DeclareVectorOutputPort(
+                f"{hand}_measurements",
+                MEASUREMENT_BUFFER * MEASUREMENT_SIZE,
+                lambda context, output, hand=hand: output.SetFromVector(
+                    self._State(context).rows[hand].ravel()
+                ),
+                prerequisites_of_calc=ticket,
+            )
+            for hand in self._hands
+        }
+        self._observations = self.DeclareVectorOutputPort(
+            "object_observations",
+            OBSERVATION_SIZE * len(self._names),
+            self._CalcObservations,
+            prerequisites_of_calc=ticket,
+        )
+        self._delivered = self.DeclareAbstractOutputPort(
+            "delivered_frames",
+            lambda: AbstractValue.Make((0, ())),
+            lambda context, value: value.set_value(self.Delivered(context)),
+            prerequisites_of_calc=ticket,
+        )
+
+    def _Initial(self) -> _Held:
+        rows = np.zeros((MEASUREMENT_BUFFER, MEASUREMENT_SIZE))
+        rows[:, 3] = -np.inf
+        return _Held(
+            rows={hand: rows.copy() for hand in self._hands},
+            observations=np.zeros((len(self._names), OBSERVATION_SIZE)),
+        )
+
+    def get_poses_message_input_port(self):
+        return self._message
+
+    def get_measurements_output_port(self, hand: str):
+        return self._measurement_ports[hand]
+
+    def get_object_observations_output_port(self):
+        return self._observations
+
+    def get_delivered_frames_output_port(self):
+        return self._delivered
+
+    def _State(self, context: Context) -> _Held:
+        return context.get_abstract_state(int(self._held)).get_value()
+
+    def Delivered(self, context: Context) -> tuple[int, tuple[LiveFrame, ...]]:
+        """(frames delivered so far, the frames the latest poll delivered)."""
+        held = self._State(context)
+        return held.num_delivered, held.delivered
+
+    def Problems(self, context: Context) -> dict[str, tuple[int, str]]:
+        """kind (PROBLEM_KINDS) -> (count, the first one's description)."""
+        return dict(self._State(context).problems)
+
+    def _CalcObservations(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._State(context).observations.ravel())
+
+    def _Poll(self, context: Context, state: State) -> None:
+        now = context.get_time()
+        held = dataclasses.replace(self._State(context), delivered=())
+        held.problems = dict(held.problems)
+        raw = self._message.Eval(context)
+        if raw.data and raw.data != held.last_message:
+            held.last_message = raw.data
+            frame = self._Decode(raw.data, now, held)
+            if frame is not None:
+                frame.wall_received = raw.wall
+                held.pending = (*held.pending, frame)
+        due = [f for f in held.pending if f.t <= now]
+        if due:
+            held.pending = tuple(f for f in held.pending if f.t > now)
+            held.rows = {h: r.copy() for h, r in held.rows.items()}
+            held.observations = held.observations.copy()
+            for frame in due:
+                frame.received = now
+                self._Deliver(frame, held)
+            held.delivered = tuple(due)
+            held.num_delivered += len(due)
+        state.get_mutable_abstract_state(int(self._held)).set_value(held)
+
+    def _Deliver(self, frame: LiveFrame, held: _Held) -> None:
+        for hand, rows in held.rows.items():
+            p = frame.hands.get(hand)
+            rows[:-1] = rows[1:]
+            rows[-1] = [0.0, 0.0, 0.0, frame.t, 0.0] if p is None else [*p, frame.t, 1]
+        for j, pose in frame.objects.items():
+            held.observations[j] = [*pose, frame.t, 1.0]
+
+    @staticmethod
+    def _Note(held: _Held, kind: str, what: str) -> None:
+        count, first = held.problems.get(kind, (0, what))
+        held.problems[kind] = (count + 1, first)
+
+    def _Decode(self, message: bytes, now: float, held: _Held) -> LiveFrame | None:
+        """The frame of one message, or None (noted) if it is unusable."""
+        try:
+            draw = lcmt_viewer_draw.decode(message)
+            names = [str(n) for n in draw.link_name]
+            positions = np.array(draw.position, dtype=float).reshape(-1, 3)
+            quaternions = np.array(draw.quaternion, dtype=float).reshape(-1, 4)
+            stamp_ms = int(draw.timestamp)
+            if not len(names) == len(positions) == len(quaternions):
+                raise ValueError("link arrays of different lengths")
+        except (ValueError, TypeError, IndexError, KeyError) as e:
+            self._Note(held, "malformed", f"message does not decode ({e})")
+            return None
+        if held.last_stamp_ms is not None:
+            if stamp_ms <= held.last_stamp_ms:
+                self._Note(
+                    held,
+                    "out_of_order",
+                    f"timestamp {stamp_ms} ms not after {held.last_stamp_ms} ms",
+                )
+                return None
+            if stamp_ms - held.last_stamp_ms > 1000 * self._params.gap:
+                self._Note(
+                    held,
+                    "gap",
+                    f"{stamp_ms - held.last_stamp_ms} ms between timestamps"
+                    f" {held.last_stamp_ms} and {stamp_ms}",
+                )
+        held.last_stamp_ms = stamp_ms
+        if held.offset_ms is None:
+            held.offset_ms = self._origin_ms
+            lag = (stamp_ms - self._origin_ms) / 1000.0 - now
+            if abs(lag) > self._params.clock_tolerance:
+                held.offset_ms = stamp_ms - round(1000.0 * now)
+                self._Note(
+                    held,
+                    "clock",
+                    f"timestamps are {lag:+.1f} s off this machine's clock: taken"
+                    " relative to the first message (latencies relative to its)",
+                )
+        frame = LiveFrame((stamp_ms - held.offset_ms) / 1000.0, now, {}, {}, stamp_ms)
+        for name, p, q in zip(names, positions, quaternions, strict=True):
+            self._AddLink(frame, name, p, q, held)
+        return frame
+
+    def _AddLink(self, frame, name, p, q, held: _Held) -> None:
+        hand = next((h for h, link in HAND_LINKS.items() if link == name), None)
+        if hand is not None:
+            if not np.all(np.isfinite(p)):
+                self._Note(held, "malformed", f"link {name!r}: non-finite position")
+            elif hand in self._hands:
+                frame.hands[hand] = p
+            return
+        j = self._index.get(name)
+        if j is None:
+            self._Note(
+                held,
+                f"unknown_link:{name}",
+                f"link {name!r} is neither a hand nor a scenario object: ignored",
+            )
+            return
+        norm = np.linalg.norm(q)
+        if not (np.all(np.isfinite(p)) and np.isfinite(norm) and norm > 0):
+            self._Note(held, "malformed", f"link {name!r}: bad position or quaternion")
+            return
+        frame.objects[j] = np.concatenate([p, q / norm])
