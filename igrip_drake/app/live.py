@@ -255,6 +255,7 @@ def RunLive(
     context = simulator.get_mutable_context()
     context.SetTime(max(t_start, time.time() - origin_ms / 1000.0))
     simulator.Initialize()
+    simulator.AdvanceTo(context.get_time() + 0.2)  # the renderer's set-up
     t0, wall0 = context.get_time(), time.perf_counter()
     stop = _StopOnSigint()
     say(

@@ -28,12 +28,20 @@ from igrip_drake.estimator.wires import (
 HAND_LINKS = {"left": "left_hand", "right": "right_hand"}
 """The link of each hand point in a poses message."""
 
-PROBLEM_KINDS = ("malformed", "unknown_link:<name>", "out_of_order", "gap", "clock")
+PROBLEM_KINDS = (
+    "malformed",
+    "unknown_link:<name>",
+    "out_of_order",
+    "gap",
+    "clock",
+    "superseded",
+)
 """What LcmPoseSource notes (each kind once, with a count): a message that
 does not decode or holds non-finite values or a zero quaternion; a link that
 is neither a hand nor a scenario object (per name); a timestamp not after
 the previous one; a gap between timestamps; timestamps not on this
-machine's clock."""
+machine's clock; messages that LcmSubscriberSystem (which holds the newest
+only) replaced before a poll took them in."""
 
 
 class RawSerializer(SerializerInterface):
@@ -44,12 +52,15 @@ class RawSerializer(SerializerInterface):
 
     def __init__(self):
         SerializerInterface.__init__(self)
+        self._count = 0  # messages received: numbers them
 
     def CreateDefaultValue(self):
         return AbstractValue.Make(RawMessage())
 
     def Deserialize(self, buffer, abstract_value):
-        abstract_value.set_value(RawMessage(bytes(buffer), time.perf_counter()))
+        self._count += 1
+        message = RawMessage(bytes(buffer), time.perf_counter(), self._count)
+        abstract_value.set_value(message)
 
     def Serialize(self, abstract_value):
         return abstract_value.get_value().data
@@ -57,10 +68,12 @@ class RawSerializer(SerializerInterface):
 
 @dataclasses.dataclass(frozen=True)
 class RawMessage:
-    """One received LCM message: its bytes and its receive wall time (s)."""
+    """One received LCM message: its bytes, its receive wall time (s) and
+    its number (1, 2, ... in the order received; 0 for none)."""
 
     data: bytes = b""
     wall: float = math.nan
+    number: int = 0
 
 
 @dataclasses.dataclass
@@ -83,6 +96,7 @@ class _Held:
     """LcmPoseSource's abstract state (replaced, never mutated, on update)."""
 
     last_message: bytes = b""
+    last_number: int = 0
     offset_ms: int | None = None  # sender ms - 1000 * diagram time
     last_stamp_ms: int | None = None
     pending: tuple[LiveFrame, ...] = ()  # received, not yet due (t > now)
@@ -169,6 +183,7 @@ class LcmPoseSource(LeafSystem):
         self._held = self.DeclareAbstractState(AbstractValue.Make(self._Initial()))
         period = self._params.poll_period
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, period / 2, self._Poll)
+        self.DeclareForcedUnrestrictedUpdateEvent(self._Poll)  # a poll on demand
         ticket = {self.abstract_state_ticket(self._held)}
         self._measurement_ports = {
             hand: self.DeclareVectorOutputPort(
@@ -234,6 +249,14 @@ class LcmPoseSource(LeafSystem):
         held = dataclasses.replace(self._State(context), delivered=())
         held.problems = dict(held.problems)
         raw = self._message.Eval(context)
+        if raw.number > held.last_number + 1 and held.last_number > 0:
+            self._Note(
+                held,
+                "superseded",
+                f"{raw.number - held.last_number - 1} message(s) replaced by newer"
+                " ones before the loop took them in (it fell behind real time)",
+            )
+        held.last_number = max(held.last_number, raw.number)
         if raw.data and raw.data != held.last_message:
             held.last_message = raw.data
             frame = self._Decode(raw.data, now, held)

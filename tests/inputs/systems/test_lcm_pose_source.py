@@ -1,0 +1,177 @@
+"""LcmPoseSource: poses messages become RecordingSource's wire vectors, and
+bad input is noted, never raised."""
+
+import numpy as np
+import pytest
+from drake import lcmt_viewer_draw
+from pydrake.systems.framework import DiagramBuilder
+
+from igrip_drake.inputs.recording import Recording
+from igrip_drake.inputs.systems.lcm_pose_source import (
+    LcmPoseSource,
+    LcmPoseSourceParams,
+    RawMessage,
+)
+from igrip_drake.inputs.systems.recording_source import RecordingSource
+
+NAMES = ["006_mustard_bottle", "005_tomato_soup_can"]
+ORIGIN_MS = 1_700_000_000_000
+
+
+def Draw(stamp_ms, links) -> bytes:
+    """An lcmt_viewer_draw of `links` (name -> (p, q))."""
+    m = lcmt_viewer_draw()
+    m.timestamp = stamp_ms
+    m.num_links = len(links)
+    m.link_name = list(links)
+    m.robot_num = [0] * len(links)
+    m.position = [list(p) for p, _ in links.values()]
+    m.quaternion = [list(q) for _, q in links.values()]
+    return m.encode()
+
+
+class Harness:
+    """The source alone, its message input fixed by hand, stepped by its
+    unrestricted update at chosen times."""
+
+    def __init__(self, hands=("left", "right")):
+        self.source = LcmPoseSource(
+            hands, NAMES, LcmPoseSourceParams(gap=0.2), clock_origin_ms=ORIGIN_MS
+        )
+        self.context = self.source.CreateDefaultContext()
+        self.number = 0
+
+    def Poll(self, t: float, data: bytes, skipped: int = 0) -> None:
+        """Polls at `t` with `data` as the newest message (after `skipped`
+        messages the poll never saw); b"" repeats the previous message."""
+        self.context.SetTime(t)
+        if data:
+            self.number += 1 + skipped
+        else:
+            data = self.last if self.number else b""
+        self.last = data
+        self.source.get_poses_message_input_port().FixValue(
+            self.context, RawMessage(data, 0.0, self.number)
+        )
+        state = self.context.Clone().get_mutable_state()
+        self.source.CalcForcedUnrestrictedUpdate(self.context, state)
+        self.context.SetAbstractState(0, state.get_abstract_state(0).get_value())
+
+    def Hand(self, hand):
+        port = self.source.get_measurements_output_port(hand)
+        return port.Eval(self.context).reshape(4, 5)
+
+    def Objects(self):
+        port = self.source.get_object_observations_output_port()
+        return port.Eval(self.context).reshape(len(NAMES), 9)
+
+
+Q = [1.0, 0.0, 0.0, 0.0]
+
+
+def test_messages_become_recording_source_vectors():
+    """Three frames (a left-hand dropout, the can seen late) give, frame by
+    frame, what RecordingSource gives for the same recording."""
+    p = np.array([[0.1, -0.2, 0.05], [0.11, -0.19, 0.06], [0.12, -0.18, 0.07]])
+    mustard, can = [0.0, 0.3, 0.0], [0.2, 0.3, 0.0]
+    can_q = [0.0, 0.0, 0.0, 2.0]  # normalised on the way in
+    frames = [
+        {"left_hand": (p[0], Q), "right_hand": (p[0] + 1, Q), NAMES[0]: (mustard, Q)},
+        {"right_hand": (p[1] + 1, Q)},
+        {"left_hand": (p[2], Q), "right_hand": (p[2] + 1, Q), NAMES[1]: (can, can_q)},
+    ]
+    stamps = [1000, 1033, 1067]  # ms after the origin
+    received = [1.05, 1.09, 1.12]
+    h = Harness()
+    nan = np.full(3, np.nan)
+    recording = Recording(
+        times=np.array(stamps) / 1000.0,
+        received_times=np.array(received),
+        hands={"left": np.array([p[0], nan, p[2]]), "right": p + 1},
+        hand_confidence={"left": np.array([1, np.nan, 1]), "right": np.ones(3)},
+        object_names=NAMES,
+        object_positions=np.array([[mustard, nan], [nan, nan], [nan, can]]),
+        object_quaternions=np.array(
+            [[Q, [np.nan] * 4], [[np.nan] * 4] * 2, [[np.nan] * 4, [0, 0, 0, 1.0]]]
+        ),
+        object_detected=np.array([[True, False], [False, False], [False, True]]),
+    )
+    reference = RecordingSource(recording, ["left", "right"])
+    ref_context = reference.CreateDefaultContext()
+    for frame, stamp, t in zip(frames, stamps, received, strict=True):
+        h.Poll(t, Draw(ORIGIN_MS + stamp, frame))
+        ref_context.SetTime(t)
+        for hand in ("left", "right"):
+            expected = reference.get_measurements_output_port(hand).Eval(ref_context)
+            np.testing.assert_allclose(h.Hand(hand).ravel(), expected, atol=1e-6)
+        expected = reference.get_object_observations_output_port().Eval(ref_context)
+        np.testing.assert_allclose(h.Objects().ravel(), expected, atol=1e-6)
+    count, delivered = h.source.Delivered(h.context)
+    assert count == 3 and delivered[0].received == pytest.approx(1.12)
+    assert h.source.Problems(h.context) == {}
+
+
+def test_bad_input_is_noted_once_and_skipped():
+    h = Harness(hands=["right"])
+    right = {"right_hand": ([0.1, 0.0, 0.1], Q)}
+    h.Poll(1.0, Draw(ORIGIN_MS + 1000, right))
+    h.Poll(1.01, b"not an lcm message")
+    h.Poll(1.02, b"still not one")
+    h.Poll(1.03, Draw(ORIGIN_MS + 1000, {"right_hand": ([0.2, 0.0, 0.1], Q)}))
+    h.Poll(1.04, Draw(ORIGIN_MS + 1040, {**right, "teapot": ([0, 0, 0], Q)}))
+    h.Poll(1.05, Draw(ORIGIN_MS + 1050, {**right, NAMES[0]: ([0, 0, 0], [0] * 4)}))
+    h.Poll(1.6, Draw(ORIGIN_MS + 1600, right))
+    h.Poll(1.7, Draw(ORIGIN_MS + 1700, right), skipped=2)
+    problems = h.source.Problems(h.context)
+    assert problems["superseded"][0] == 1
+    assert problems["superseded"][1].startswith("2 message(s) replaced")
+    assert problems["malformed"][0] == 2 + 1  # two undecodable, a zero quaternion
+    assert "does not decode" in problems["malformed"][1]
+    assert problems["out_of_order"][0] == 1
+    assert problems["unknown_link:teapot"][0] == 1
+    assert problems["gap"][0] == 1
+    assert problems["gap"][1].startswith("550 ms between timestamps")
+    count, _ = h.source.Delivered(h.context)
+    assert count == 5  # 1000, 1040, 1050 (without the bad object), 1600, 1700
+    assert h.Objects()[0, 8] == 0.0
+
+
+def test_timestamps_off_this_clock_are_taken_relative():
+    """A sender whose clock starts at 0 (a Drake simulation's): the first
+    message is taken as received without latency, later ones relative to
+    it; a frame is never delivered before its capture time."""
+    h = Harness(hands=["right"])
+    right = {"right_hand": ([0.1, 0.0, 0.1], Q)}
+    h.Poll(5.0, Draw(40, right))
+    h.Poll(5.02, Draw(90, right))  # 30 ms "early": held until due
+    rows = h.Hand("right")
+    assert rows[-1, 3] == pytest.approx(5.0) and rows[-2, 3] == -np.inf
+    h.Poll(5.03, b"")
+    assert h.Hand("right")[-1, 3] == pytest.approx(5.0)
+    h.Poll(5.051, b"")
+    assert h.Hand("right")[-1, 3] == pytest.approx(5.05)
+    assert "relative to the first message" in h.source.Problems(h.context)["clock"][1]
+
+
+def test_in_a_diagram_with_drake_lcm_systems():
+    """Wired as igrip live wires it: DrakeLcm (memq) → LcmInterfaceSystem →
+    LcmSubscriberSystem(RawSerializer) → LcmPoseSource."""
+    from pydrake.lcm import DrakeLcm
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.lcm import LcmInterfaceSystem, LcmSubscriberSystem
+
+    from igrip_drake.inputs.systems.lcm_pose_source import RawSerializer
+
+    lcm = DrakeLcm("memq://")
+    builder = DiagramBuilder()
+    builder.AddSystem(LcmInterfaceSystem(lcm))
+    subscriber = builder.AddSystem(LcmSubscriberSystem("P", RawSerializer(), lcm))
+    source = builder.AddSystem(LcmPoseSource(["right"], NAMES, clock_origin_ms=0))
+    builder.Connect(subscriber.get_output_port(), source.get_poses_message_input_port())
+    simulator = Simulator(builder.Build())
+    simulator.Initialize()
+    lcm.Publish("P", Draw(10, {"right_hand": ([0.3, 0.0, 0.1], Q)}))
+    simulator.AdvanceTo(0.02)
+    context = source.GetMyContextFromRoot(simulator.get_context())
+    rows = source.get_measurements_output_port("right").Eval(context).reshape(4, 5)
+    np.testing.assert_allclose(rows[-1], [0.3, 0.0, 0.1, 0.01, 1.0], atol=1e-6)
