@@ -459,6 +459,9 @@ def _Parser() -> argparse.ArgumentParser:
     from igrip_drake.app.live import AddLiveCommands
 
     AddLiveCommands(commands)
+    from igrip_drake.inputs.importers.commands import AddImportCommands
+
+    AddImportCommands(commands)
     return parser
 
 

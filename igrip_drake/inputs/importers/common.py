@@ -1,0 +1,99 @@
+"""What the importers share: the recording lines they write, the data
+frame's pose, ground-truth trials, and one-line errors."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from igrip_drake.inputs.recording import ReadRecording, Recording, RecordingError
+
+
+def Fail(where: str, field: str, message: str) -> RecordingError:
+    """The one-line error `file:line: field: message` (where = "file:line"
+    or "file")."""
+    return RecordingError(f"{where}: {field}: {message}")
+
+
+def Numbers(text: str, count: int, option: str) -> list[float]:
+    """`count` comma-separated numbers of a command-line option."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise RecordingError(
+            f"{option}: expected {count} comma-separated numbers, got {text!r}"
+        )
+    return values
+
+
+def FrameHeader(name: str, translation: str | None, quaternion: str | None) -> dict:
+    """The header's `frame`: X_WF from the --frame_translation (file length
+    unit) and --frame_quaternion (w,x,y,z) options (identity when absent)."""
+    pose = {"translation": [0.0, 0.0, 0.0], "quaternion_wxyz": [1.0, 0.0, 0.0, 0.0]}
+    if translation is not None:
+        pose["translation"] = Numbers(translation, 3, "--frame_translation")
+    if quaternion is not None:
+        q = Numbers(quaternion, 4, "--frame_quaternion")
+        if not any(q):
+            raise RecordingError("--frame_quaternion: expected a non-zero quaternion")
+        pose["quaternion_wxyz"] = q
+    return {"name": name, "X_WF": pose}
+
+
+def ReadTrials(path: str | None) -> list[dict]:
+    """Ground-truth trial lines (the recording format's `"type": "trial"`
+    objects, one per line, times in the import's time unit), checked for
+    JSON and type here and for every field when the recording is read back."""
+    if path is None:
+        return []
+    trials = []
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except OSError as e:
+        raise RecordingError(f"{path}: cannot read the trials ({e.strerror})") from None
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            value = json.loads(line)
+        except json.JSONDecodeError as e:
+            raise Fail(f"{path}:{number}", "trial", f"invalid JSON ({e.msg})") from None
+        if not isinstance(value, dict) or value.get("type") != "trial":
+            raise Fail(f"{path}:{number}", "trial.type", 'expected "trial"')
+        trials.append(value)
+    return trials
+
+
+def WriteLines(
+    path: Path,
+    header: dict,
+    frames: Sequence[dict],
+    trials: Sequence[dict],
+) -> Recording:
+    """Writes an igrip-recording (header, frames, trials) and reads it back
+    with the strict reader, which names the written file and line if the
+    input let something through (e.g. a trial's field)."""
+    if not frames:
+        raise RecordingError(f"{path}: no frames to write")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", encoding="utf-8") as f:
+        for line in (header, *frames, *trials):
+            f.write(json.dumps(line, allow_nan=False) + "\n")
+    return ReadRecording(path)
+
+
+def Header(units: dict, frame: dict, hands, objects, metadata: dict) -> dict:
+    return {
+        "type": "header",
+        "format": "igrip-recording",
+        "version": 1,
+        "units": units,
+        "frame": frame,
+        "hands": list(hands),
+        "objects": list(objects),
+        "metadata": metadata,
+    }
