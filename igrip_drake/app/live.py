@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import signal
 import time
 from collections.abc import Callable
@@ -85,6 +86,8 @@ class LiveResult:
         messages computed from it (s, wall clock).
       compute: per tick, from its real-time instant to its intent
         messages being out (s, wall clock): the estimator's time per tick.
+      cpu: per tick, the CPU time of the same (s, the loop's thread): what
+        it costs, whatever else the machine runs.
       problems: kind -> (count, first description), from LcmPoseSource.
     """
 
@@ -92,6 +95,7 @@ class LiveResult:
     frames: list[LiveFrame]
     latencies: np.ndarray
     compute: np.ndarray
+    cpu: np.ndarray
     problems: dict[str, tuple[int, str]]
 
 
@@ -113,12 +117,13 @@ class _LiveMonitor(LeafSystem):
         self.frames: list[LiveFrame] = []
         self.latencies: list[float] = []
         self.compute: list[float] = []
+        self.cpu: list[float] = []
         self.last_delivery_wall = -math.inf
         self._unused: list[float] = []  # receive walls, not yet published
         self.DeclarePeriodicPublishEvent(poll, poll / 2, self._Poll)
         self.DeclarePeriodicPublishEvent(period, 0.0, self._TickStart)
         self.DeclarePeriodicPublishEvent(period, PUBLISH_OFFSET, self._Tick)
-        self._tick_start = math.nan
+        self._tick_start = (math.nan, math.nan)
 
     def _Poll(self, context: Context) -> None:
         count, delivered = self._delivered.Eval(context)
@@ -129,11 +134,14 @@ class _LiveMonitor(LeafSystem):
             self.last_delivery_wall = time.perf_counter()
 
     def _TickStart(self, context: Context) -> None:
-        self._tick_start = time.perf_counter()  # before the tick's updates
+        # Before the tick's updates: wall and this thread's CPU time.
+        self._tick_start = (time.perf_counter(), time.thread_time())
 
     def _Tick(self, context: Context) -> None:
         now = time.perf_counter()
-        self.compute.append(now - self._tick_start)
+        self._Poll(context)  # the frames of the poll just before this tick
+        self.compute.append(now - self._tick_start[0])
+        self.cpu.append(time.thread_time() - self._tick_start[1])
         self.latencies += [now - wall for wall in self._unused]
         self._unused = []
 
@@ -186,7 +194,29 @@ def _BuildLiveDiagram(
         builder, scene_graph, scenario, inputs, meshcat, source=source
     )
     period = scenario.estimator.update_period
-    for hand, ports in added.estimator.hands.items():
+    _AddIntentPublishers(builder, added.estimator.hands, names, lcm, period, origin_ms)
+    loggers = {
+        hand: {
+            name: LogVectorOutput(ports.outputs[name], builder, publish_period=period)
+            for name in LOGGED_OUTPUTS
+        }
+        for hand, ports in added.estimator.hands.items()
+    }
+    monitor = builder.AddNamedSystem(
+        "live_monitor", _LiveMonitor(options.source.poll_period, period)
+    )
+    builder.Connect(source.get_delivered_frames_output_port(), monitor.get_input_port())
+    if add_systems is not None:
+        add_systems(builder, origin_ms, start)
+    diagram = builder.Build()
+    diagram.set_name("igrip_live")
+    return _LiveDiagram(diagram, source, monitor, loggers)
+
+
+def _AddIntentPublishers(builder, hands, names, lcm, period, origin_ms) -> None:
+    """Per hand: its outputs → IntentSignal → LcmPublisherSystem on
+    IGRIP_INTENT_<HAND>, every tick (at PUBLISH_OFFSET past it)."""
+    for hand, ports in hands.items():
         signal_system = builder.AddNamedSystem(
             f"{hand}/intent_signal", IntentSignal(names, origin_ms)
         )
@@ -206,22 +236,6 @@ def _BuildLiveDiagram(
         builder.Connect(
             signal_system.get_signal_output_port(), publisher.get_input_port()
         )
-    loggers = {
-        hand: {
-            name: LogVectorOutput(ports.outputs[name], builder, publish_period=period)
-            for name in LOGGED_OUTPUTS
-        }
-        for hand, ports in added.estimator.hands.items()
-    }
-    monitor = builder.AddNamedSystem(
-        "live_monitor", _LiveMonitor(options.source.poll_period, period)
-    )
-    builder.Connect(source.get_delivered_frames_output_port(), monitor.get_input_port())
-    if add_systems is not None:
-        add_systems(builder, origin_ms, start)
-    diagram = builder.Build()
-    diagram.set_name("igrip_live")
-    return _LiveDiagram(diagram, source, monitor, loggers)
 
 
 def RunLive(
@@ -343,6 +357,7 @@ def _Result(scenario, objects, live, simulator, simulated, wall, problems):
         live.monitor.frames,
         np.array(live.monitor.latencies),
         np.array(live.monitor.compute),
+        np.array(live.monitor.cpu),
         problems,
     )
 
@@ -624,7 +639,9 @@ def _PrintSummary(result: LiveResult, latency: bool) -> None:
     if latency and len(result.latencies) and ticks:
         ms = 1000.0 * result.latencies
         compute = 1000.0 * result.compute[1:]  # the first tick sets up VTK
+        cpu = 1000.0 * result.cpu[1:]
         period = 1000.0 * run.scenario.estimator.update_period
+        load = os.getloadavg()[0]
         print(
             f"igrip: latency (message receive → intent publish) over"
             f" {len(ms)} frames: median {np.median(ms):.1f} ms, p95"
@@ -633,7 +650,9 @@ def _PrintSummary(result: LiveResult, latency: bool) -> None:
             f" median {np.median(compute):.1f} ms, p95"
             f" {np.percentile(compute, 95):.1f} ms, max {compute.max():.1f} ms;"
             f" {int(np.sum(compute > period))} tick(s) over the {period:.1f} ms"
-            " period"
+            f" period\nigrip: CPU per tick (this thread): median {np.median(cpu):.1f}"
+            f" ms, p95 {np.percentile(cpu, 95):.1f} ms; real-time factor"
+            f" {run.simulated_time / run.wall_time:.2f}; load average {load:.1f}"
         )
 
 

@@ -73,16 +73,31 @@ def ImportCsv(
         n: [_Item(columns, c, where, n) for c in cs]
         for n, cs in mapping.objects.items()
     }
+    frames = _Frames(source, rows, time, hands, objects, mapping.time)
+    header = Header(
+        {"length": mapping.length_unit, "time": mapping.time_unit},
+        FrameHeader(
+            mapping.frame_name, mapping.frame_translation, mapping.frame_quaternion
+        ),
+        [h for h in ("left", "right") if h in hands],
+        list(objects),
+        {"source": f"igrip import csv {source.name}"},
+    )
+    return WriteLines(output, header, frames, ReadTrials(trials))
+
+
+def _Frames(source, rows, time, hands, objects, time_name) -> list[dict]:
+    """The frame lines of the data rows."""
     frames, previous = [], -math.inf
     for number, row in enumerate(rows[1:], 2):
         if not any(cell.strip() for cell in row):
             continue
         at = f"{source}:{number}"
-        t = _Number(row, time, at, mapping.time)
+        t = _Number(row, time, at, time_name)
         if t is None:
-            raise Fail(at, mapping.time, "expected a time, got an empty cell")
+            raise Fail(at, time_name, "expected a time, got an empty cell")
         if not t > previous:
-            raise Fail(at, mapping.time, f"expected a time after {previous:g}, got {t}")
+            raise Fail(at, time_name, f"expected a time after {previous:g}, got {t}")
         previous = t
         frame = {"type": "frame", "t": t, "hands": {}, "objects": {}}
         for hand, cells in hands.items():
@@ -98,16 +113,7 @@ def ImportCsv(
                 q = pose["p"][3:] or [1.0, 0.0, 0.0, 0.0]
                 frame["objects"][name] = {"p": pose["p"][:3], "q": q}
         frames.append(frame)
-    header = Header(
-        {"length": mapping.length_unit, "time": mapping.time_unit},
-        FrameHeader(
-            mapping.frame_name, mapping.frame_translation, mapping.frame_quaternion
-        ),
-        [h for h in ("left", "right") if h in hands],
-        list(objects),
-        {"source": f"igrip import csv {source.name}"},
-    )
-    return WriteLines(output, header, frames, ReadTrials(trials))
+    return frames
 
 
 def _Column(columns: dict[str, int], name: str, where: str, option: str) -> int:
