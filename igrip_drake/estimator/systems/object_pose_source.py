@@ -76,9 +76,8 @@ class ObjectPoseSource(LeafSystem):
     mesh (signed distances). Each tick, a fresh detection X_WO becomes
     X_WR = X_WO·X_OR and is blended into the held pose (first order,
     `time_constant`); a detection far from the estimate is adopted only once
-    it persists (jump_count), so a wrong detection does not move the object;
-    an object's first detection is adopted outright (the initial pose is a
-    prior). Undetected objects keep their pose.
+    it persists (jump_count), so a wrong detection does not move the object.
+    Undetected objects keep their pose.
 
     Ports:
       object_observations: per object [p_WO (3), q_WO (4), timestamp,
@@ -203,8 +202,7 @@ class ObjectPoseSource(LeafSystem):
             state[7] = stamp
             X_WR = PoseMatrix(observation[:7]).multiply(X_OR)
             detected = PoseVector(X_WR.GetAsMatrix4())
-            far = np.linalg.norm(detected[:3] - state[:3]) > p.jump_distance
-            if far and np.isfinite(dt):  # (the initial pose is only a prior)
+            if np.linalg.norm(detected[:3] - state[:3]) > p.jump_distance:
                 state[8] += 1
                 if state[8] < p.jump_count:
                     continue
