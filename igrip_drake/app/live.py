@@ -575,6 +575,16 @@ def _LcmOptions(parser) -> None:
     )
 
 
+def _Lcm(url: str | None) -> DrakeLcm:
+    from igrip_drake.app.scenario import ScenarioError
+
+    try:
+        return DrakeLcm(url) if url else DrakeLcm()
+    except RuntimeError as e:
+        message = str(e).strip().splitlines()[0] if str(e).strip() else "failed"
+        raise ScenarioError(f"--lcm_url {url or '(default)'}: {message}") from None
+
+
 def _Live(args) -> int:
     from pydrake.geometry import StartMeshcat
 
@@ -587,7 +597,7 @@ def _Live(args) -> int:
         scenario_name=args.scenario_name or (None if args.scenario_file else "default"),
     )
     scenario.hands = scenario.hands or list(HANDS)
-    lcm = DrakeLcm(args.lcm_url) if args.lcm_url else DrakeLcm()
+    lcm = _Lcm(args.lcm_url)
     options = LiveOptions(channel=args.channel, duration=args.duration)
     add_systems = None
     if args.play:
@@ -664,7 +674,7 @@ def _Publish(args) -> int:
         from igrip_drake.app.scenario import ScenarioError
 
         raise ScenarioError("--realtime_rate: expected a positive rate")
-    lcm = DrakeLcm(args.lcm_url) if args.lcm_url else DrakeLcm()
+    lcm = _Lcm(args.lcm_url)
     print(
         f"igrip: publishing {recording.num_frames} frames of {args.recording} on"
         f" {args.channel}",
