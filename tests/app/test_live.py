@@ -236,3 +236,46 @@ def test_publish_and_live_across_processes(reaches, tmp_path):
         "target_distance",
     ]
     assert signal_message.dim == 4 + 4 + 1
+
+
+def test_sigint_ends_live_cleanly(reaches, tmp_path, capsys):
+    """Ctrl-C in the middle of a stream: exit 0, the log and the frames that
+    came in written (in-process, so that it runs wherever multicast does
+    not)."""
+    import threading
+
+    _, recording, _ = reaches
+    log, written = tmp_path / "live.csv", tmp_path / "live.jsonl"
+    default = signal.getsignal(signal.SIGINT)
+
+    def interrupt():  # 1.5 s after the loop has taken SIGINT over
+        while signal.getsignal(signal.SIGINT) is default:
+            time.sleep(0.01)
+        time.sleep(1.5)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    timer = threading.Thread(target=interrupt, daemon=True)
+    timer.start()
+    try:
+        status = main(
+            [
+                "live",
+                "--lcm_url",
+                "memq://",
+                "--play",
+                str(recording),
+                "--log_file",
+                str(log),
+                "--write_recording",
+                str(written),
+                "--scenario_name",
+                "mustard_pinch",
+            ]
+        )
+    finally:
+        timer.join(timeout=30)
+    assert status == 0
+    frames = ReadRecording(written).num_frames
+    assert 0 < frames < 99  # stopped mid-stream
+    assert f"{frames} frames in" in capsys.readouterr().out
+    assert log.stat().st_size > 0
