@@ -102,6 +102,7 @@ def _Scenario(args: argparse.Namespace, default_name: str = "default") -> Scenar
         scenario.source = Recorded(file=str(Path(args.recording).resolve()))
         if args.scenario_file is None:
             scenario.objects = []  # take the recording's objects
+            scenario.hands = []  # and its hands
     if getattr(args, "seed", None) is not None:
         if not isinstance(scenario.source, Simulated):
             raise ScenarioError("--seed applies to simulated sources only")
@@ -277,6 +278,8 @@ def _Evaluate(args: argparse.Namespace) -> int:
     base = _Scenario(args)
     if args.recordings:
         folder = Path(args.recordings)
+        if args.scenario_file is None:  # the recordings' objects and hands
+            base.objects, base.hands = [], []
         if not folder.is_dir():
             raise ScenarioError(f"{folder}: no such folder of recordings")
         try:
@@ -484,6 +487,18 @@ def _ScreenshotCommand(commands: Commands) -> None:
     screenshot.set_defaults(handler=_Screenshot)
 
 
+def _LiveCommands(commands: Commands) -> None:
+    from igrip_drake.app.live import AddLiveCommands
+
+    AddLiveCommands(commands)
+
+
+def _ImportCommands(commands: Commands) -> None:
+    from igrip_drake.inputs.importers.commands import AddImportCommands
+
+    AddImportCommands(commands)
+
+
 SUBCOMMANDS: tuple[Callable[[Commands], None], ...] = (
     _RunCommand,
     _SimulateCommand,
@@ -491,6 +506,8 @@ SUBCOMMANDS: tuple[Callable[[Commands], None], ...] = (
     _EvaluateCommand,
     _ModelsCommand,
     _ScreenshotCommand,
+    _LiveCommands,
+    _ImportCommands,
 )
 """The subcommands, in the order of `igrip --help`: each adds its parser,
 with a `handler` default taking the parsed arguments and returning the exit

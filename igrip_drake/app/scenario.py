@@ -135,7 +135,8 @@ class Scenario:
       objects: the objects; with a Recorded source their poses come from the
         recording (placements are ignored), and an empty list takes the
         recording's objects from the catalogue.
-      hands: the hands to estimate.
+      hands: the hands to estimate; empty (the default): a recording's
+        hands, both for a simulated source.
       source: !Simulated or !Recorded.
       estimator: the estimator's parameters.
       device: the assistive hand of `igrip device-demo`.
@@ -146,7 +147,7 @@ class Scenario:
     """
 
     objects: list[ObjectPlacement] = dataclasses.field(default_factory=DefaultObjects)
-    hands: list[str] = dataclasses.field(default_factory=lambda: list(HANDS))
+    hands: list[str] = dataclasses.field(default_factory=list)
     source: Recorded | Simulated = dataclasses.field(default_factory=Simulated)
     estimator: EstimatorParams = dataclasses.field(default_factory=EstimatorParams)
     device: DeviceParams = dataclasses.field(default_factory=DeviceParams)
@@ -206,6 +207,8 @@ def LoadScenario(
     ):
         # The file did not set its own base_dir: its paths are relative to it.
         scenario.base_dir = str(Path(filename).resolve().parent)
+    if not scenario.hands and not isinstance(scenario.source, Recorded):
+        scenario.hands = list(HANDS)  # a recording's hands are known on reading
     _Validate(scenario, where)
     return scenario
 
@@ -224,8 +227,7 @@ Problems = Iterator[tuple[str, str]]
 
 
 def _CheckHands(scenario: Scenario) -> Problems:
-    if not scenario.hands:
-        yield "hands", "expected at least one of 'left', 'right'"
+    # Empty hands mean the recording's (LoadScenarioInputs), both when simulated.
     for hand in scenario.hands:
         if hand not in HANDS:
             yield "hands", f"expected 'left' or 'right', got {hand!r}"
@@ -350,6 +352,7 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
     """
     source = scenario.source
     if isinstance(source, Simulated):
+        scenario.hands = scenario.hands or list(HANDS)
         placed = [
             PlacedObject(model, placement.X_WR(model))
             for placement in scenario.objects
@@ -364,6 +367,14 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
         return ScenarioInputs(recording, placed)
     path = scenario.Resolve(source.file)
     recording = ReadRecording(path)
+    if not scenario.hands:
+        scenario.hands = list(recording.hands)  # the recording's hands
+    missing = [h for h in scenario.hands if h not in recording.hands]
+    if missing:
+        raise ScenarioError(
+            f"{path}: no stream for the scenario's hand(s) {missing}"
+            f" (the recording has {list(recording.hands)})"
+        )
     placements = {o.name: o for o in scenario.objects}
     if placements and set(placements) != set(recording.object_names):
         raise ScenarioError(
