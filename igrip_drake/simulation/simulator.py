@@ -81,10 +81,11 @@ class ParticipantParams:
     Each participant draws every characteristic once, uniformly in its range
     (see `Participant` for the meaning of each). Defaults follow BENCHMARK.md
     §2; the fractions are kept a little inside the published ranges so that
-    the realised, random fractions of a session fall inside them.
+    the realised, random fractions of a session fall inside them. The pace
+    (median duration, speed and duration limits) comes from the
+    participant's speed regime (`SpeedRegimes`).
     """
 
-    duration_median: list[float] = _Pair(0.8, 1.0)
     duration_cv: list[float] = _Pair(0.14, 0.18)
     peak_time_fraction: list[float] = _Pair(0.37, 0.43)
     bow_fraction: list[float] = _Pair(0.05, 0.10)
@@ -109,8 +110,10 @@ class Participant:
 
     Attributes:
       participant_id: identifier written into the trials' ground truth.
+      regime: the speed regime ("slow", "ordinary" or "fast"; see
+        `SpeedRegimes`) the pace is drawn from.
       duration_median: median transport time (s) of a reach of
-        `ReachSimulatorParams.reference_distance`.
+        `ReachSimulatorParams.reference_distance`, drawn from the regime.
       duration_cv: spread of transport times (the log-normal's CV).
       peak_time_fraction: mean time of the speed peak, as a fraction of the
         movement time.
@@ -132,6 +135,7 @@ class Participant:
     """
 
     participant_id: str = "P01"
+    regime: str = "ordinary"
     duration_median: float = 0.9
     duration_cv: float = 0.15
     peak_time_fraction: float = 0.4
@@ -149,6 +153,137 @@ class Participant:
     object_position_noise: float = 0.015
     object_rotation_noise_deg: float = 3.5
     object_miss_probability: float = 0.05
+
+
+SPEED_REGIMES = ("slow", "ordinary", "fast")
+"""The participants' paces (BENCHMARK.md §2), slowest first."""
+
+
+@dataclasses.dataclass
+class SpeedRegime:
+    """The pace of one kind of mover.
+
+    Attributes:
+      duration_median: [low, high] of a participant's median transport time
+        (s) at `ReachSimulatorParams.reference_distance`.
+      peak_speed_limits: [min, max] peak speed (m/s) of the main
+        sub-movement; its duration is stretched or shortened to stay inside.
+      duration_limits: [min, max] transport time (s); applied after the peak
+        speed limits, so a very long reach of a slow mover may peak a little
+        above its speed limit rather than last longer.
+      return_duration: [min, max] duration (s) of the return to rest.
+    """
+
+    duration_median: list[float] = _Pair(0.85, 1.05)
+    peak_speed_limits: list[float] = _Pair(0.5, 1.0)
+    duration_limits: list[float] = _Pair(0.6, 1.5)
+    return_duration: list[float] = _Pair(0.7, 1.0)
+
+
+def _Slow() -> SpeedRegime:
+    return SpeedRegime(
+        duration_median=[1.15, 1.45],
+        peak_speed_limits=[0.3, 0.5],
+        duration_limits=[0.9, 1.8],
+        return_duration=[1.0, 1.4],
+    )
+
+
+def _Fast() -> SpeedRegime:
+    return SpeedRegime(
+        duration_median=[0.55, 0.65],
+        peak_speed_limits=[1.0, 1.3],
+        duration_limits=[0.6, 1.0],
+        return_duration=[0.55, 0.75],
+    )
+
+
+@dataclasses.dataclass
+class SpeedRegimes:
+    """Slow, ordinary and fast movers (BENCHMARK.md §2).
+
+    Unhurried and impaired people reach slowly (peak speeds 0.3-0.5 m/s,
+    0.9-1.8 s for 0.2-0.3 m), others at 1 m/s and more; the ordinary pace
+    lies between.
+
+    Attributes:
+      slow: peak speeds 0.3-0.5 m/s, 0.9-1.8 s.
+      ordinary: peak speeds 0.5-1.0 m/s, 0.6-1.5 s.
+      fast: peak speeds 1.0-1.3 m/s, 0.6-1.0 s.
+    """
+
+    slow: SpeedRegime = dataclasses.field(default_factory=_Slow)
+    ordinary: SpeedRegime = dataclasses.field(default_factory=SpeedRegime)
+    fast: SpeedRegime = dataclasses.field(default_factory=_Fast)
+
+    def Get(self, name: str) -> SpeedRegime:
+        """The regime called `name` (one of SPEED_REGIMES)."""
+        if name not in SPEED_REGIMES:
+            raise ValueError(
+                f"unknown speed regime {name!r} (expected one of {SPEED_REGIMES})"
+            )
+        return getattr(self, name)
+
+
+@dataclasses.dataclass
+class ManipulationParams:
+    """In-place work at the table (writing, cutting, drawing): the idle kind
+    "manipulation".
+
+    The hand moves from rest to a work point on the table some way from the
+    objects, works there in bursts of strokes separated by pauses, sometimes
+    shifts the work point a little (moving the paper), and returns to rest.
+    A stroke burst is a band-limited random walk: per horizontal axis, a sum
+    of sinusoids of random frequencies, amplitudes and phases (a
+    Lissajous-like figure whose heading keeps changing), along a random main
+    direction (elongated for cutting-like strokes), with a small vertical
+    part, faded in and out; it is scaled to the burst's peak speed, within
+    its extent.
+
+    Attributes:
+      duration: [min, max] duration (s) of a manipulation segment.
+      object_distance: [min, max] distance (m) of the work point from the
+        nearest object's bounding cylinder.
+      work_height: [min, max] height (m) of the hand point above the table.
+      work_area: [lateral, forward] half-width and depth (m) of the region,
+        in front of the hand's rest point, where work points are drawn.
+      approach_duration: [min, max] duration (s) of the moves from rest to the
+        work point and back.
+      burst_duration: [min, max] duration (s) of a burst of strokes.
+      pause_duration: [min, max] duration (s) of a pause between bursts.
+      pause_drift: [min, max] drift (m) of the hand during a pause.
+      peak_speed: [min, max] peak speed (m/s) of a burst.
+      extent: [min, max] largest excursion (m) of a burst from the work point,
+        per axis.
+      frequency: [min, max] frequencies (Hz) of the strokes' components.
+      components: sinusoids per axis.
+      elongation: [min, max] ratio of the across- to the along-stroke
+        amplitude (small: back-and-forth cutting; 1: round drawing).
+      vertical_share: vertical amplitude relative to the horizontal one.
+      fade: time (s) over which a burst fades in and out.
+      shift_probability: chance that the work point shifts after a burst.
+      shift_distance: [min, max] length (m) of such a shift.
+      shift_duration: [min, max] duration (s) of a shift.
+    """
+
+    duration: list[float] = _Pair(50.0, 70.0)
+    object_distance: list[float] = _Pair(0.15, 0.25)
+    work_height: list[float] = _Pair(0.02, 0.06)
+    work_area: list[float] = _Pair(0.2, 0.3)
+    approach_duration: list[float] = _Pair(0.8, 1.4)
+    burst_duration: list[float] = _Pair(1.5, 5.0)
+    pause_duration: list[float] = _Pair(0.3, 1.5)
+    pause_drift: list[float] = _Pair(0.0, 0.01)
+    peak_speed: list[float] = _Pair(0.2, 0.4)
+    extent: list[float] = _Pair(0.015, 0.04)
+    frequency: list[float] = _Pair(0.5, 2.5)
+    components: int = 3
+    elongation: list[float] = _Pair(0.15, 1.0)
+    vertical_share: float = 0.15
+    fade: float = 0.25
+    shift_probability: float = 0.2
+    shift_distance: list[float] = _Pair(0.02, 0.06)
+    shift_duration: list[float] = _Pair(0.4, 0.8)
 
 
 @dataclasses.dataclass
@@ -208,6 +343,9 @@ class ReachSimulatorParams:
 
     Attributes:
       participant: ranges of the participants' characteristics.
+      regimes: the paces of slow, ordinary and fast movers.
+      regime: the regime of a participant drawn without one being named.
+      manipulation: the in-place work of a "manipulation" idle segment.
       measurement: the measurement model.
       rest_position_left, rest_position_right: the hand point (palm centre)
         at rest (m).
@@ -217,9 +355,6 @@ class ReachSimulatorParams:
       reference_distance: reach distance (m) of the participant's median
         duration.
       duration_distance_exponent: transport time grows as distance^this.
-      duration_limits: [min, max] transport time (s).
-      peak_speed_limits: [min, max] peak speed (m/s) of the main sub-movement;
-        its duration is stretched or shortened to stay inside.
       peak_time_jitter: sigma of a trial's speed-peak fraction about the
         participant's; clipped to [0.35, 0.45].
       correction_amplitude: [min, max] error (m) of the main sub-movement in
@@ -239,13 +374,13 @@ class ReachSimulatorParams:
         direction from the object to the hand's start (clipped to 2.5 sigma).
       simulated_stop_short: [min, max] distance (m) a simulated grasp stops
         before the grasp point.
+      hand_point_offset: [min, max] distance (m) the tracked hand point ends
+        short of the grasp point, along the final approach: 0 for a palm
+        centre, several centimetres for a wrist point.
       hold_duration: [min, max] hold at contact (s).
       pause_duration: [min, max] pause of a simulated grasp (s).
-      return_duration: [min, max] duration of the return to rest (s).
       return_lift: [min, max] lift (m) of the return path.
-      idle_duration: [min, max] duration (s) of a rest or manipulation idle.
-      manipulation_amplitude: [min, max] extent (m) of in-place motions.
-      manipulation_move_duration: [min, max] duration (s) of each motion.
+      idle_duration: [min, max] duration (s) of a rest.
       empty_reach_distance: [min, max] distance (m) of an empty reach.
       empty_reach_clearance: least distance (m) of an empty reach's path to
         any object's bounding cylinder.
@@ -253,6 +388,11 @@ class ReachSimulatorParams:
 
     participant: ParticipantParams = dataclasses.field(
         default_factory=ParticipantParams
+    )
+    regimes: SpeedRegimes = dataclasses.field(default_factory=SpeedRegimes)
+    regime: str = "ordinary"
+    manipulation: ManipulationParams = dataclasses.field(
+        default_factory=ManipulationParams
     )
     measurement: MeasurementParams = dataclasses.field(
         default_factory=MeasurementParams
@@ -264,8 +404,6 @@ class ReachSimulatorParams:
     camera_target: list[float] = _Vector3(0.0, 0.1, 0.0)
     reference_distance: float = 0.35
     duration_distance_exponent: float = 0.3
-    duration_limits: list[float] = _Pair(0.6, 1.5)
-    peak_speed_limits: list[float] = _Pair(0.35, 1.2)
     peak_time_jitter: float = 0.015
     correction_amplitude: list[float] = _Pair(0.01, 0.03)
     correction_duration: list[float] = _Pair(0.15, 0.3)
@@ -276,13 +414,11 @@ class ReachSimulatorParams:
     pinch_offset: list[float] = _Pair(0.02, 0.05)
     approach_angle_jitter_deg: float = 15.0
     simulated_stop_short: list[float] = _Pair(0.01, 0.03)
+    hand_point_offset: list[float] = _Pair(0.0, 0.0)
     hold_duration: list[float] = _Pair(0.3, 0.6)
     pause_duration: list[float] = _Pair(0.3, 0.6)
-    return_duration: list[float] = _Pair(0.7, 1.0)
     return_lift: list[float] = _Pair(0.01, 0.03)
     idle_duration: list[float] = _Pair(3.0, 6.0)
-    manipulation_amplitude: list[float] = _Pair(0.02, 0.05)
-    manipulation_move_duration: list[float] = _Pair(0.3, 0.7)
     empty_reach_distance: list[float] = _Pair(0.2, 0.4)
     empty_reach_clearance: float = 0.15
 
@@ -415,13 +551,27 @@ def DrawParticipant(
     params: ReachSimulatorParams,
     rng: np.random.Generator,
     participant_id: str = "P01",
+    regime: str | None = None,
 ) -> Participant:
-    """Draws a participant's characteristics, uniformly in params' ranges."""
+    """Draws a participant's characteristics, uniformly in params' ranges.
+
+    Args:
+      regime: the speed regime to draw the pace from (default:
+        `params.regime`).
+    """
+    regime = params.regime if regime is None else regime
+    pace = params.regimes.Get(regime)
     values = {}
     for field in dataclasses.fields(ParticipantParams):
         low, high = _Range(getattr(params.participant, field.name), field.name)
         values[field.name] = float(rng.uniform(low, high))
-    return Participant(participant_id=participant_id, **values)
+    median = float(rng.uniform(*_Range(pace.duration_median, "duration_median")))
+    return Participant(
+        participant_id=participant_id,
+        regime=regime,
+        duration_median=median,
+        **values,
+    )
 
 
 # --- Kinematics. ---
@@ -465,6 +615,44 @@ class _Move:
         fraction = betainc(self.a + 1.0, self.b + 1.0, tau)
         s = np.interp(fraction, self._arc_fraction, _SIGMA_GRID)
         return np.outer(s, self.delta) + np.outer(4.0 * s * (1.0 - s), self.bow)
+
+
+class _Stroke:
+    """A burst of in-place strokes about the hand's position: zero net
+    displacement, over [t0, t0 + T].
+
+    Displacement(t) = w(t) sum_k A_k sin(2 pi f_k (t - t0) + phi_k) per axis,
+    with w a smooth fade in and out (so position and speed are continuous).
+    """
+
+    def __init__(
+        self,
+        t0: float,
+        T: float,
+        amplitudes: np.ndarray,
+        frequencies: np.ndarray,
+        phases: np.ndarray,
+        fade: float,
+    ):
+        self.t0, self.T = t0, T
+        self.amplitudes = amplitudes  # (K, 3)
+        self.frequencies = frequencies  # (K, 3)
+        self.phases = phases  # (K, 3)
+        self.fade = min(fade, 0.5 * T)
+        self.delta = np.zeros(3)
+
+    @property
+    def t1(self) -> float:
+        return self.t0 + self.T
+
+    def Displacement(self, t: np.ndarray) -> np.ndarray:
+        u = np.asarray(t, dtype=float)[:, None, None] - self.t0
+        waves = self.amplitudes * np.sin(
+            2.0 * np.pi * self.frequencies * u + self.phases
+        )
+        r = np.clip(np.minimum(u[:, 0, 0], self.T - u[:, 0, 0]) / self.fade, 0, 1)
+        fade = r * r * r * (10.0 - 15.0 * r + 6.0 * r * r)  # smootherstep
+        return fade[:, None] * waves.sum(axis=1)
 
 
 def _PeakSpeedFactor(a: float, b: float) -> float:
@@ -628,7 +816,8 @@ class _Planner:
 
         # Transport time: log-normal about the participant's median, longer for
         # longer distances.
-        low, high = _Range(params.duration_limits, "duration_limits")
+        pace = params.regimes.Get(participant.regime)
+        low, high = _Range(pace.duration_limits, "duration_limits")
         sigma = math.sqrt(math.log(1.0 + participant.duration_cv**2))
         total = (
             participant.duration_median
@@ -655,10 +844,12 @@ class _Planner:
             return _Move(t0, T, delta, bow, a=a, b=4.0 - a)
 
         primary = Primary(total - extension)
-        # Keep the peak speed of the main sub-movement within limits.
-        v_low, v_high = _Range(params.peak_speed_limits, "peak_speed_limits")
+        # Keep the peak speed of the main sub-movement within limits, then the
+        # transport time.
+        v_low, v_high = _Range(pace.peak_speed_limits, "peak_speed_limits")
         factor = _PeakSpeedFactor(primary.a, primary.b) * primary.length
         T = float(np.clip(primary.T, factor / v_high, factor / v_low))
+        T = float(np.clip(T, low - extension, high - extension))
         if T != primary.T:
             primary = Primary(T)
         moves = [self._Add(hand, primary)]
@@ -680,7 +871,11 @@ class _Planner:
         bow = 0.3 * self.participant.bow_fraction * np.linalg.norm(delta)
         bow = bow * self.rng.choice([-1.0, 1.0]) * _HorizontalNormal(delta)
         bow[2] += self._Uniform("return_lift")
-        move = self._Add(hand, _Move(t0, self._Uniform("return_duration"), delta, bow))
+        pace = self.params.regimes.Get(self.participant.regime)
+        duration = float(
+            self.rng.uniform(*_Range(pace.return_duration, "return_duration"))
+        )
+        move = self._Add(hand, _Move(t0, duration, delta, bow))
         return move.t1
 
     def _Truth(
@@ -747,13 +942,16 @@ class _Planner:
             )
             end = grasp_point
             rise_early = spec.grip == "pinch"
+            short = self._Uniform("hand_point_offset")
             if not spec.executed:
+                short += self._Uniform("simulated_stop_short")
+            if short > 0.0:
                 # Stop short along the final approach direction.
                 delta = grasp_point - self.position[hand]
                 bow_z = _VerticalBow(delta, lift, rise_early)
                 approach = delta - 4.0 * np.array([0.0, 0.0, bow_z])
                 approach /= np.linalg.norm(approach)
-                end = grasp_point - self._Uniform("simulated_stop_short") * approach
+                end = grasp_point - short * approach
             duration, moves, corrected, bow = self._Transport(
                 hand, onset, end, lift, rise_early
             )
@@ -842,31 +1040,115 @@ class _Planner:
             )
         return ends[ok[0]]
 
-    def _Manipulation(self, hand: str, onset: float) -> float:
-        """Small in-place motions about a point near rest; returns their end."""
-        rng = self.rng
-        duration = self._Uniform("idle_duration")
-        amplitude = self._Uniform("manipulation_amplitude")
-        centre = self.position[hand] + np.array(
-            [rng.uniform(-0.03, 0.03), rng.uniform(0.0, 0.05), rng.uniform(0.01, 0.04)]
+    def _Pick(self, name: str) -> float:
+        """A uniform draw in a range of the manipulation parameters."""
+        values = getattr(self.params.manipulation, name)
+        return float(self.rng.uniform(*_Range(values, f"manipulation.{name}")))
+
+    def _WorkPoints(self, hand: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """n candidate work points in front of the hand's rest point, and how
+        far each is from the nearest object's bounding cylinder."""
+        rng, m = self.rng, self.params.manipulation
+        lateral, forward = _Range(m.work_area, "manipulation.work_area")
+        outward = 1.0 if hand == "right" else -1.0
+        rest = self.rest[hand]
+        points = np.column_stack(
+            [
+                rest[0] + outward * rng.uniform(-lateral, lateral, n),
+                rest[1] + rng.uniform(0.0, forward, n),
+                rng.uniform(*_Range(m.work_height, "manipulation.work_height"), n),
+            ]
         )
-        t = onset
+        distance = np.full(n, np.inf)
+        for placed in self.objects.values():
+            distance = np.minimum(distance, _CylinderDistance(points, placed))
+        return points, distance
+
+    def _WorkPoint(self, hand: str, near: np.ndarray | None = None) -> np.ndarray:
+        """A work point at the manipulation's distance from the objects (the
+        one nearest that distance if none is in range); within the shift
+        distance of `near` when given."""
+        m = self.params.manipulation
+        low, high = _Range(m.object_distance, "manipulation.object_distance")
+        points, distance = self._WorkPoints(hand, 256)
+        miss = np.maximum(low - distance, 0.0) + np.maximum(distance - high, 0.0)
+        if near is not None:
+            shift = np.linalg.norm((points - near)[:, :2], axis=1)
+            s_low, s_high = _Range(m.shift_distance, "manipulation.shift_distance")
+            miss += 10.0 * (
+                np.maximum(s_low - shift, 0) + np.maximum(shift - s_high, 0)
+            )
+        return points[int(np.argmin(miss))]
+
+    def _Burst(self, t0: float) -> _Stroke:
+        """A burst of strokes starting at t0 (see ManipulationParams)."""
+        rng, m = self.rng, self.params.manipulation
+        k = int(m.components)
+        T = self._Pick("burst_duration")
+        frequencies = rng.uniform(
+            *_Range(m.frequency, "manipulation.frequency"), (k, 3)
+        )
+        phases = rng.uniform(0.0, 2.0 * np.pi, (k, 3))
+        weights = rng.uniform(0.3, 1.0, (k, 2)) * np.array(
+            [1.0, self._Pick("elongation")]
+        )
+        heading = rng.uniform(0.0, np.pi)
+        c, s = math.cos(heading), math.sin(heading)
+        # Along-stroke and across-stroke amplitudes, turned to the heading.
+        horizontal = np.column_stack(
+            [
+                c * weights[:, 0] - s * weights[:, 1],
+                s * weights[:, 0] + c * weights[:, 1],
+            ]
+        )
+        vertical = (
+            m.vertical_share * np.abs(weights[:, :1]) * rng.choice([-1.0, 1.0], (k, 1))
+        )
+        unit = _Stroke(
+            t0, T, np.hstack([horizontal, vertical]), frequencies, phases, m.fade
+        )
+        t = np.linspace(t0, t0 + T, max(64, int(100 * T)))
+        p = unit.Displacement(t)
+        speed = np.linalg.norm(np.diff(p, axis=0), axis=1).max() / (t[1] - t[0])
+        scale = min(
+            self._Pick("peak_speed") / speed, self._Pick("extent") / np.abs(p).max()
+        )
+        unit.amplitudes = scale * unit.amplitudes
+        return unit
+
+    def _Manipulation(self, hand: str, onset: float) -> float:
+        """In-place work at a work point (see ManipulationParams); returns the
+        time the hand is back at rest."""
+        rng, m = self.rng, self.params.manipulation
+        end = onset + self._Pick("duration")
+        work = self._WorkPoint(hand)
+        move = self._Add(hand, self._Approach(hand, onset, work))
+        t = move.t1
+        return_time = 0.5 * sum(_Range(m.approach_duration, "approach_duration"))
         while True:
-            move_time = self._Uniform("manipulation_move_duration")
-            last = t + move_time - onset > duration - 0.5
-            if last:
-                target = self._RestPoint(hand)
-            else:
-                offset = rng.normal(size=3)
-                offset *= amplitude * rng.uniform(0.3, 1.0) / np.linalg.norm(offset)
-                target = centre + offset
-            delta = target - self.position[hand]
-            bow = 0.1 * np.linalg.norm(delta) * rng.normal(size=3)
-            self._Add(hand, _Move(t, move_time, delta, bow))
-            t += move_time
-            if last:
-                return t
-            t += rng.uniform(0.0, 0.3)
+            burst = self._Add(hand, self._Burst(t))
+            t = burst.t1
+            pause = self._Pick("pause_duration")
+            if t + pause + return_time >= end:
+                break
+            if rng.random() < m.shift_probability:
+                work = self._WorkPoint(hand, near=self.position[hand])
+                move = self._Add(hand, self._Approach(hand, t, work, "shift_duration"))
+                t = move.t1
+            drift = rng.normal(size=3) * np.array([1.0, 1.0, 0.3])
+            drift *= self._Pick("pause_drift") / max(np.linalg.norm(drift), 1e-9)
+            self._Add(hand, _Move(t, pause, drift, np.zeros(3)))
+            t += pause
+        move = self._Add(hand, self._Approach(hand, t, self._RestPoint(hand)))
+        return move.t1
+
+    def _Approach(
+        self, hand: str, t0: float, target: np.ndarray, duration="approach_duration"
+    ) -> _Move:
+        """A plain, slightly bowed move of the hand to `target` from t0."""
+        delta = target - self.position[hand]
+        bow = 0.1 * np.linalg.norm(delta) * self.rng.normal(size=3)
+        return _Move(t0, self._Pick(duration), delta, bow)
 
 
 # --- Measurement. ---

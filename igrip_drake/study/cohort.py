@@ -4,6 +4,17 @@ Each participant (or recording) runs through the estimator diagram once;
 the baselines and ablations are replayed on the same logged metrics (they
 differ only in how metrics become a target), so every method sees the same
 frames.
+
+A simulated participant has a speed regime (slow, ordinary or fast movers,
+BENCHMARK.md §2) and a table layout of its own (`simulation.layouts`: the
+study's row, a spread arc, objects at different depths, a close pair, a
+line of small objects reached with a wrist point), both deterministic from
+the cohort's seed: participants cycle through the regimes and the layouts
+from seeded offsets, so that 11 participants are split about a third per
+regime and two or three per layout, no two with the same pair. "Object" in
+the conditions (and in the reports) means the target's name among the
+participant's layout: the four YCB objects in every layout but the line of
+small objects, whose objects are generated cylinders ("small_1" ...).
 """
 
 import dataclasses
@@ -19,6 +30,7 @@ import numpy as np
 from igrip_drake.app.runner import HandLog, RunScenario
 from igrip_drake.app.scenario import (
     LoadScenarioInputs,
+    ObjectPlacement,
     PrepareObject,
     Recorded,
     Scenario,
@@ -32,15 +44,29 @@ from igrip_drake.estimator.confidence import (
 )
 from igrip_drake.estimator.objects import GRIPS, PlacedObject
 from igrip_drake.estimator.systems.intent_metrics import NUM_METRICS
-from igrip_drake.inputs.recording import Recording, Trial
-from igrip_drake.simulation.simulator import DrawParticipant, SimulateSession, TrialSpec
+from igrip_drake.inputs.models import DefaultCacheDir
+from igrip_drake.inputs.recording import (
+    CAMERA_SIDES,
+    HANDS,
+    IDLE_KINDS,
+    Recording,
+    Trial,
+)
+from igrip_drake.simulation.layouts import (
+    LAYOUT_KINDS,
+    DrawLayout,
+    Footprint,
+    LayoutParams,
+)
+from igrip_drake.simulation.simulator import (
+    SPEED_REGIMES,
+    DrawParticipant,
+    SimulateSession,
+    TrialSpec,
+)
 from igrip_drake.study import scoring as ev
 
-HANDS = ("left", "right")
-CAMERA_SIDES = ("left", "right")
-IDLE_KINDS = ("rest", "manipulation", "empty_reach")
-
-METHODS = (
+METHODS = [
     "igrip",
     "nearest_object",
     "direction_cosine",
@@ -49,8 +75,9 @@ METHODS = (
     "distance_only",
     "future_distance_only",
     "no_velocity_weighting",
-)
-"""i-GRIP, the two baselines, and the ablations (BENCHMARK.md §4)."""
+]
+"""i-GRIP, the two baselines, and the ablations (BENCHMARK.md §4); a new
+method is one more name here and a case in `MethodTargets`."""
 
 
 @dataclasses.dataclass
@@ -66,6 +93,10 @@ class CohortParams:
       trials_per_chunk: reaches simulated per task (the unit of parallel
         work and of progress).
       seed: the cohort's seed; the same seed gives the same cohort.
+      regimes: the speed regimes participants cycle through.
+      layouts: the table layouts participants cycle through ("row" is drawn
+        too: the base scenario's objects in a row 15-20 cm apart).
+      layout: how layouts are drawn.
     """
 
     participants: int = 11
@@ -73,6 +104,9 @@ class CohortParams:
     idle_per_participant: int = 6
     trials_per_chunk: int = 32
     seed: int = 0
+    regimes: list[str] = dataclasses.field(default_factory=lambda: list(SPEED_REGIMES))
+    layouts: list[str] = dataclasses.field(default_factory=lambda: list(LAYOUT_KINDS))
+    layout: LayoutParams = dataclasses.field(default_factory=LayoutParams)
 
 
 @dataclasses.dataclass
@@ -86,6 +120,8 @@ class _Task:
     participant_seed: int = 0
     session_seed: int = 0
     recording: str | None = None  # recording files
+    regime: str = ""  # simulated participants' speed regime
+    layout: str = ""  # and table layout
 
 
 def ParticipantTrials(
@@ -115,28 +151,127 @@ def ParticipantTrials(
     return trials
 
 
+def _SmallCylinder(diameter: float, height: float) -> Path:
+    """A small upright cylinder's mesh (OBJ) in the models cache, made once."""
+    import trimesh
+
+    folder = DefaultCacheDir() / "primitives"
+    path = folder / f"cylinder_d{round(1000 * diameter)}_h{round(1000 * height)}.obj"
+    if not path.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        mesh = trimesh.creation.cylinder(
+            radius=0.5 * diameter, height=height, sections=32
+        )
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(trimesh.exchange.obj.export_obj(mesh))
+        os.replace(tmp, path)
+    return path
+
+
+def _LayoutObjects(
+    base: Scenario, kind: str, params: LayoutParams, rng: np.random.Generator
+) -> list[ObjectPlacement]:
+    """The objects of one participant's `kind` layout."""
+    if kind == "small_line":
+        placements = []
+        for i in range(params.small_count):
+            # Sizes in whole millimetres, so that meshes are shared.
+            d = round(float(rng.uniform(*params.small_diameter)), 3)
+            h = round(float(rng.uniform(*params.small_height)), 3)
+            mesh = str(_SmallCylinder(d, h))
+            placements.append(ObjectPlacement(name=f"small_{i + 1}", mesh=mesh))
+    else:
+        order = rng.permutation(len(base.objects))
+        placements = [dataclasses.replace(base.objects[i]) for i in order]
+    models = [PrepareObject(base, p) for p in placements]
+    if kind == "close_pair":  # the two narrowest make the pair
+        narrow = np.argsort([m.radius for m in models], kind="stable")
+        placements = [placements[i] for i in narrow]
+        models = [models[i] for i in narrow]
+    simulator = base.source.simulator
+    rests = [
+        np.array(simulator.rest_position_left),
+        np.array(simulator.rest_position_right),
+    ]
+    footprints = [
+        Footprint(p.name, m.radius) for p, m in zip(placements, models, strict=True)
+    ]
+    positions = DrawLayout(kind, footprints, rests, params, rng)
+    for placement, (x, y) in zip(placements, positions, strict=True):
+        placement.position = [round(float(x), 4), round(float(y), 4), 0.0]
+        placement.rpy_deg = [0.0, 0.0, 0.0]
+    return placements
+
+
+def ParticipantScenario(
+    base: Scenario, kind: str, params: CohortParams, rng: np.random.Generator
+) -> Scenario:
+    """The base scenario with one participant's layout (and, for a line of
+    small objects, the wrist as the tracked hand point)."""
+    objects = _LayoutObjects(base, kind, params.layout, rng)
+    simulator = base.source.simulator
+    if kind == "small_line":
+        simulator = dataclasses.replace(
+            simulator, hand_point_offset=list(params.layout.wrist_offset)
+        )
+    source = dataclasses.replace(base.source, simulator=simulator)
+    return dataclasses.replace(base, objects=objects, source=source)
+
+
+def ParticipantConditions(params: CohortParams) -> list[tuple[str, str]]:
+    """(speed regime, layout) of each participant: the lists cycled from
+    seeded offsets."""
+    rng = np.random.default_rng(
+        np.random.SeedSequence(params.seed, spawn_key=(1 << 20,))
+    )
+    for name in params.regimes:
+        if name not in SPEED_REGIMES:
+            raise ValueError(
+                f"unknown speed regime {name!r} (expected {SPEED_REGIMES})"
+            )
+    for name in params.layouts:
+        if name not in LAYOUT_KINDS:
+            raise ValueError(f"unknown layout {name!r} (expected {LAYOUT_KINDS})")
+    a = int(rng.integers(len(params.regimes)))
+    b = int(rng.integers(len(params.layouts)))
+    return [
+        (
+            params.regimes[(p + a) % len(params.regimes)],
+            params.layouts[(p + b) % len(params.layouts)],
+        )
+        for p in range(params.participants)
+    ]
+
+
 def CohortTasks(base: Scenario, params: CohortParams) -> list[_Task]:
     """The simulated study split into chunks (deterministic for the seed)."""
     if not isinstance(base.source, Simulated):
         raise ValueError("the cohort simulates: the base scenario's source is unused")
-    names = [o.name for o in base.objects]
     seeds = np.random.SeedSequence(params.seed).spawn(params.participants)
+    conditions = ParticipantConditions(params)
     tasks = []
     for p, seed_sequence in enumerate(seeds):
-        participant_seed, trial_seed, session_seed = (
-            int(s.generate_state(1)[0]) for s in seed_sequence.spawn(3)
+        participant_seed, trial_seed, session_seed, layout_seed = (
+            int(s.generate_state(1)[0]) for s in seed_sequence.spawn(4)
         )
+        regime, layout = conditions[p]
+        scenario = ParticipantScenario(
+            base, layout, params, np.random.default_rng(layout_seed)
+        )
+        names = [o.name for o in scenario.objects]
         trials = ParticipantTrials(names, params, np.random.default_rng(trial_seed))
         size = params.trials_per_chunk
         for c, start in enumerate(range(0, len(trials), size)):
             tasks.append(
                 _Task(
-                    scenario=base,
+                    scenario=scenario,
                     participant=f"P{p + 1:02d}",
                     label=f"P{p + 1:02d}/{c + 1}",
                     trials=trials[start : start + size],
                     participant_seed=participant_seed,
                     session_seed=session_seed + c,
+                    regime=regime,
+                    layout=layout,
                 )
             )
     return tasks
@@ -172,6 +307,7 @@ def _Inputs(task: _Task) -> ScenarioInputs:
         source.simulator,
         np.random.default_rng(task.participant_seed),
         participant_id=task.participant,
+        regime=task.regime or None,
     )
     recording = SimulateSession(
         placed,
@@ -259,6 +395,8 @@ class TrialScore:
     grip: str  # "" when unknown
     executed: str  # "executed", "simulated" or "unknown"
     camera_side: str
+    regime: str  # the participant's speed regime ("" for recordings)
+    layout: str  # the participant's table layout ("" for recordings)
     duration: float  # onset to contact (s)
     target_paper: bool
     target_delay: float  # NaN when never identified
@@ -298,6 +436,8 @@ class IdleScore:
     kind: str  # rest, manipulation, empty_reach, or other_hand_rest
     minutes: float
     activations: int
+    regime: str = ""
+    layout: str = ""
 
 
 @dataclasses.dataclass
@@ -322,6 +462,8 @@ def ScoreReach(
     names: list[str],
     targets: np.ndarray,
     grips: np.ndarray,
+    regime: str = "",
+    layout: str = "",
 ) -> TrialScore:
     """All the per-reach metrics of one method."""
     times = log.times
@@ -356,6 +498,8 @@ def ScoreReach(
         grip=trial.grip or "",
         executed=executed,
         camera_side=trial.camera_side or "",
+        regime=regime,
+        layout=layout,
         duration=tc - t0,
         target_paper=paper.success,
         target_delay=_Nan(paper.delay),
@@ -450,6 +594,8 @@ def RunTask(task: _Task) -> TaskResult:
                 names,
                 chosen,
                 _GripCodes(log, chosen),
+                task.regime,
+                task.layout,
             )
             if method == "igrip":
                 score.cue_accuracy_tau = CueAccuracy(log, trial, names)
@@ -475,6 +621,8 @@ def RunTask(task: _Task) -> TaskResult:
                     kind,
                     (t_end - t_start) / 60.0,
                     ev.CountCommitments(log.times, committed, t_start, t_end),
+                    task.regime,
+                    task.layout,
                 )
             )
     calibration = (
@@ -515,8 +663,13 @@ def RunStudy(
     cores), and gathers their scores in a deterministic order."""
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
     # Models are prepared (and cached) once, before the workers need them.
-    for placement in tasks[0].scenario.objects:
-        PrepareObject(tasks[0].scenario, placement)
+    prepared = set()
+    for task in tasks:
+        for placement in task.scenario.objects:
+            key = (placement.name, placement.mesh)
+            if key not in prepared:
+                PrepareObject(task.scenario, placement)
+                prepared.add(key)
     start = time.perf_counter()
     results: list[TaskResult | None] = [None] * len(tasks)
     if jobs == 1:

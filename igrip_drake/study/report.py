@@ -20,7 +20,7 @@ PAPER = {
 }
 """The paper's reported figures (11 participants × 128 reaches)."""
 
-FACTORS = ("hand", "target", "grip", "executed", "camera_side")
+FACTORS = ("hand", "target", "grip", "executed", "camera_side", "regime", "layout")
 
 PAPER_VARIANT = (
     "longest streak: onset at 10 % of peak speed, end at 10 % above the"
@@ -153,6 +153,12 @@ def HeadlineJson(summary: dict) -> dict:
     out["idle_kinds"] = {
         k: v["false_activations_per_min"] for k, v in summary["idle_kinds"].items()
     }
+    manipulation = summary["idle_kinds"].get("manipulation", Summarize([], []))
+    out["manipulation_minutes"] = manipulation["idle_minutes"]
+    out["false_activations_manipulation"] = manipulation["false_activations"]
+    out["false_activations_per_min_manipulation"] = manipulation[
+        "false_activations_per_min"
+    ]
     return out
 
 

@@ -430,8 +430,8 @@ def test_idle_segments(objects):
                 assert trial.contact_time == trial.end_time
                 assert extent < 1e-12
             elif trial.kind == "manipulation":
-                assert 3.0 <= trial.contact_time - trial.onset_time <= 6.5
-                assert 0.01 < extent < 0.15
+                assert 50.0 <= trial.contact_time - trial.onset_time <= 75.0
+                assert 0.05 < extent < 0.5
             else:
                 assert 0.15 < extent < 0.5
 
@@ -472,15 +472,21 @@ def test_same_seed_same_session(objects):
 
 def test_participants(objects):
     params = ReachSimulatorParams()
-    assert [f.name for f in dataclasses.fields(Participant)] == ["participant_id"] + [
-        f.name for f in dataclasses.fields(ParticipantParams)
-    ]
+    assert [f.name for f in dataclasses.fields(Participant)] == [
+        "participant_id",
+        "regime",
+        "duration_median",
+    ] + [f.name for f in dataclasses.fields(ParticipantParams)]
     rng = np.random.default_rng(5)
     drawn = [DrawParticipant(params, rng, f"P{i:02d}") for i in range(1, 12)]
     for participant in drawn:
         for field in dataclasses.fields(ParticipantParams):
             low, high = getattr(params.participant, field.name)
             assert low <= getattr(participant, field.name) <= high
+    for participant in drawn:
+        assert participant.regime == "ordinary"
+        low, high = params.regimes.ordinary.duration_median
+        assert low <= participant.duration_median <= high
     assert drawn[0] != drawn[1]
     again = DrawParticipant(params, np.random.default_rng(5), "P01")
     assert again == drawn[0]
@@ -571,3 +577,106 @@ def test_written_and_read_back(objects, tmp_path):
     assert_array_equal(loaded.object_detected, recording.object_detected)
     assert [t.kind for t in loaded.trials] == [t.kind for t in recording.trials]
     assert loaded.metadata == recording.metadata
+
+
+# --- Speed regimes, in-place manipulation, a tracked wrist. ---
+
+
+def _TruePeakSpeeds(session) -> np.ndarray:
+    """Peak speeds (m/s) of the reaches, from the noise-free hand positions
+    at the capture times (as one would measure them on a recording)."""
+    recording, peaks = session.recording, []
+    for trial in recording.trials:
+        if trial.kind != "reach":
+            continue
+        w = (recording.times >= trial.onset_time) & (
+            recording.times <= trial.contact_time
+        )
+        p, t = session.true_hands[trial.hand][w], recording.times[w]
+        peaks.append(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)))
+    return np.array(peaks)
+
+
+@pytest.mark.parametrize(
+    "regime, peak_range, duration_range",
+    [
+        ("slow", (0.3, 0.5), (0.9, 1.8)),
+        ("ordinary", (0.5, 1.0), (0.6, 1.5)),
+        ("fast", (1.0, 1.3), (0.6, 1.0)),
+    ],
+)
+def test_speed_regimes(objects, regime, peak_range, duration_range):
+    params = ReachSimulatorParams()
+    peaks, durations = [], []
+    for seed in range(3):
+        participant = DrawParticipant(
+            params, np.random.default_rng(seed), regime=regime
+        )
+        assert participant.regime == regime
+        session = SimulateSessionWithTruth(
+            objects, _BatchTrials(32), params, seed=seed, participant=participant
+        )
+        peaks.append(_TruePeakSpeeds(session))
+        durations += [t.duration for t in session.trials]
+    peaks, durations = np.concatenate(peaks), np.array(durations)
+    low, high = duration_range
+    assert np.all((low - 1e-9 <= durations) & (durations <= high + 1e-9))
+    # The speed limits hold for the main sub-movement; the shortest and the
+    # longest reaches may end outside them, because the duration limits win
+    # (a fast mover's 0.25 m reach still takes 0.6 s: about 0.8 m/s).
+    median = np.median(peaks)
+    assert peak_range[0] <= median <= peak_range[1]
+    q10, q90 = np.percentile(peaks, [10, 90])
+    assert q10 >= peak_range[0] - (0.3 if regime == "fast" else 0.05)
+    assert q90 <= peak_range[1] + 0.1
+    assert 0.2 <= peaks.min() and peaks.max() <= 1.31
+
+
+def test_unknown_regime(objects):
+    with pytest.raises(ValueError, match="unknown speed regime 'brisk'"):
+        DrawParticipant(
+            ReachSimulatorParams(), np.random.default_rng(0), regime="brisk"
+        )
+
+
+def test_manipulation_looks_like_work_at_a_table(objects):
+    params = ReachSimulatorParams()
+    trials = [
+        TrialSpec("right", kind="manipulation"),
+        TrialSpec("left", kind="manipulation"),
+    ]
+    session = SimulateSessionWithTruth(objects, trials, params, seed=4)
+    recording = session.recording
+    m = params.manipulation
+    for trial in recording.trials:
+        during = (recording.times >= trial.onset_time) & (
+            recording.times <= trial.contact_time
+        )
+        p, t = session.true_hands[trial.hand][during], recording.times[during]
+        v = np.diff(p, axis=0) / np.diff(t)[:, None]
+        speed = np.linalg.norm(v, axis=1)
+        assert m.peak_speed[1] * 0.7 < speed.max() <= m.peak_speed[1] + 0.05
+        # Sustained: moving (> 3 cm/s) most of the time, with pauses.
+        moving = speed > 0.03
+        assert 0.4 < moving.mean() < 0.95
+        # Headings keep changing: the horizontal velocity turns through every
+        # direction, and often.
+        heading = np.arctan2(v[moving, 1], v[moving, 0])
+        assert np.histogram(heading, bins=8, range=(-np.pi, np.pi))[0].min() > 0
+        turns = np.abs(np.angle(np.exp(1j * np.diff(heading)))) > np.pi / 2
+        assert turns.sum() / (t[-1] - t[0]) > 0.3  # reversals per second
+        # At work 15-25 cm from the objects (the strokes spread about it).
+        distance = np.min([_CylinderDistance(o, p) for o in objects], axis=0)
+        work = (t > t[0] + 2.0) & (t < t[-1] - 2.0)
+        assert np.median(distance[work]) >= m.object_distance[0]
+        assert np.median(distance[work]) <= m.object_distance[1]
+        assert distance.min() > 0.10
+
+
+def test_wrist_point_stops_short(objects):
+    params = ReachSimulatorParams(hand_point_offset=[0.05, 0.12])
+    trials = _BatchTrials(16)
+    session = SimulateSessionWithTruth(objects, trials, params, seed=5)
+    for spec, truth in zip(trials, session.trials, strict=True):
+        low = 0.05 if spec.executed else 0.06
+        assert low - 1e-9 <= truth.stop_short <= 0.15 + 1e-9

@@ -5,8 +5,11 @@ import numpy as np
 import pytest
 
 from igrip_drake.app.runner import RunScenario
-from igrip_drake.app.scenario import Scenario
+from igrip_drake.app.scenario import PrepareObject, Scenario
 from igrip_drake.cli import main
+from igrip_drake.estimator.objects import PlacedObject
+from igrip_drake.simulation.layouts import LAYOUT_KINDS
+from igrip_drake.simulation.simulator import DrawParticipant, SimulateSessionWithTruth
 from igrip_drake.study import cohort
 
 
@@ -41,6 +44,104 @@ def test_tasks_are_deterministic_and_cover_the_cohort():
 
 
 @pytest.fixture(scope="module")
+def default_cohort():
+    """The default study's tasks and their simulated sessions (no estimator)."""
+    tasks = cohort.CohortTasks(Scenario(), cohort.CohortParams())
+    sessions = []
+    for task in tasks:
+        scenario = task.scenario
+        placed = [
+            PlacedObject(model, placement.X_WR(model))
+            for placement in scenario.objects
+            for model in [PrepareObject(scenario, placement)]
+        ]
+        participant = DrawParticipant(
+            scenario.source.simulator,
+            np.random.default_rng(task.participant_seed),
+            task.participant,
+            regime=task.regime,
+        )
+        sessions.append(
+            SimulateSessionWithTruth(
+                placed,
+                task.trials,
+                scenario.source.simulator,
+                seed=task.session_seed,
+                participant=participant,
+            )
+        )
+    return tasks, sessions
+
+
+def test_default_cohort_spans_regimes_and_layouts(default_cohort):
+    tasks, _ = default_cohort
+    people = {t.participant: (t.regime, t.layout) for t in tasks}
+    assert len(people) == 11
+    regimes = Counter(r for r, _ in people.values())
+    assert set(regimes) == {"slow", "ordinary", "fast"}
+    assert sorted(regimes.values()) == [3, 4, 4]
+    layouts = Counter(lay for _, lay in people.values())
+    assert set(layouts) == set(LAYOUT_KINDS) and min(layouts.values()) >= 2
+    assert len(set(people.values())) == 11  # no two alike
+    again = cohort.CohortTasks(Scenario(), cohort.CohortParams())
+    assert [(t.regime, t.layout, t.scenario.objects) for t in again] == [
+        (t.regime, t.layout, t.scenario.objects) for t in tasks
+    ]
+    for task in tasks:
+        names = [o.name for o in task.scenario.objects]
+        # Each participant's conditions are balanced over its layout's objects.
+        reaches = [t for t in task.trials if t.kind == "reach"]
+        assert {t.target for t in reaches} <= set(names)
+        offset = task.scenario.source.simulator.hand_point_offset
+        if task.layout == "small_line":
+            assert names == ["small_1", "small_2", "small_3", "small_4"]
+            widths = [
+                2 * PrepareObject(task.scenario, o).radius
+                for o in task.scenario.objects
+            ]
+            assert all(0.049 <= w <= 0.071 for w in widths)
+            assert offset == [0.05, 0.12]
+        else:
+            assert sorted(names) == sorted(o.name for o in Scenario().objects)
+            assert offset == [0.0, 0.0]
+    per_participant = Counter(
+        (t.participant, s.target) for t in tasks for s in t.trials if s.kind == "reach"
+    )
+    assert set(per_participant.values()) == {32}
+
+
+def test_default_cohort_speeds_and_idle_work(default_cohort):
+    """Peak speeds measured on the noise-free hand positions at the capture
+    times land in each regime's range; at least 20 minutes of in-place work."""
+    tasks, sessions = default_cohort
+    peaks = {r: [] for r in ("slow", "ordinary", "fast")}
+    durations = []
+    idle = Counter()
+    for task, session in zip(tasks, sessions, strict=True):
+        recording = session.recording
+        for trial, truth in zip(recording.trials, session.trials, strict=True):
+            if trial.kind != "reach":
+                idle[trial.kind] += (trial.contact_time - trial.onset_time) / 60
+                continue
+            w = (recording.times >= trial.onset_time) & (
+                recording.times <= trial.contact_time
+            )
+            p, t = session.true_hands[trial.hand][w], recording.times[w]
+            v = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
+            peaks[task.regime].append(v.max())
+            durations.append(truth.duration)
+    q = {r: np.percentile(v, [10, 50, 90]) for r, v in peaks.items()}
+    assert 0.3 <= q["slow"][0] and q["slow"][1] <= 0.5 and q["slow"][2] <= 0.6
+    assert 0.45 <= q["ordinary"][0] and q["ordinary"][2] <= 1.0
+    assert 1.0 <= q["fast"][1] and q["fast"][2] <= 1.3
+    everything = np.concatenate(list(peaks.values()))
+    assert everything.min() >= 0.2 and everything.max() <= 1.31
+    assert 0.6 - 1e-9 <= min(durations) and max(durations) <= 1.8 + 1e-9
+    assert idle["manipulation"] >= 20.0
+    assert idle["rest"] > 1.0 and idle["empty_reach"] > 0.5
+
+
+@pytest.fixture(scope="module")
 def small_task_log():
     params = cohort.CohortParams(
         participants=1, trials_per_participant=6, idle_per_participant=1
@@ -71,7 +172,7 @@ def test_small_cohort_end_to_end(tmp_path, capsys):
             "--trials",
             "8",
             "--idle",
-            "3",
+            "1",
             "--out",
             str(tmp_path / "out"),
             "--json",
