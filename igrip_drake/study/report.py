@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from igrip_drake.estimator.systems.intent_metrics import METRIC_NAMES
+from igrip_drake.simulation.layouts import LAYOUT_KINDS
+from igrip_drake.simulation.simulator import SPEED_REGIMES
 from igrip_drake.study import scoring as ev
 from igrip_drake.study.cohort import METHODS, IdleScore, StudyResult, TrialScore
 
@@ -17,10 +19,30 @@ PAPER = {
     "grip_success_paper": 0.948,
     "mean_delay_target_s": 0.52,
     "mean_delay_grip_s": 0.39,
+    "mean_margin_target_s": 0.67,
+    "mean_margin_grip_s": 0.80,
 }
 """The paper's reported figures (11 participants × 128 reaches)."""
 
+GOALS = {
+    "target_success_paper": "≥ 97 %",
+    "grip_success_paper": "≥ 97 %",
+    "mean_delay_target_s": "≤ 0.30 s",
+    "mean_delay_grip_s": "≤ 0.25 s",
+    "strict_success": "≥ 90 %",
+    "false_activations_per_min": "< 0.2",
+    "false_activations_per_min_manipulation": "< 0.2",
+}
+"""The project's goals for i-GRIP's headline figures."""
+
 FACTORS = ("hand", "target", "grip", "executed", "camera_side", "regime", "layout")
+"""The breakdowns of every reach. "target" is the target's name among the
+participant's layout (the same four YCB objects in every layout but the line
+of small objects, whose objects are "small_1" ...)."""
+
+GROUPS = ("regime", "layout")
+"""The participant-level factors every main table is also broken down by:
+the speed regime (slow, ordinary, fast movers) and the table layout."""
 
 PAPER_VARIANT = (
     "longest streak: onset at 10 % of peak speed, end at 10 % above the"
@@ -34,6 +56,22 @@ paper's text states it (70 % of all frames from onset to contact, keys
 reported mean delay (0.52 s) with the reported margin (0.67 s) is right on
 0.67 / 1.19 = 56 % of its movement."""
 
+_GROUP_KEYS = (
+    "trials",
+    "target_success_paper",
+    "grip_success_paper",
+    "mean_delay_target_s",
+    "mean_delay_grip_s",
+    "strict_success",
+    "joint_success_strict",
+    "accuracy_tau_area",
+    "idle_minutes",
+    "false_activations_per_min",
+    "manipulation_minutes",
+    "false_activations_per_min_manipulation",
+)
+"""The keys of a method's summary that summary.json gives per group."""
+
 
 def _Mean(values) -> float:
     values = np.asarray(list(values), dtype=float)
@@ -41,31 +79,25 @@ def _Mean(values) -> float:
     return float(values.mean()) if len(values) else float("nan")
 
 
-def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
-    """The headline figures of one method over some reaches and idle windows."""
+def _Rate(idle: Sequence[IdleScore]) -> tuple[float, int, float]:
+    """Minutes, activations, and activations per minute of idle windows."""
+    minutes = sum(i.minutes for i in idle)
+    activations = sum(i.activations for i in idle)
+    return minutes, activations, activations / minutes if minutes else float("nan")
+
+
+def _TauMean(rows: list[np.ndarray], size: int) -> np.ndarray:
+    return np.mean(rows, axis=0) if rows else np.full(size, np.nan)
+
+
+def _PaperRule(reaches: Sequence[TrialScore]) -> dict:
+    """The paper rule's figures, both variants (see PAPER_VARIANT)."""
     with_grip = [r for r in reaches if r.grip]
     ok = [r for r in reaches if r.target_paper]
     ok_grip = [r for r in with_grip if r.grip_paper]
     ok_streak = [r for r in reaches if r.target_paper_streak]
     ok_grip_streak = [r for r in with_grip if r.grip_paper_streak]
-    committed = [r for r in reaches if r.committed]
-    tau = (
-        np.mean([r.accuracy_tau for r in reaches], axis=0)
-        if reaches
-        else np.full(len(ev.TAUS), np.nan)
-    )
-    before = (
-        np.mean([r.accuracy_before_contact for r in reaches], axis=0)
-        if reaches
-        else np.full(len(ev.BEFORE_CONTACT), np.nan)
-    )
-    cues = [r.cue_accuracy_tau for r in reaches if r.cue_accuracy_tau is not None]
-    minutes = sum(i.minutes for i in idle)
-    activations = sum(i.activations for i in idle)
     return {
-        "trials": len(reaches),
-        # The paper rule as the authors' evaluation code applied it (see
-        # PAPER_VARIANT), then as the paper's text states it ("_written").
         "target_success_paper": _Mean(r.target_paper_streak for r in reaches),
         "grip_success_paper": _Mean(r.grip_paper_streak for r in with_grip),
         "mean_delay_target_s": _Mean(r.target_delay_streak for r in ok_streak),
@@ -78,8 +110,28 @@ def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
         "mean_delay_grip_written_s": _Mean(r.grip_delay for r in ok_grip),
         "mean_margin_target_written_s": _Mean(r.target_margin for r in ok),
         "mean_margin_grip_written_s": _Mean(r.grip_margin for r in ok_grip),
-        "strict_success": _Mean(r.strict for r in reaches),
         "joint_success_paper": _Mean(r.joint_paper for r in with_grip),
+    }
+
+
+def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
+    """The headline figures of one method over some reaches and idle windows."""
+    committed = [r for r in reaches if r.committed]
+    tau = _TauMean([r.accuracy_tau for r in reaches], len(ev.TAUS))
+    before = _TauMean(
+        [r.accuracy_before_contact for r in reaches], len(ev.BEFORE_CONTACT)
+    )
+    cues = [r.cue_accuracy_tau for r in reaches if r.cue_accuracy_tau is not None]
+    minutes, activations, rate = _Rate(idle)
+    m_minutes, m_activations, m_rate = _Rate(
+        [i for i in idle if i.kind == "manipulation"]
+    )
+    return {
+        "trials": len(reaches),
+        # The paper rule as the authors' evaluation code applied it (see
+        # PAPER_VARIANT), then as the paper's text states it ("_written").
+        **_PaperRule(reaches),
+        "strict_success": _Mean(r.strict for r in reaches),
         "joint_success_strict": _Mean(r.joint_strict for r in reaches),
         "accuracy_tau": tau.tolist(),
         "accuracy_tau_area": ev.AreaUnderTau(tau) if reaches else float("nan"),
@@ -95,7 +147,11 @@ def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
         "brier": _Mean(r.brier for r in reaches),
         "idle_minutes": minutes,
         "false_activations": activations,
-        "false_activations_per_min": activations / minutes if minutes else float("nan"),
+        "false_activations_per_min": rate,
+        # In-place manipulation alone (the hard negative).
+        "manipulation_minutes": m_minutes,
+        "false_activations_manipulation": m_activations,
+        "false_activations_per_min_manipulation": m_rate,
     }
 
 
@@ -103,9 +159,34 @@ def _Of(items, method):
     return [x for x in items if x.method == method]
 
 
+def _GroupSummaries(study: StudyResult, factor: str) -> dict:
+    """value -> {"methods": method -> Summarize, "idle_kinds": kind -> i-GRIP's
+    Summarize} over the participants with that value of `factor` (regime or
+    layout); empty for recordings, which have neither."""
+    order = {"regime": SPEED_REGIMES, "layout": LAYOUT_KINDS}[factor]
+    values = sorted(
+        {getattr(r, factor) for r in study.reaches} - {""},
+        key=lambda v: (order.index(v) if v in order else len(order), v),
+    )
+    out = {}
+    for value in values:
+        reaches = [r for r in study.reaches if getattr(r, factor) == value]
+        idle = [i for i in study.idle if getattr(i, factor) == value]
+        igrip_idle = _Of(idle, "igrip")
+        out[value] = {
+            "methods": {m: Summarize(_Of(reaches, m), _Of(idle, m)) for m in METHODS},
+            "idle_kinds": {
+                kind: Summarize([], [i for i in igrip_idle if i.kind == kind])
+                for kind in sorted({i.kind for i in igrip_idle})
+            },
+        }
+    return out
+
+
 def StudySummary(study: StudyResult) -> dict:
     """Per method, the summary; for i-GRIP also the breakdowns, the spread
-    over participants, false activations per idle kind and calibration."""
+    over participants, false activations per idle kind and calibration; per
+    speed regime and per layout, all of it again (GROUPS)."""
     methods = {m: Summarize(_Of(study.reaches, m), _Of(study.idle, m)) for m in METHODS}
     reaches, idle = _Of(study.reaches, "igrip"), _Of(study.idle, "igrip")
     breakdown = {
@@ -133,6 +214,7 @@ def StudySummary(study: StudyResult) -> dict:
         "breakdown": breakdown,
         "participants": per_participant,
         "idle_kinds": idle_kinds,
+        "groups": {factor: _GroupSummaries(study, factor) for factor in GROUPS},
         "calibration_error": ev.CalibrationError(*study.calibration),
         "wall_time_s": study.wall_time,
         "cpu_time_s": study.cpu_time,
@@ -143,7 +225,9 @@ def StudySummary(study: StudyResult) -> dict:
 
 def HeadlineJson(summary: dict) -> dict:
     """The --json file: i-GRIP's figures at the top level (the keys the
-    issue names), the other methods under "methods"."""
+    issue names, and false activations in the manipulation windows alone),
+    the other methods under "methods", and per speed regime and layout
+    ("by_regime", "by_layout": value -> method -> the `_GROUP_KEYS`)."""
     igrip = summary["methods"]["igrip"]
     out = {k: v for k, v in igrip.items()}
     out["paper_variant"] = PAPER_VARIANT
@@ -153,12 +237,14 @@ def HeadlineJson(summary: dict) -> dict:
     out["idle_kinds"] = {
         k: v["false_activations_per_min"] for k, v in summary["idle_kinds"].items()
     }
-    manipulation = summary["idle_kinds"].get("manipulation", Summarize([], []))
-    out["manipulation_minutes"] = manipulation["idle_minutes"]
-    out["false_activations_manipulation"] = manipulation["false_activations"]
-    out["false_activations_per_min_manipulation"] = manipulation[
-        "false_activations_per_min"
-    ]
+    for factor, groups in summary["groups"].items():
+        out[f"by_{factor}"] = {
+            value: {
+                method: {k: s[k] for k in _GROUP_KEYS}
+                for method, s in group["methods"].items()
+            }
+            for value, group in groups.items()
+        }
     return out
 
 
@@ -168,6 +254,10 @@ def _Pct(x: float) -> str:
 
 def _Sec(x: float) -> str:
     return "–" if not np.isfinite(x) else f"{x:.2f} s"
+
+
+def _Rate3(x: float) -> str:
+    return "–" if not np.isfinite(x) else f"{x:.3f}"
 
 
 def _Spread(summary: dict, key: str) -> str:
@@ -181,80 +271,177 @@ def _Spread(summary: dict, key: str) -> str:
     )
 
 
-def Markdown(summary: dict) -> str:
-    """The report."""
-    m = summary["methods"]
-    g = m["igrip"]
+def _Row(cells) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _Header(cells) -> list[str]:
+    return [_Row(cells), "|" + "---|" * len(cells)]
+
+
+def _Paper(key: str, format_) -> str:
+    return format_(PAPER[key]) if key in PAPER else ""
+
+
+_HEADLINE = (
+    ("target success, paper rule (longest streak)", "target_success_paper", _Pct),
+    ("grip success, paper rule (longest streak)", "grip_success_paper", _Pct),
+    ("mean target delay (successes)", "mean_delay_target_s", _Sec),
+    ("mean grip delay (successes)", "mean_delay_grip_s", _Sec),
+    ("mean target margin", "mean_margin_target_s", _Sec),
+    ("mean grip margin", "mean_margin_grip_s", _Sec),
+    ("target success, paper rule (as written)", "target_success_paper_written", _Pct),
+    ("grip success, paper rule (as written)", "grip_success_paper_written", _Pct),
+    ("**strict success**", "strict_success", _Pct),
+    ("joint target + grip (strict)", "joint_success_strict", _Pct),
+    ("accuracy-versus-τ area", "accuracy_tau_area", _Rate3),
+    ("false activations per minute idle", "false_activations_per_min", _Rate3),
+    (
+        "false activations per minute, manipulation alone",
+        "false_activations_per_min_manipulation",
+        _Rate3,
+    ),
+)
+"""(label, summary key, format) of the headline rows."""
+
+
+def _HeadlineTable(summary: dict) -> list[str]:
+    g = summary["methods"]["igrip"]
     lines = [
-        "# i-GRIP evaluation",
-        "",
-        f"Source: {summary['source']}. {g['trials']} reaches, "
-        f"{g['idle_minutes']:.1f} min of idle windows; wall time "
-        f"{summary['wall_time_s']:.0f} s on {summary['jobs']} process(es).",
-        "",
         "## Headline (i-GRIP)",
         "",
-        "| metric | this run | paper | goal |",
-        "|---|---|---|---|",
-        f"| target success, paper rule (longest streak) |"
-        f" {_Pct(g['target_success_paper'])} | 89.9 % | ≥ 97 % |",
-        f"| grip success, paper rule (longest streak) |"
-        f" {_Pct(g['grip_success_paper'])} | 94.8 % | ≥ 97 % |",
-        f"| mean target delay (successes) | {_Sec(g['mean_delay_target_s'])}"
-        " | 0.52 s | ≤ 0.30 s |",
-        f"| mean grip delay (successes) | {_Sec(g['mean_delay_grip_s'])}"
-        " | 0.39 s | ≤ 0.25 s |",
-        f"| mean target margin | {_Sec(g['mean_margin_target_s'])} | 0.67 s | |",
-        f"| mean grip margin | {_Sec(g['mean_margin_grip_s'])} | 0.80 s | |",
-        f"| target success, paper rule (as written) |"
-        f" {_Pct(g['target_success_paper_written'])} | | |",
-        f"| grip success, paper rule (as written) |"
-        f" {_Pct(g['grip_success_paper_written'])} | | |",
-        f"| **strict success** | {_Pct(g['strict_success'])} | – | ≥ 90 % |",
-        f"| joint target + grip (strict) | {_Pct(g['joint_success_strict'])} | – | |",
-        f"| false activations per minute idle |"
-        f" {g['false_activations_per_min']:.3f} | – | < 0.2 |",
+        *_Header(["metric", "this run", "paper", "goal"]),
+    ]
+    for label, key, format_ in _HEADLINE:
+        paper = _Paper(key, format_) or "–"
+        lines.append(_Row([label, format_(g[key]), paper, GOALS.get(key, "")]))
+    manipulation = g["manipulation_minutes"]
+    lines += [
         "",
         f"Paper rule, *longest streak* (the authors' evaluation code): {PAPER_VARIANT}."
         " *As written* (the paper's text): right on more than 70 % of the frames"
         " from movement onset t0 to contact tc; delay = when the output became"
         " right for good − t0. Strict rule: the first commitment is right, made"
-        " by τ = 0.8 and ≥ 150 ms before contact, and held until contact.",
+        " by τ = 0.8 and ≥ 150 ms before contact, and held until contact."
+        f" Manipulation alone: {g['false_activations_manipulation']} activation(s)"
+        f" in {manipulation:.1f} min of in-place work.",
         "",
-        "## Methods (baselines and ablations on the same frames)",
-        "",
-        "| method | target (paper) | grip (paper) | delay T | delay G |"
-        " target (written) | strict | joint strict | AUC τ | first commit |"
-        " switches | wrong commits | FA / min |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, s in m.items():
-        lines.append(
-            f"| {name} | {_Pct(s['target_success_paper'])} |"
-            f" {_Pct(s['grip_success_paper'])} | {_Sec(s['mean_delay_target_s'])} |"
-            f" {_Sec(s['mean_delay_grip_s'])} |"
-            f" {_Pct(s['target_success_paper_written'])} |"
-            f" {_Pct(s['strict_success'])} |"
-            f" {_Pct(s['joint_success_strict'])} | {s['accuracy_tau_area']:.3f} |"
-            f" {_Pct(s['first_commitment_accuracy'])} |"
-            f" {s['switches_per_trial']:.2f} | {_Pct(s['wrong_commitment_rate'])} |"
-            f" {s['false_activations_per_min']:.3f} |"
-        )
+    return lines
+
+
+def _GroupColumns(summary: dict) -> list[tuple[str, str, str]]:
+    """(factor, value, column title) of every group, regimes first."""
+    return [
+        (factor, value, value)
+        for factor in GROUPS
+        for value in summary["groups"][factor]
+    ]
+
+
+def _HeadlineByGroup(summary: dict) -> list[str]:
+    columns = _GroupColumns(summary)
+    if not columns:
+        return []
+    groups = summary["groups"]
+    g = summary["methods"]["igrip"]
+    lines = [
+        "## Headline by speed regime and by layout (i-GRIP)",
+        "",
+        *_Header(["metric", "all", *(title for _, _, title in columns)]),
+    ]
+    rows = [("reaches", "trials", str)] + [
+        row for row in _HEADLINE if "written" not in row[1]
+    ]
+    for label, key, format_ in rows:
+        cells = [format_(groups[f][v]["methods"]["igrip"][key]) for f, v, _ in columns]
+        lines.append(_Row([label, format_(g[key]), *cells]))
     lines += [
         "",
+        "Regimes: slow movers peak at 0.3–0.5 m/s (0.9–1.8 s), ordinary ones at"
+        " 0.5–1.0 m/s, fast ones at 1.0–1.3 m/s. Layouts: `row` (the study's"
+        " table, 15–20 cm apart), `spread` (20–60° apart seen from the start),"
+        " `depths` (0.2–0.5 m away), `close_pair` (two objects 12–15 cm apart),"
+        " `small_line` (objects 5–7 cm wide, 10 cm apart, reached by a wrist"
+        " point that stops 5–12 cm short).",
+        "",
+    ]
+    return lines
+
+
+_METHOD_COLUMNS = (
+    ("target (paper)", "target_success_paper", _Pct),
+    ("grip (paper)", "grip_success_paper", _Pct),
+    ("delay T", "mean_delay_target_s", _Sec),
+    ("delay G", "mean_delay_grip_s", _Sec),
+    ("target (written)", "target_success_paper_written", _Pct),
+    ("strict", "strict_success", _Pct),
+    ("joint strict", "joint_success_strict", _Pct),
+    ("AUC τ", "accuracy_tau_area", _Rate3),
+    ("first commit", "first_commitment_accuracy", _Pct),
+    ("switches", "switches_per_trial", lambda x: f"{x:.2f}"),
+    ("wrong commits", "wrong_commitment_rate", _Pct),
+    ("FA / min", "false_activations_per_min", _Rate3),
+    ("FA / min manip.", "false_activations_per_min_manipulation", _Rate3),
+)
+
+
+def _MethodsTable(summary: dict) -> list[str]:
+    lines = [
+        "## Methods (baselines and ablations on the same frames)",
+        "",
+        *_Header(["method", *(title for title, _, _ in _METHOD_COLUMNS)]),
+    ]
+    for name, s in summary["methods"].items():
+        lines.append(_Row([name, *(f(s[key]) for _, key, f in _METHOD_COLUMNS)]))
+    return [*lines, ""]
+
+
+def _MethodsByGroup(summary: dict) -> list[str]:
+    columns = _GroupColumns(summary)
+    if not columns:
+        return []
+    groups = summary["groups"]
+    lines = []
+    for title, key, format_ in (
+        ("Strict success", "strict_success", _Pct),
+        ("Accuracy-versus-τ area", "accuracy_tau_area", _Rate3),
+        ("False activations per minute idle", "false_activations_per_min", _Rate3),
+    ):
+        lines += [
+            f"### {title} per method, by speed regime and by layout",
+            "",
+            *_Header(["method", *(t for _, _, t in columns)]),
+        ]
+        for method in summary["methods"]:
+            cells = [
+                format_(groups[f][v]["methods"][method][key]) for f, v, _ in columns
+            ]
+            lines.append(_Row([method, *cells]))
+        lines.append("")
+    return lines
+
+
+def _TauTables(summary: dict) -> list[str]:
+    g = summary["methods"]["igrip"]
+    taus = [f"{t:.1f}" for t in ev.TAUS]
+    lines = [
         "## Accuracy versus normalised time τ (i-GRIP)",
         "",
-        "| τ | " + " | ".join(f"{t:.1f}" for t in ev.TAUS) + " |",
-        "|---|" + "---|" * len(ev.TAUS),
-        "| accuracy | " + " | ".join(_Pct(a) for a in g["accuracy_tau"]) + " |",
+        *_Header(["τ", *taus]),
+        _Row(["all", *(_Pct(a) for a in g["accuracy_tau"])]),
+    ]
+    for factor, value, title in _GroupColumns(summary):
+        s = summary["groups"][factor][value]["methods"]["igrip"]
+        lines.append(_Row([title, *(_Pct(a) for a in s["accuracy_tau"])]))
+    lines += [
         "",
         "What each metric alone knows, frame by frame (the share of reaches"
         " whose target it ranks first at τ; no selector, no integration):",
         "",
-        "| metric | " + " | ".join(f"{t:.1f}" for t in ev.TAUS) + " |",
-        "|---|" + "---|" * len(ev.TAUS),
+        *_Header(["metric", *taus]),
         *[
-            f"| {name} | " + " | ".join(_Pct(a) for a in row) + " |"
+            _Row([name, *(_Pct(a) for a in row)])
             for name, row in zip(METRIC_NAMES, g["cue_accuracy_tau"], strict=False)
         ],
         "",
@@ -272,45 +459,102 @@ def Markdown(summary: dict) -> str:
         f" Probabilities: log-loss {g['log_loss']:.3f}, Brier {g['brier']:.3f},"
         f" calibration error {summary['calibration_error']:.3f}.",
         "",
+    ]
+    return lines
+
+
+def _BreakdownTable(summary: dict) -> list[str]:
+    lines = [
         "## Breakdown (i-GRIP)",
         "",
-        "| factor | value | trials | target (paper) | grip (paper) | delay T |"
-        " delay G | strict |",
-        "|---|---|---|---|---|---|---|---|",
+        *_Header(
+            ["factor", "value", "trials", "target (paper)", "grip (paper)"]
+            + ["delay T", "delay G", "strict"]
+        ),
     ]
     for factor, values in summary["breakdown"].items():
         for value, s in values.items():
             lines.append(
-                f"| {factor} | {value} | {s['trials']} |"
-                f" {_Pct(s['target_success_paper'])} |"
-                f" {_Pct(s['grip_success_paper'])} |"
-                f" {_Sec(s['mean_delay_target_s'])} | {_Sec(s['mean_delay_grip_s'])}"
-                f" | {_Pct(s['strict_success'])} |"
+                _Row(
+                    [factor, value or "–", s["trials"]]
+                    + [_Pct(s["target_success_paper"]), _Pct(s["grip_success_paper"])]
+                    + [_Sec(s["mean_delay_target_s"]), _Sec(s["mean_delay_grip_s"])]
+                    + [_Pct(s["strict_success"])]
+                )
             )
     lines += [
         "",
+        "`target` is the target's name among the participant's layout: the four"
+        " YCB objects in every layout but the line of small objects"
+        " (`small_1` … `small_4`, generated cylinders).",
+        "",
+    ]
+    return lines
+
+
+def _SpreadList(summary: dict) -> list[str]:
+    return [
         "## Spread over participants (i-GRIP, mean ± sd)",
         "",
         f"- target success (paper): {_Spread(summary, 'target_success_paper')}",
         f"- grip success (paper): {_Spread(summary, 'grip_success_paper')}",
         f"- strict success: {_Spread(summary, 'strict_success')}",
         "",
+    ]
+
+
+def _FalseActivationsTable(summary: dict) -> list[str]:
+    columns = _GroupColumns(summary)
+    lines = [
         "## False activations (i-GRIP)",
         "",
-        "| idle window | minutes | activations | per minute |",
-        "|---|---|---|---|",
+        *_Header(
+            ["idle window", "minutes", "activations", "per minute"]
+            + [f"per minute, {t}" for _, _, t in columns]
+        ),
     ]
     for kind, s in summary["idle_kinds"].items():
+        by_group = []
+        for factor, value, _ in columns:
+            kinds = summary["groups"][factor][value]["idle_kinds"]
+            rate = kinds[kind]["false_activations_per_min"] if kind in kinds else np.nan
+            by_group.append(_Rate3(rate))
         lines.append(
-            f"| {kind} | {s['idle_minutes']:.1f} | {s['false_activations']} |"
-            f" {s['false_activations_per_min']:.3f} |"
+            _Row(
+                [kind, f"{s['idle_minutes']:.1f}", s["false_activations"]]
+                + [_Rate3(s["false_activations_per_min"]), *by_group]
+            )
         )
     lines += [
         "",
-        "Idle windows: rest, in-place manipulation and reaches toward empty"
-        " table space; `other_hand_rest` is the hand that does not reach,"
-        " during every reach of the other.",
+        "Idle windows: rest, in-place manipulation (writing-, cutting- and"
+        " drawing-like strokes 15–25 cm from the objects, up to 0.4 m/s) and"
+        " reaches toward empty table space; `other_hand_rest` is the hand that"
+        " does not reach, during every reach of the other.",
         "",
+    ]
+    return lines
+
+
+def Markdown(summary: dict) -> str:
+    """The report: a section per table (see the `_*Table` functions)."""
+    g = summary["methods"]["igrip"]
+    lines = [
+        "# i-GRIP evaluation",
+        "",
+        f"Source: {summary['source']}. {g['trials']} reaches, "
+        f"{g['idle_minutes']:.1f} min of idle windows"
+        f" ({g['manipulation_minutes']:.1f} min of manipulation); wall time "
+        f"{summary['wall_time_s']:.0f} s on {summary['jobs']} process(es).",
+        "",
+        *_HeadlineTable(summary),
+        *_HeadlineByGroup(summary),
+        *_MethodsTable(summary),
+        *_MethodsByGroup(summary),
+        *_TauTables(summary),
+        *_BreakdownTable(summary),
+        *_SpreadList(summary),
+        *_FalseActivationsTable(summary),
         "Plots: `accuracy_vs_tau.png`, `delays.png`. Per trial: `trials.csv`.",
     ]
     return "\n".join(lines) + "\n"
@@ -374,8 +618,12 @@ def WritePlots(study: StudyResult, summary: dict, folder: Path) -> None:
     bins = np.linspace(0.0, 1.6, 33)
     ax.hist(target, bins=bins, alpha=0.6, label=f"target (mean {_Mean(target):.2f} s)")
     ax.hist(grip, bins=bins, alpha=0.6, label=f"grip (mean {_Mean(grip):.2f} s)")
-    ax.axvline(0.52, color="C0", ls="--", lw=1, label="paper target 0.52 s")
-    ax.axvline(0.39, color="C1", ls="--", lw=1, label="paper grip 0.39 s")
+    for key, what, color in (
+        ("mean_delay_target_s", "target", "C0"),
+        ("mean_delay_grip_s", "grip", "C1"),
+    ):
+        delay = PAPER[key]
+        ax.axvline(delay, color=color, ls="--", lw=1, label=f"paper {what} {delay} s")
     ax.set_xlabel(
         "delay after movement onset (s), trials successful under the paper rule"
     )
