@@ -680,3 +680,10 @@ def test_wrist_point_stops_short(objects):
     for spec, truth in zip(trials, session.trials, strict=True):
         low = 0.05 if spec.executed else 0.06
         assert low - 1e-9 <= truth.stop_short <= 0.15 + 1e-9
+
+
+def test_a_planner_per_kind():
+    from igrip_drake.inputs.recording import TRIAL_KINDS
+    from igrip_drake.simulation.planners import PLANNERS
+
+    assert set(PLANNERS) == set(TRIAL_KINDS)

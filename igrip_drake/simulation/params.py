@@ -1,0 +1,507 @@
+"""Parameters of the human-reach simulator (BENCHMARK.md §2), and the
+participants drawn from them.
+
+Every behaviour of the simulator is a field of one of these dataclasses, with
+its default and meaning: the scene (`ReachSimulatorParams`), a participant's
+characteristics (`ParticipantParams` ranges, drawn into a `Participant`),
+the paces of slow, ordinary and fast movers (`SpeedRegimes`), in-place work at
+the table (`ManipulationParams`) and the measurement (`MeasurementParams`).
+W frame, SI units (m, s); angles in degrees where the name says so.
+"""
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def _Pair(low: float, high: float):
+    return dataclasses.field(default_factory=lambda: [low, high])
+
+
+def _Vector3(x: float, y: float, z: float):
+    return dataclasses.field(default_factory=lambda: [x, y, z])
+
+
+@dataclasses.dataclass
+class TrialSpec:
+    """One trial of a session.
+
+    Attributes:
+      hand: "left" or "right".
+      target: the target object's name; empty for an idle segment.
+      grip: "palmar" or "pinch"; empty for an idle segment.
+      executed: True when the grasp is executed (the hand goes to contact),
+        False for a simulated grasp (the hand approaches as if to grasp and
+        stops short, no contact). Ignored for idle segments.
+      kind: "reach", or an idle segment: "rest" (hands still), "manipulation"
+        (small in-place hand motions), "empty_reach" (a reach to empty table
+        space).
+      camera_side: which stereo camera films the trial, "left" or "right";
+        the hand on the other side is seen worse.
+    """
+
+    hand: str = "right"
+    target: str = ""
+    grip: str = ""
+    executed: bool = True
+    kind: str = "reach"
+    camera_side: str = "right"
+
+
+@dataclasses.dataclass
+class ParticipantParams:
+    """Ranges [low, high] from which a participant's characteristics are drawn.
+
+    Each participant draws every characteristic once, uniformly in its range
+    (see `Participant` for the meaning of each). Defaults follow BENCHMARK.md
+    §2; the fractions are kept a little inside the published ranges so that
+    the realised, random fractions of a session fall inside them. The pace
+    (median duration, speed and duration limits) comes from the
+    participant's speed regime (`SpeedRegimes`).
+    """
+
+    duration_cv: list[float] = _Pair(0.14, 0.18)
+    peak_time_fraction: list[float] = _Pair(0.37, 0.43)
+    bow_fraction: list[float] = _Pair(0.05, 0.10)
+    lift: list[float] = _Pair(0.02, 0.05)
+    correction_probability: list[float] = _Pair(0.15, 0.25)
+    start_jitter: list[float] = _Pair(0.01, 0.02)
+    rest_duration: list[float] = _Pair(0.45, 0.85)
+    lateral_noise: list[float] = _Pair(0.003, 0.008)
+    depth_noise_fraction: list[float] = _Pair(0.01, 0.02)
+    noise_correlation_time: list[float] = _Pair(0.05, 0.2)
+    outlier_fraction: list[float] = _Pair(0.025, 0.045)
+    dropout_fraction: list[float] = _Pair(0.015, 0.04)
+    latency: list[float] = _Pair(0.045, 0.085)
+    object_position_noise: list[float] = _Pair(0.01, 0.02)
+    object_rotation_noise_deg: list[float] = _Pair(2.0, 5.0)
+    object_miss_probability: list[float] = _Pair(0.02, 0.08)
+
+
+@dataclasses.dataclass
+class Participant:
+    """One simulated participant's characteristics (drawn by DrawParticipant).
+
+    Attributes:
+      participant_id: identifier written into the trials' ground truth.
+      regime: the speed regime ("slow", "ordinary" or "fast"; see
+        `SpeedRegimes`) the pace is drawn from.
+      duration_median: median transport time (s) of a reach of
+        `ReachSimulatorParams.reference_distance`, drawn from the regime.
+      duration_cv: spread of transport times (the log-normal's CV).
+      peak_time_fraction: mean time of the speed peak, as a fraction of the
+        movement time.
+      bow_fraction: largest lateral bow of the path, as a fraction of the
+        distance (each trial: 60-100 % of it, random side).
+      lift: typical rise of the path above the straight line (m).
+      correction_probability: share of reaches with a corrective sub-movement.
+      start_jitter: RMS horizontal offset of the start from the rest point (m).
+      rest_duration: mean rest before a reach (s); trials vary by +-0.15 s.
+      lateral_noise: sigma of the hand-point noise across the line of sight (m).
+      depth_noise_fraction: sigma along the line of sight, fraction of range.
+      noise_correlation_time: time constant of the AR(1) noise (s).
+      outlier_fraction: share of hand frames that are outliers.
+      dropout_fraction: share of hand frames that are missing (bursts).
+      latency: capture-to-availability delay (s), before jitter.
+      object_position_noise: RMS of the object position error (m).
+      object_rotation_noise_deg: RMS of the object rotation error (deg).
+      object_miss_probability: chance that a detection misses an object.
+    """
+
+    participant_id: str = "P01"
+    regime: str = "ordinary"
+    duration_median: float = 0.9
+    duration_cv: float = 0.15
+    peak_time_fraction: float = 0.4
+    bow_fraction: float = 0.075
+    lift: float = 0.035
+    correction_probability: float = 0.2
+    start_jitter: float = 0.015
+    rest_duration: float = 0.65
+    lateral_noise: float = 0.005
+    depth_noise_fraction: float = 0.015
+    noise_correlation_time: float = 0.1
+    outlier_fraction: float = 0.035
+    dropout_fraction: float = 0.03
+    latency: float = 0.065
+    object_position_noise: float = 0.015
+    object_rotation_noise_deg: float = 3.5
+    object_miss_probability: float = 0.05
+
+
+SPEED_REGIMES = ("slow", "ordinary", "fast")
+"""The participants' paces (BENCHMARK.md §2), slowest first."""
+
+
+@dataclasses.dataclass
+class SpeedRegime:
+    """The pace of one kind of mover.
+
+    Attributes:
+      duration_median: [low, high] of a participant's median transport time
+        (s) at `ReachSimulatorParams.reference_distance`.
+      peak_speed_limits: [min, max] peak speed (m/s) of the main
+        sub-movement; its duration is stretched or shortened to stay inside.
+      duration_limits: [min, max] transport time (s); applied after the peak
+        speed limits, so a very long reach of a slow mover may peak a little
+        above its speed limit rather than last longer.
+      return_duration: [min, max] duration (s) of the return to rest.
+    """
+
+    duration_median: list[float] = _Pair(0.85, 1.05)
+    peak_speed_limits: list[float] = _Pair(0.5, 1.0)
+    duration_limits: list[float] = _Pair(0.6, 1.5)
+    return_duration: list[float] = _Pair(0.7, 1.0)
+
+
+def _Slow() -> SpeedRegime:
+    return SpeedRegime(
+        duration_median=[1.15, 1.45],
+        peak_speed_limits=[0.3, 0.5],
+        duration_limits=[0.9, 1.8],
+        return_duration=[1.0, 1.4],
+    )
+
+
+def _Fast() -> SpeedRegime:
+    return SpeedRegime(
+        duration_median=[0.55, 0.65],
+        peak_speed_limits=[1.0, 1.3],
+        duration_limits=[0.6, 1.0],
+        return_duration=[0.55, 0.75],
+    )
+
+
+@dataclasses.dataclass
+class SpeedRegimes:
+    """Slow, ordinary and fast movers (BENCHMARK.md §2).
+
+    Unhurried and impaired people reach slowly (peak speeds 0.3-0.5 m/s,
+    0.9-1.8 s for 0.2-0.3 m), others at 1 m/s and more; the ordinary pace
+    lies between.
+
+    Attributes:
+      slow: peak speeds 0.3-0.5 m/s, 0.9-1.8 s.
+      ordinary: peak speeds 0.5-1.0 m/s, 0.6-1.5 s.
+      fast: peak speeds 1.0-1.3 m/s, 0.6-1.0 s.
+    """
+
+    slow: SpeedRegime = dataclasses.field(default_factory=_Slow)
+    ordinary: SpeedRegime = dataclasses.field(default_factory=SpeedRegime)
+    fast: SpeedRegime = dataclasses.field(default_factory=_Fast)
+
+    def Get(self, name: str) -> SpeedRegime:
+        """The regime called `name` (one of SPEED_REGIMES)."""
+        if name not in SPEED_REGIMES:
+            raise ValueError(
+                f"unknown speed regime {name!r} (expected one of {SPEED_REGIMES})"
+            )
+        return getattr(self, name)
+
+
+@dataclasses.dataclass
+class ManipulationParams:
+    """In-place work at the table (writing, cutting, drawing): the idle kind
+    "manipulation".
+
+    The hand moves from rest to a work point on the table some way from the
+    objects, works there in bursts of strokes separated by pauses, sometimes
+    shifts the work point a little (moving the paper), and returns to rest.
+    A stroke burst is a band-limited random walk: per horizontal axis, a sum
+    of sinusoids of random frequencies, amplitudes and phases (a
+    Lissajous-like figure whose heading keeps changing), along a random main
+    direction (elongated for cutting-like strokes), with a small vertical
+    part, faded in and out; it is scaled to the burst's peak speed, within
+    its extent.
+
+    Attributes:
+      duration: [min, max] duration (s) of a manipulation segment.
+      object_distance: [min, max] distance (m) of the work point from the
+        nearest object's bounding cylinder.
+      work_height: [min, max] height (m) of the hand point above the table.
+      work_area: [lateral, forward] half-width and depth (m) of the region,
+        in front of the hand's rest point, where work points are drawn.
+      approach_duration: [min, max] duration (s) of the moves from rest to the
+        work point and back.
+      burst_duration: [min, max] duration (s) of a burst of strokes.
+      pause_duration: [min, max] duration (s) of a pause between bursts.
+      pause_drift: [min, max] drift (m) of the hand during a pause.
+      peak_speed: [min, max] peak speed (m/s) of a burst.
+      extent: [min, max] largest excursion (m) of a burst from the work point,
+        per axis.
+      frequency: [min, max] frequencies (Hz) of the strokes' components.
+      components: sinusoids per axis.
+      elongation: [min, max] ratio of the across- to the along-stroke
+        amplitude (small: back-and-forth cutting; 1: round drawing).
+      vertical_share: vertical amplitude relative to the horizontal one.
+      fade: time (s) over which a burst fades in and out.
+      shift_probability: chance that the work point shifts after a burst.
+      shift_distance: [min, max] length (m) of such a shift.
+      shift_duration: [min, max] duration (s) of a shift.
+      candidates: work points drawn to choose one from.
+      shift_weight: how much more missing the shift distance costs than
+        missing the object distance, when a shifted work point is chosen.
+      component_weight: [min, max] relative amplitude of each sinusoid.
+      move_bow: sigma of the bow of the moves to, between and from work
+        points, as a fraction of their length (each axis).
+      pause_vertical_share: vertical part of a pause's drift, relative to
+        the horizontal one.
+    """
+
+    duration: list[float] = _Pair(50.0, 70.0)
+    object_distance: list[float] = _Pair(0.15, 0.25)
+    work_height: list[float] = _Pair(0.02, 0.06)
+    work_area: list[float] = _Pair(0.2, 0.3)
+    approach_duration: list[float] = _Pair(0.8, 1.4)
+    burst_duration: list[float] = _Pair(1.5, 5.0)
+    pause_duration: list[float] = _Pair(0.3, 1.5)
+    pause_drift: list[float] = _Pair(0.0, 0.01)
+    peak_speed: list[float] = _Pair(0.2, 0.4)
+    extent: list[float] = _Pair(0.015, 0.04)
+    frequency: list[float] = _Pair(0.5, 2.5)
+    components: int = 3
+    elongation: list[float] = _Pair(0.15, 1.0)
+    vertical_share: float = 0.15
+    fade: float = 0.25
+    shift_probability: float = 0.2
+    shift_distance: list[float] = _Pair(0.02, 0.06)
+    shift_duration: list[float] = _Pair(0.4, 0.8)
+    candidates: int = 256
+    shift_weight: float = 10.0
+    component_weight: list[float] = _Pair(0.3, 1.0)
+    move_bow: float = 0.1
+    pause_vertical_share: float = 0.3
+
+
+@dataclasses.dataclass
+class MeasurementParams:
+    """How the hand point and the object poses are measured.
+
+    Attributes:
+      frame_rate: nominal camera rate (Hz).
+      timestamp_jitter: sigma of the capture-time jitter (s), clipped to
+        +-`timestamp_jitter_clip` of the frame period.
+      timestamp_jitter_clip: that clip, as a fraction of the frame period.
+      latency_jitter: sigma of the half-normal latency jitter (s), clipped
+        to `latency_jitter_clip` sigmas; received times are kept monotone.
+      latency_jitter_clip: that clip (sigmas).
+      field_of_view_deg: full cone angle of each camera; a hand outside it is
+        missing.
+      far_side_noise_factor: noise multiplier for the hand on the far side of
+        the trial's camera.
+      far_side_dropout_factor: dropout-rate multiplier for that hand.
+      grasp_dropout_factor: dropout-rate multiplier near the grasp
+        (occlusion), within `grasp_window` of contact.
+      grasp_window: half-width (s) of the window around contact.
+      dropout_burst_length: [min, max] frames of one dropout burst.
+      outlier_magnitude: [min, max] size (m) of an outlier's error.
+      outlier_lateral_share: how much of an outlier's error direction lies
+        across the line of sight (0 = pure depth).
+      confidence_near, confidence_far: mean tracker confidence of the hand on
+        the camera's side and of the other one; `confidence_noise` is its
+        sigma (uninformative of outliers, as real trackers often are).
+      confidence_limits: [min, max] of a frame's confidence.
+      object_rate: object pose detection rate (Hz).
+      object_noise_correlation: correlation of the object pose error from one
+        detection to the next.
+      object_occlusion_factor: miss-probability multiplier of the target
+        while the hand is at it.
+      object_miss_limit: the largest miss probability of a detection.
+    """
+
+    frame_rate: float = 30.0
+    timestamp_jitter: float = 0.002
+    timestamp_jitter_clip: float = 0.3
+    latency_jitter: float = 0.005
+    latency_jitter_clip: float = 3.0
+    field_of_view_deg: float = 100.0
+    far_side_noise_factor: float = 1.5
+    far_side_dropout_factor: float = 2.0
+    grasp_dropout_factor: float = 3.0
+    grasp_window: float = 0.3
+    dropout_burst_length: list[int] = dataclasses.field(default_factory=lambda: [2, 10])
+    outlier_magnitude: list[float] = _Pair(0.03, 0.10)
+    outlier_lateral_share: float = 0.3
+    confidence_near: float = 0.9
+    confidence_far: float = 0.75
+    confidence_noise: float = 0.05
+    confidence_limits: list[float] = _Pair(0.05, 1.0)
+    object_rate: float = 10.0
+    object_noise_correlation: float = 0.5
+    object_occlusion_factor: float = 3.0
+    object_miss_limit: float = 0.9
+
+
+@dataclasses.dataclass
+class ReachSimulatorParams:
+    """The simulated scene, task timing and measurement (W frame, SI).
+
+    Attributes:
+      participant: ranges of the participants' characteristics.
+      regimes: the paces of slow, ordinary and fast movers.
+      regime: the regime of a participant drawn without one being named.
+      manipulation: the in-place work of a "manipulation" idle segment.
+      measurement: the measurement model.
+      rest_position_left, rest_position_right: the hand point (palm centre)
+        at rest (m).
+      camera_position_left, camera_position_right: the stereo cameras (m),
+        at shoulder level left and right of the participant.
+      camera_target: the point both cameras look at (m).
+      reference_distance: reach distance (m) of the participant's median
+        duration.
+      duration_distance_exponent: transport time grows as distance^this.
+      peak_time_jitter: sigma of a trial's speed-peak fraction about the
+        participant's, clipped to `peak_time_limits`.
+      peak_time_limits: [min, max] of a trial's speed-peak fraction.
+      bow_scale: [min, max] of a trial's lateral bow, as a fraction of the
+        participant's `bow_fraction` (random side).
+      lift_scale: [min, max] of a trial's lift, as a fraction of the
+        participant's `lift`.
+      pinch_rise_share: a pinch (a higher point reached from above) also
+        rises early by this share of the height gained, and comes down onto
+        it: the path's height goes as dz (1 - (1 - s)^2) for 0.25.
+      correction_amplitude: [min, max] error (m) of the main sub-movement in
+        a corrected reach (mostly undershoot).
+      correction_undershoot_probability: share of corrected reaches whose
+        main sub-movement falls short (the others overshoot).
+      correction_along: [min, max] part of that error along the movement, as
+        a fraction of the amplitude.
+      correction_scatter: sigma of the error's other part (each axis), as a
+        fraction of the amplitude.
+      correction_duration: [min, max] duration (s) of the corrective
+        sub-movement.
+      correction_overlap: [min, max] time (s) the correction starts before
+        the main sub-movement ends.
+      palmar_height_fraction: [min, max] height of a palmar grasp point as a
+        fraction u of the object's height (0 = base, 1 = top).
+      palmar_clearance: [min, max] horizontal distance (m) of the palmar grasp
+        point beyond the object's radius.
+      pinch_height_fraction: [min, max] u of a pinch grasp point.
+      pinch_offset: [min, max] horizontal distance (m) of a pinch grasp point
+        from the object's axis, toward the hand.
+      approach_angle_jitter_deg: sigma of the approach side about the
+        direction from the object to the hand's start, clipped to
+        `approach_angle_clip` sigmas.
+      approach_angle_clip: that clip (sigmas).
+      simulated_stop_short: [min, max] distance (m) a simulated grasp stops
+        before the grasp point.
+      hand_point_offset: [min, max] distance (m) the tracked hand point ends
+        short of the grasp point, along the final approach: 0 for a palm
+        centre, several centimetres for a wrist point.
+      hold_duration: [min, max] hold at contact (s).
+      pause_duration: [min, max] pause of a simulated grasp (s).
+      return_lift: [min, max] lift (m) of the return path.
+      return_bow_share: the lateral bow of a return, as a fraction of the
+        participant's `bow_fraction` (random side).
+      rest_height_jitter: sigma (m) of the rest point's height, on top of the
+        participant's horizontal `start_jitter`.
+      rest_duration_variation: a trial's rest before moving lies within
+        +- this (s) of the participant's `rest_duration`, uniformly ...
+      rest_duration_limits: ... and within these [min, max] (s).
+      idle_duration: [min, max] duration (s) of a rest.
+      empty_reach_distance: [min, max] distance (m) of an empty reach.
+      empty_reach_clearance: least distance (m) of an empty reach's path to
+        any object's bounding cylinder.
+      empty_reach_bearing_deg: [min, max] direction of an empty reach, from
+        straight ahead (+y) toward the hand's own side.
+      empty_reach_height: [min, max] height (m) of its end above the table.
+      empty_reach_min_y: its end lies ahead of this y (m).
+      empty_reach_candidates: ends drawn to find one clear of the objects.
+      session_tail: time (s) recorded after the last trial ends.
+    """
+
+    participant: ParticipantParams = dataclasses.field(
+        default_factory=ParticipantParams
+    )
+    regimes: SpeedRegimes = dataclasses.field(default_factory=SpeedRegimes)
+    regime: str = "ordinary"
+    manipulation: ManipulationParams = dataclasses.field(
+        default_factory=ManipulationParams
+    )
+    measurement: MeasurementParams = dataclasses.field(
+        default_factory=MeasurementParams
+    )
+    rest_position_left: list[float] = _Vector3(-0.15, -0.12, 0.04)
+    rest_position_right: list[float] = _Vector3(0.15, -0.12, 0.04)
+    camera_position_left: list[float] = _Vector3(-0.45, -0.35, 0.45)
+    camera_position_right: list[float] = _Vector3(0.45, -0.35, 0.45)
+    camera_target: list[float] = _Vector3(0.0, 0.1, 0.0)
+    reference_distance: float = 0.35
+    duration_distance_exponent: float = 0.3
+    peak_time_jitter: float = 0.015
+    peak_time_limits: list[float] = _Pair(0.355, 0.445)
+    bow_scale: list[float] = _Pair(0.6, 1.0)
+    lift_scale: list[float] = _Pair(0.7, 1.3)
+    pinch_rise_share: float = 0.25
+    correction_amplitude: list[float] = _Pair(0.01, 0.03)
+    correction_undershoot_probability: float = 0.75
+    correction_along: list[float] = _Pair(0.6, 1.0)
+    correction_scatter: float = 0.3
+    correction_duration: list[float] = _Pair(0.15, 0.3)
+    correction_overlap: list[float] = _Pair(0.03, 0.1)
+    palmar_height_fraction: list[float] = _Pair(0.35, 0.55)
+    palmar_clearance: list[float] = _Pair(0.03, 0.05)
+    pinch_height_fraction: list[float] = _Pair(0.9, 1.1)
+    pinch_offset: list[float] = _Pair(0.02, 0.05)
+    approach_angle_jitter_deg: float = 15.0
+    approach_angle_clip: float = 2.5
+    simulated_stop_short: list[float] = _Pair(0.01, 0.03)
+    hand_point_offset: list[float] = _Pair(0.0, 0.0)
+    hold_duration: list[float] = _Pair(0.3, 0.6)
+    pause_duration: list[float] = _Pair(0.3, 0.6)
+    return_lift: list[float] = _Pair(0.01, 0.03)
+    return_bow_share: float = 0.3
+    rest_height_jitter: float = 0.002
+    rest_duration_variation: float = 0.15
+    rest_duration_limits: list[float] = _Pair(0.3, 1.0)
+    idle_duration: list[float] = _Pair(3.0, 6.0)
+    empty_reach_distance: list[float] = _Pair(0.2, 0.4)
+    empty_reach_clearance: float = 0.15
+    empty_reach_bearing_deg: list[float] = _Pair(-60.0, 100.0)
+    empty_reach_height: list[float] = _Pair(0.03, 0.06)
+    empty_reach_min_y: float = -0.3
+    empty_reach_candidates: int = 128
+    session_tail: float = 0.1
+
+
+# --- Checks and draws. ---
+
+
+def Range(values: Sequence[float], name: str) -> tuple[float, float]:
+    if len(values) != 2 or not values[0] <= values[1]:
+        raise ValueError(f"{name} must be a range [low, high], got {list(values)}")
+    return float(values[0]), float(values[1])
+
+
+def Point(values: Sequence[float], name: str) -> np.ndarray:
+    if len(values) != 3:
+        raise ValueError(f"{name} must be [x, y, z], got {list(values)}")
+    return np.array(values, dtype=float)
+
+
+def DrawParticipant(
+    params: ReachSimulatorParams,
+    rng: np.random.Generator,
+    participant_id: str = "P01",
+    regime: str | None = None,
+) -> Participant:
+    """Draws a participant's characteristics, uniformly in params' ranges.
+
+    Args:
+      regime: the speed regime to draw the pace from (default:
+        `params.regime`).
+    """
+    regime = params.regime if regime is None else regime
+    pace = params.regimes.Get(regime)
+    values = {}
+    for field in dataclasses.fields(ParticipantParams):
+        low, high = Range(getattr(params.participant, field.name), field.name)
+        values[field.name] = float(rng.uniform(low, high))
+    median = float(rng.uniform(*Range(pace.duration_median, "duration_median")))
+    return Participant(
+        participant_id=participant_id,
+        regime=regime,
+        duration_median=median,
+        **values,
+    )

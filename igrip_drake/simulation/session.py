@@ -1,0 +1,212 @@
+"""Simulated sessions: trials planned on one timeline, then measured.
+
+`SimulateSessionWithTruth` checks the trials, draws the participant (unless
+given), plans every trial (`planners`), evaluates the hands' true paths at
+the capture times (`kinematics`) and measures them and the objects
+(`measurement`). The same seed gives the same session, bit for bit: every
+random draw comes from six sub-streams of `np.random.SeedSequence(seed)`
+(participant, plan, frame times, objects, left hand, right hand), in a fixed
+order.
+"""
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from igrip_drake.estimator.objects import GRIPS, PlacedObject
+from igrip_drake.inputs.recording import (
+    CAMERA_SIDES,
+    HANDS,
+    TRIAL_KINDS,
+    Recording,
+)
+from igrip_drake.simulation.kinematics import EvaluatePath
+from igrip_drake.simulation.measurement import (
+    FrameTimes,
+    MeasureHands,
+    MeasureObjects,
+    ReceivedTimes,
+)
+from igrip_drake.simulation.params import (
+    DrawParticipant,
+    Participant,
+    ReachSimulatorParams,
+    TrialSpec,
+)
+from igrip_drake.simulation.planners import PlanTrial, Timeline, TrialTruth
+
+
+@dataclasses.dataclass
+class SimulatedSession:
+    """A simulated recording with what the measurement hides.
+
+    Attributes:
+      recording: what a tracker would have written (measured streams and the
+        ground-truth trials).
+      participant: the participant's characteristics.
+      true_hands: hand -> (N, 3) noise-free p_WH at the capture times.
+      outliers: hand -> (N,) bool, frames whose measurement is an outlier.
+      dropouts: hand -> (N,) bool, frames where the hand is missing.
+      trials: one TrialTruth per trial.
+    """
+
+    recording: Recording
+    participant: Participant
+    true_hands: dict[str, np.ndarray]
+    outliers: dict[str, np.ndarray]
+    dropouts: dict[str, np.ndarray]
+    trials: list[TrialTruth]
+
+
+def DefaultSessionTrials() -> list[TrialSpec]:
+    """The demo session: 8 executed reaches and one rest (about 30 s).
+
+    Every object once with each grip; hands alternate so that each hand does
+    both grips.
+    """
+    reaches = [
+        ("right", "006_mustard_bottle", "pinch"),
+        ("left", "003_cracker_box", "palmar"),
+        ("right", "005_tomato_soup_can", "palmar"),
+        ("left", "021_bleach_cleanser", "pinch"),
+        ("right", "021_bleach_cleanser", "palmar"),
+        ("left", "005_tomato_soup_can", "pinch"),
+        ("right", "003_cracker_box", "pinch"),
+        ("left", "006_mustard_bottle", "palmar"),
+    ]
+    trials = [TrialSpec(hand=h, target=o, grip=g) for h, o, g in reaches]
+    trials.insert(4, TrialSpec(hand="right", kind="rest"))
+    return trials
+
+
+def CheckTrialSpec(spec: TrialSpec, index: int, names: Sequence[str]) -> None:
+    """Raises a ValueError naming the trial when `spec` is not playable."""
+    where = f"trial {index} ({spec.kind} {spec.hand} {spec.target or '-'})"
+    if spec.hand not in HANDS:
+        raise ValueError(f"{where}: unknown hand {spec.hand!r} (expected left/right)")
+    if spec.kind not in TRIAL_KINDS:
+        raise ValueError(
+            f"{where}: unknown kind {spec.kind!r} (expected one of {TRIAL_KINDS})"
+        )
+    if spec.camera_side not in CAMERA_SIDES:
+        raise ValueError(
+            f"{where}: unknown camera_side {spec.camera_side!r} (expected left/right)"
+        )
+    if spec.kind == "reach":
+        if spec.target not in names:
+            raise ValueError(
+                f"{where}: unknown target {spec.target!r} (objects: {', '.join(names)})"
+            )
+        if spec.grip not in GRIPS:
+            raise ValueError(
+                f"{where}: unknown grip {spec.grip!r} (expected palmar or pinch)"
+            )
+    elif spec.target or spec.grip:
+        raise ValueError(
+            f"{where}: an idle segment ({spec.kind}) takes no target and no grip"
+        )
+
+
+def _CheckSession(
+    objects: Sequence[PlacedObject], trials: Sequence[TrialSpec]
+) -> list[str]:
+    """The objects' names, once the objects and trials are checked."""
+    names = [o.name for o in objects]
+    if len(set(names)) != len(names):
+        raise ValueError(f"object names must be unique, got {names}")
+    if not trials:
+        raise ValueError("a session needs at least one trial")
+    for i, spec in enumerate(trials):
+        CheckTrialSpec(spec, i, names)
+    return names
+
+
+def SimulateSessionWithTruth(
+    objects: Sequence[PlacedObject],
+    trials: Sequence[TrialSpec],
+    params: ReachSimulatorParams | None = None,
+    seed: int = 0,
+    participant: Participant | None = None,
+) -> SimulatedSession:
+    """Simulates a session and returns it with its hidden truth.
+
+    Args:
+      objects: the objects on the table (static; poses from X_WO).
+      trials: the trials, played one after another.
+      params: scene, timing and measurement (defaults when None).
+      seed: seeds every random draw; same seed, same session, bit for bit.
+      participant: the participant; drawn from params (with the seed) when
+        None.
+
+    Raises:
+      ValueError: for an unknown hand, target, grip, kind or camera side, an
+        empty trial list, duplicate object names or malformed parameters.
+    """
+    params = ReachSimulatorParams() if params is None else params
+    names = _CheckSession(objects, trials)
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(6)]
+    participant_rng, plan_rng, frame_rng, object_rng, left_rng, right_rng = streams
+    if participant is None:
+        participant = DrawParticipant(params, participant_rng)
+
+    timeline = Timeline(objects, params, participant, plan_rng)
+    segments = [PlanTrial(timeline, spec) for spec in trials]
+    duration = timeline.time + params.session_tail
+    times = FrameTimes(frame_rng, duration, params.measurement)
+    received = ReceivedTimes(frame_rng, times, participant, params.measurement)
+    true_hands = {
+        h: EvaluatePath(timeline.initial[h], timeline.moves[h], times) for h in HANDS
+    }
+    hands = MeasureHands(
+        true_hands,
+        times,
+        segments,
+        params,
+        participant,
+        {"left": left_rng, "right": right_rng},
+    )
+    positions, quaternions, detected = MeasureObjects(
+        objects, times, segments, params, participant, object_rng
+    )
+    recording = Recording(
+        times=times,
+        received_times=received,
+        hands=hands.measured,
+        hand_confidence=hands.confidence,
+        object_names=names,
+        object_positions=positions,
+        object_quaternions=quaternions,
+        object_detected=detected,
+        trials=[s.trial for s in segments],
+        metadata={
+            "source": "igrip_drake.simulation.simulator",
+            "seed": int(seed),
+            "participant": dataclasses.asdict(participant),
+        },
+    )
+    return SimulatedSession(
+        recording=recording,
+        participant=participant,
+        true_hands=true_hands,
+        outliers=hands.outliers,
+        dropouts=hands.dropouts,
+        trials=[s.truth for s in segments],
+    )
+
+
+def SimulateSession(
+    objects: Sequence[PlacedObject],
+    trials: Sequence[TrialSpec],
+    params: ReachSimulatorParams | None = None,
+    seed: int = 0,
+    participant: Participant | None = None,
+) -> Recording:
+    """Simulates a session of trials and returns its recording.
+
+    See SimulateSessionWithTruth for the arguments; this returns only what a
+    tracker would have written (with the ground-truth trials).
+    """
+    return SimulateSessionWithTruth(
+        objects, trials, params, seed, participant
+    ).recording
