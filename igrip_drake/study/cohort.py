@@ -61,7 +61,8 @@ from igrip_drake.simulation.layouts import (
 from igrip_drake.simulation.simulator import (
     SPEED_REGIMES,
     DrawParticipant,
-    SimulateSession,
+    SimulatedSession,
+    SimulateSessionWithTruth,
     TrialSpec,
 )
 from igrip_drake.study import scoring as ev
@@ -290,33 +291,35 @@ def RecordingTasks(base: Scenario, folder: Path) -> list[_Task]:
     ]
 
 
-def _Inputs(task: _Task) -> ScenarioInputs:
+def SimulateTask(task: _Task) -> tuple[SimulatedSession, list[PlacedObject]]:
+    """A simulated task's session (with its hidden truth) and its objects."""
     scenario = task.scenario
-    if task.recording is not None:
-        scenario = dataclasses.replace(
-            scenario, source=Recorded(file=task.recording), objects=[]
-        )
-        return LoadScenarioInputs(scenario)
-    source = scenario.source
+    simulator = scenario.source.simulator
     placed = [
         PlacedObject(model, placement.X_WR(model))
         for placement in scenario.objects
         for model in [PrepareObject(scenario, placement)]
     ]
     participant = DrawParticipant(
-        source.simulator,
+        simulator,
         np.random.default_rng(task.participant_seed),
         participant_id=task.participant,
         regime=task.regime or None,
     )
-    recording = SimulateSession(
-        placed,
-        task.trials,
-        source.simulator,
-        seed=task.session_seed,
-        participant=participant,
+    session = SimulateSessionWithTruth(
+        placed, task.trials, simulator, seed=task.session_seed, participant=participant
     )
-    return ScenarioInputs(recording, placed)
+    return session, placed
+
+
+def _Inputs(task: _Task) -> ScenarioInputs:
+    if task.recording is not None:
+        scenario = dataclasses.replace(
+            task.scenario, source=Recorded(file=task.recording), objects=[]
+        )
+        return LoadScenarioInputs(scenario)
+    session, placed = SimulateTask(task)
+    return ScenarioInputs(session.recording, placed)
 
 
 # --- Methods: how logged metrics become targets ------------------------------
@@ -453,6 +456,43 @@ def _Nan(x: float | None) -> float:
     return float("nan") if x is None else float(x)
 
 
+def _PaperRuleFields(
+    times: np.ndarray,
+    right: np.ndarray,
+    right_grip: np.ndarray,
+    trial: Trial,
+    window: tuple[float, float],
+) -> dict:
+    """The TrialScore fields of the paper rule, both variants."""
+    t0, tc = trial.onset_time, trial.contact_time
+    paper = ev.PaperRuleAsWritten(times, right, t0, tc)
+    streak = ev.PaperRuleLongestStreak(times, right, *window)
+    grip_paper = ev.PaperRuleAsWritten(times, right_grip, t0, tc)
+    grip_streak = ev.PaperRuleLongestStreak(times, right_grip, *window)
+    joint = ev.PaperRuleAsWritten(times, right & right_grip, t0, tc)
+    has_grip = bool(trial.grip)
+
+    def Grip(value, fallback):
+        return value if has_grip else fallback
+
+    nan = float("nan")
+    return dict(
+        target_paper=paper.success,
+        target_delay=_Nan(paper.delay),
+        target_margin=_Nan(paper.margin),
+        target_paper_streak=streak.success,
+        target_delay_streak=_Nan(streak.delay),
+        target_margin_streak=_Nan(streak.margin),
+        grip_paper=Grip(grip_paper.success, False),
+        grip_delay=Grip(_Nan(grip_paper.delay), nan),
+        grip_margin=Grip(_Nan(grip_paper.margin), nan),
+        grip_paper_streak=Grip(grip_streak.success, False),
+        grip_delay_streak=Grip(_Nan(grip_streak.delay), nan),
+        grip_margin_streak=Grip(_Nan(grip_streak.margin), nan),
+        joint_paper=Grip(joint.success, False),
+    )
+
+
 def ScoreReach(
     participant: str,
     index: int,
@@ -474,12 +514,7 @@ def ScoreReach(
     right_grip = grips == grip_code
     speeds = np.linalg.norm(log.outputs["estimated_hand_state"][:, 3:6], axis=1)
     window = ev.SpeedOnsetEnd(times, speeds, t0 - 0.3, tc + 0.3, smoothing=5)
-    window = window or (t0, tc)
-    paper = ev.PaperRuleAsWritten(times, right, t0, tc)
-    streak = ev.PaperRuleLongestStreak(times, right, *window)
-    grip_paper = ev.PaperRuleAsWritten(times, right_grip, t0, tc)
-    grip_streak = ev.PaperRuleLongestStreak(times, right_grip, *window)
-    joint = ev.PaperRuleAsWritten(times, right & right_grip, t0, tc)
+    paper = _PaperRuleFields(times, right, right_grip, trial, window or (t0, tc))
     stats = ev.Commitments(times, targets, truth, t0, tc)
     stable = ev.StableDecisionTime(times, right, t0, tc)
     strict_grip = (
@@ -501,19 +536,7 @@ def ScoreReach(
         regime=regime,
         layout=layout,
         duration=tc - t0,
-        target_paper=paper.success,
-        target_delay=_Nan(paper.delay),
-        target_margin=_Nan(paper.margin),
-        target_paper_streak=streak.success,
-        target_delay_streak=_Nan(streak.delay),
-        target_margin_streak=_Nan(streak.margin),
-        grip_paper=grip_paper.success if trial.grip else False,
-        grip_delay=_Nan(grip_paper.delay) if trial.grip else float("nan"),
-        grip_margin=_Nan(grip_paper.margin) if trial.grip else float("nan"),
-        grip_paper_streak=grip_streak.success if trial.grip else False,
-        grip_delay_streak=_Nan(grip_streak.delay) if trial.grip else float("nan"),
-        grip_margin_streak=_Nan(grip_streak.margin) if trial.grip else float("nan"),
-        joint_paper=joint.success if trial.grip else False,
+        **paper,
         strict=stats.strict_success,
         joint_strict=bool(strict_grip),
         stable_time=_Nan(None if stable is None else stable - t0),
@@ -563,21 +586,11 @@ def _IdleWindows(recording: Recording, hands: Sequence[str]):
                     yield hand, "other_hand_rest", trial.start_time, trial.end_time
 
 
-def RunTask(task: _Task) -> TaskResult:
-    """Runs one task through the estimator and scores every method."""
-    start = time.perf_counter()
-    inputs = _Inputs(task)
-    result = RunScenario(task.scenario, inputs=inputs)
+def _ScoreReaches(task: _Task, recording: Recording, result, targets: dict):
+    """Every method's score of every reach; and i-GRIP's (confidence, hit)
+    pairs for the calibration."""
     names = result.object_names
-    params = task.scenario.estimator.target_selector
-    period = task.scenario.estimator.update_period
-    targets = {
-        (hand, method): MethodTargets(log, method, params, period)
-        for hand, log in result.hands.items()
-        for method in METHODS
-    }
-    reaches, idle, confidence, hits = [], [], [], []
-    recording = inputs.recording
+    reaches, confidence, hits = [], [], []
     for index, trial in enumerate(recording.trials):
         log = result.hands.get(trial.hand)
         if trial.target is None or log is None:
@@ -609,6 +622,14 @@ def RunTask(task: _Task) -> TaskResult:
                 confidence.append(c)
                 hits.append(h)
             reaches.append(score)
+    return reaches, confidence, hits
+
+
+def _ScoreIdle(
+    task: _Task, recording: Recording, result, targets: dict
+) -> list[IdleScore]:
+    """Every method's commitments in every idle window."""
+    idle = []
     for hand, kind, t_start, t_end in _IdleWindows(recording, list(result.hands)):
         log = result.hands[hand]
         for method in METHODS:
@@ -625,6 +646,24 @@ def RunTask(task: _Task) -> TaskResult:
                     task.layout,
                 )
             )
+    return idle
+
+
+def RunTask(task: _Task) -> TaskResult:
+    """Runs one task through the estimator and scores every method."""
+    start = time.perf_counter()
+    inputs = _Inputs(task)
+    result = RunScenario(task.scenario, inputs=inputs)
+    params = task.scenario.estimator.target_selector
+    period = task.scenario.estimator.update_period
+    targets = {
+        (hand, method): MethodTargets(log, method, params, period)
+        for hand, log in result.hands.items()
+        for method in METHODS
+    }
+    recording = inputs.recording
+    reaches, confidence, hits = _ScoreReaches(task, recording, result, targets)
+    idle = _ScoreIdle(task, recording, result, targets)
     calibration = (
         np.concatenate(confidence) if confidence else np.zeros(0),
         np.concatenate(hits) if hits else np.zeros(0, dtype=bool),

@@ -7,9 +7,7 @@ import pytest
 from igrip_drake.app.runner import RunScenario
 from igrip_drake.app.scenario import PrepareObject, Scenario
 from igrip_drake.cli import main
-from igrip_drake.estimator.objects import PlacedObject
 from igrip_drake.simulation.layouts import LAYOUT_KINDS
-from igrip_drake.simulation.simulator import DrawParticipant, SimulateSessionWithTruth
 from igrip_drake.study import cohort
 
 
@@ -47,29 +45,7 @@ def test_tasks_are_deterministic_and_cover_the_cohort():
 def default_cohort():
     """The default study's tasks and their simulated sessions (no estimator)."""
     tasks = cohort.CohortTasks(Scenario(), cohort.CohortParams())
-    sessions = []
-    for task in tasks:
-        scenario = task.scenario
-        placed = [
-            PlacedObject(model, placement.X_WR(model))
-            for placement in scenario.objects
-            for model in [PrepareObject(scenario, placement)]
-        ]
-        participant = DrawParticipant(
-            scenario.source.simulator,
-            np.random.default_rng(task.participant_seed),
-            task.participant,
-            regime=task.regime,
-        )
-        sessions.append(
-            SimulateSessionWithTruth(
-                placed,
-                task.trials,
-                scenario.source.simulator,
-                seed=task.session_seed,
-                participant=participant,
-            )
-        )
+    sessions = [cohort.SimulateTask(task)[0] for task in tasks]
     return tasks, sessions
 
 
