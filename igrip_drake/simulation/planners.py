@@ -586,7 +586,9 @@ def PlanManipulation(
     return _Planned(truth, onset, contact, contact)
 
 
-def PlanRest(timeline: Timeline, spec: TrialSpec, onset: float, lift: float):
+def PlanRest(
+    timeline: Timeline, spec: TrialSpec, onset: float, lift: float
+) -> _Planned:
     """The hands still, from the trial's start."""
     start = timeline.time
     end = start + timeline.Draw("idle_duration")

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from igrip_drake.app.runner import HandLog, RunScenario
+from igrip_drake.app.runner import HandLog, RunResult, RunScenario
 from igrip_drake.app.scenario import (
     LoadScenarioInputs,
     ObjectPlacement,
@@ -586,7 +586,7 @@ def _IdleWindows(recording: Recording, hands: Sequence[str]):
                     yield hand, "other_hand_rest", trial.start_time, trial.end_time
 
 
-def _ScoreReaches(task: _Task, recording: Recording, result, targets: dict):
+def _ScoreReaches(task: _Task, recording: Recording, result: RunResult, targets: dict):
     """Every method's score of every reach; and i-GRIP's (confidence, hit)
     pairs for the calibration."""
     names = result.object_names
@@ -626,7 +626,7 @@ def _ScoreReaches(task: _Task, recording: Recording, result, targets: dict):
 
 
 def _ScoreIdle(
-    task: _Task, recording: Recording, result, targets: dict
+    task: _Task, recording: Recording, result: RunResult, targets: dict
 ) -> list[IdleScore]:
     """Every method's commitments in every idle window."""
     idle = []
