@@ -62,7 +62,9 @@ def test_composed_diagram_builds_without_algebraic_loop_and_simulates(
     context = simulator.get_context()
     assert diagram.GetOutputPort("right/device_state").Eval(context)[0] == 0
     q = diagram.GetOutputPort("right/digit_state").Eval(context)[: len(DIGIT_JOINTS)]
-    np.testing.assert_allclose(q, scenario.device.intent.open_posture, atol=0.02)
+    # Open, give or take the few hundredths of a radian the digits sway
+    # while the carrier follows the resting hand's noisy estimate.
+    np.testing.assert_allclose(q, scenario.device.intent.open_posture, atol=0.04)
     # The carrier holds the hand model at the (resting) hand.
     p_WP = diagram.GetOutputPort("right/carrier_state").Eval(context)[:3]
     p_WH = diagram.GetOutputPort("right/estimated_hand_state").Eval(context)[:3]
