@@ -159,15 +159,20 @@ def _Of(items, method):
     return [x for x in items if x.method == method]
 
 
+def _Ordered(factor: str, values) -> list[str]:
+    """Values of a factor in reading order: regimes slowest first, layouts in
+    LAYOUT_KINDS order, anything else alphabetically."""
+    order = {"regime": SPEED_REGIMES, "layout": LAYOUT_KINDS}.get(factor, ())
+    return sorted(
+        values, key=lambda v: (order.index(v) if v in order else len(order), v)
+    )
+
+
 def _GroupSummaries(study: StudyResult, factor: str) -> dict:
     """value -> {"methods": method -> Summarize, "idle_kinds": kind -> i-GRIP's
     Summarize} over the participants with that value of `factor` (regime or
     layout); empty for recordings, which have neither."""
-    order = {"regime": SPEED_REGIMES, "layout": LAYOUT_KINDS}[factor]
-    values = sorted(
-        {getattr(r, factor) for r in study.reaches} - {""},
-        key=lambda v: (order.index(v) if v in order else len(order), v),
-    )
+    values = _Ordered(factor, {getattr(r, factor) for r in study.reaches} - {""})
     out = {}
     for value in values:
         reaches = [r for r in study.reaches if getattr(r, factor) == value]
@@ -192,7 +197,7 @@ def StudySummary(study: StudyResult) -> dict:
     breakdown = {
         factor: {
             value: Summarize([r for r in reaches if getattr(r, factor) == value], [])
-            for value in sorted({getattr(r, factor) for r in reaches})
+            for value in _Ordered(factor, {getattr(r, factor) for r in reaches})
         }
         for factor in FACTORS
     }
