@@ -4,21 +4,32 @@ Each participant (or recording) runs through the estimator diagram once;
 the baselines and ablations are replayed on the same logged metrics (they
 differ only in how metrics become a target), so every method sees the same
 frames.
+
+A simulated participant has a speed regime (slow, ordinary or fast movers,
+BENCHMARK.md §2) and a table layout of its own (`simulation.layouts`: the
+study's row, a spread arc, objects at different depths, a close pair, a
+line of small objects reached with a wrist point), both deterministic from
+the cohort's seed: participants cycle through the regimes and the layouts
+from seeded offsets, so that 11 participants are split about a third per
+regime and two or three per layout, no two with the same pair. "Object" in
+the conditions (and in the reports) means the target's name among the
+participant's layout: the four YCB objects in every layout but the line of
+small objects, whose objects are generated cylinders ("small_1" ...).
 """
 
 import dataclasses
 import multiprocessing
 import os
-import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from igrip_drake.app.runner import HandLog, RunScenario
+from igrip_drake.app.runner import HandLog, RunResult, RunScenario
 from igrip_drake.app.scenario import (
     LoadScenarioInputs,
+    ObjectPlacement,
     PrepareObject,
     Recorded,
     Scenario,
@@ -32,17 +43,32 @@ from igrip_drake.estimator.confidence import (
     VelocityStd,
 )
 from igrip_drake.estimator.objects import GRIPS, PlacedObject
-from igrip_drake.estimator.systems.intent_metrics import NUM_METRICS
-from igrip_drake.inputs.models import LoadCatalogue
-from igrip_drake.inputs.recording import ReadRecording, Recording, Trial
-from igrip_drake.simulation.simulator import DrawParticipant, SimulateSession, TrialSpec
+from igrip_drake.estimator.wires import NUM_METRICS
+from igrip_drake.inputs.models import DefaultCacheDir, LoadCatalogue
+from igrip_drake.inputs.recording import (
+    CAMERA_SIDES,
+    HANDS,
+    IDLE_KINDS,
+    ReadRecording,
+    Recording,
+    Trial,
+)
+from igrip_drake.simulation.layouts import (
+    LAYOUT_KINDS,
+    DrawLayout,
+    Footprint,
+    LayoutParams,
+)
+from igrip_drake.simulation.simulator import (
+    SPEED_REGIMES,
+    DrawParticipant,
+    SimulatedSession,
+    SimulateSessionWithTruth,
+    TrialSpec,
+)
 from igrip_drake.study import scoring as ev
 
-HANDS = ("left", "right")
-CAMERA_SIDES = ("left", "right")
-IDLE_KINDS = ("rest", "manipulation", "empty_reach")
-
-METHODS = (
+METHODS = [
     "igrip",
     "nearest_object",
     "direction_cosine",
@@ -51,8 +77,9 @@ METHODS = (
     "distance_only",
     "future_distance_only",
     "no_velocity_weighting",
-)
-"""i-GRIP, the two baselines, and the ablations (BENCHMARK.md §4)."""
+]
+"""i-GRIP, the two baselines, and the ablations (BENCHMARK.md §4); a new
+method is one more name here and a case in `MethodTargets`."""
 
 
 @dataclasses.dataclass
@@ -68,6 +95,10 @@ class CohortParams:
       trials_per_chunk: reaches simulated per task (the unit of parallel
         work and of progress).
       seed: the cohort's seed; the same seed gives the same cohort.
+      regimes: the speed regimes participants cycle through.
+      layouts: the table layouts participants cycle through ("row" is drawn
+        too: the base scenario's objects in a row 15-20 cm apart).
+      layout: how layouts are drawn.
     """
 
     participants: int = 11
@@ -75,6 +106,9 @@ class CohortParams:
     idle_per_participant: int = 6
     trials_per_chunk: int = 32
     seed: int = 0
+    regimes: list[str] = dataclasses.field(default_factory=lambda: list(SPEED_REGIMES))
+    layouts: list[str] = dataclasses.field(default_factory=lambda: list(LAYOUT_KINDS))
+    layout: LayoutParams = dataclasses.field(default_factory=LayoutParams)
 
 
 @dataclasses.dataclass
@@ -88,6 +122,8 @@ class _Task:
     participant_seed: int = 0
     session_seed: int = 0
     recording: str | None = None  # recording files
+    regime: str = ""  # simulated participants' speed regime
+    layout: str = ""  # and table layout
 
 
 def ParticipantTrials(
@@ -117,28 +153,127 @@ def ParticipantTrials(
     return trials
 
 
+def _SmallCylinder(diameter: float, height: float) -> Path:
+    """A small upright cylinder's mesh (OBJ) in the models cache, made once."""
+    import trimesh
+
+    folder = DefaultCacheDir() / "primitives"
+    path = folder / f"cylinder_d{round(1000 * diameter)}_h{round(1000 * height)}.obj"
+    if not path.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        mesh = trimesh.creation.cylinder(
+            radius=0.5 * diameter, height=height, sections=32
+        )
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(trimesh.exchange.obj.export_obj(mesh))
+        os.replace(tmp, path)
+    return path
+
+
+def _LayoutObjects(
+    base: Scenario, kind: str, params: LayoutParams, rng: np.random.Generator
+) -> list[ObjectPlacement]:
+    """The objects of one participant's `kind` layout."""
+    if kind == "small_line":
+        placements = []
+        for i in range(params.small_count):
+            # Sizes in whole millimetres, so that meshes are shared.
+            d = round(float(rng.uniform(*params.small_diameter)), 3)
+            h = round(float(rng.uniform(*params.small_height)), 3)
+            mesh = str(_SmallCylinder(d, h))
+            placements.append(ObjectPlacement(name=f"small_{i + 1}", mesh=mesh))
+    else:
+        order = rng.permutation(len(base.objects))
+        placements = [dataclasses.replace(base.objects[i]) for i in order]
+    models = [PrepareObject(base, p) for p in placements]
+    if kind == "close_pair":  # the two narrowest make the pair
+        narrow = np.argsort([m.radius for m in models], kind="stable")
+        placements = [placements[i] for i in narrow]
+        models = [models[i] for i in narrow]
+    simulator = base.source.simulator
+    rests = [
+        np.array(simulator.rest_position_left),
+        np.array(simulator.rest_position_right),
+    ]
+    footprints = [
+        Footprint(p.name, m.radius) for p, m in zip(placements, models, strict=True)
+    ]
+    positions = DrawLayout(kind, footprints, rests, params, rng)
+    for placement, (x, y) in zip(placements, positions, strict=True):
+        placement.position = [round(float(x), 4), round(float(y), 4), 0.0]
+        placement.rpy_deg = [0.0, 0.0, 0.0]
+    return placements
+
+
+def ParticipantScenario(
+    base: Scenario, kind: str, params: CohortParams, rng: np.random.Generator
+) -> Scenario:
+    """The base scenario with one participant's layout (and, for a line of
+    small objects, the wrist as the tracked hand point)."""
+    objects = _LayoutObjects(base, kind, params.layout, rng)
+    simulator = base.source.simulator
+    if kind == "small_line":
+        simulator = dataclasses.replace(
+            simulator, hand_point_offset=list(params.layout.wrist_offset)
+        )
+    source = dataclasses.replace(base.source, simulator=simulator)
+    return dataclasses.replace(base, objects=objects, source=source)
+
+
+def ParticipantConditions(params: CohortParams) -> list[tuple[str, str]]:
+    """(speed regime, layout) of each participant: the lists cycled from
+    seeded offsets."""
+    rng = np.random.default_rng(
+        np.random.SeedSequence(params.seed, spawn_key=(1 << 20,))
+    )
+    for name in params.regimes:
+        if name not in SPEED_REGIMES:
+            raise ValueError(
+                f"unknown speed regime {name!r} (expected {SPEED_REGIMES})"
+            )
+    for name in params.layouts:
+        if name not in LAYOUT_KINDS:
+            raise ValueError(f"unknown layout {name!r} (expected {LAYOUT_KINDS})")
+    a = int(rng.integers(len(params.regimes)))
+    b = int(rng.integers(len(params.layouts)))
+    return [
+        (
+            params.regimes[(p + a) % len(params.regimes)],
+            params.layouts[(p + b) % len(params.layouts)],
+        )
+        for p in range(params.participants)
+    ]
+
+
 def CohortTasks(base: Scenario, params: CohortParams) -> list[_Task]:
     """The simulated study split into chunks (deterministic for the seed)."""
     if not isinstance(base.source, Simulated):
         raise ValueError("the cohort simulates: the base scenario's source is unused")
-    names = [o.name for o in base.objects]
     seeds = np.random.SeedSequence(params.seed).spawn(params.participants)
+    conditions = ParticipantConditions(params)
     tasks = []
     for p, seed_sequence in enumerate(seeds):
-        participant_seed, trial_seed, session_seed = (
-            int(s.generate_state(1)[0]) for s in seed_sequence.spawn(3)
+        participant_seed, trial_seed, session_seed, layout_seed = (
+            int(s.generate_state(1)[0]) for s in seed_sequence.spawn(4)
         )
+        regime, layout = conditions[p]
+        scenario = ParticipantScenario(
+            base, layout, params, np.random.default_rng(layout_seed)
+        )
+        names = [o.name for o in scenario.objects]
         trials = ParticipantTrials(names, params, np.random.default_rng(trial_seed))
         size = params.trials_per_chunk
         for c, start in enumerate(range(0, len(trials), size)):
             tasks.append(
                 _Task(
-                    scenario=base,
+                    scenario=scenario,
                     participant=f"P{p + 1:02d}",
                     label=f"P{p + 1:02d}/{c + 1}",
                     trials=trials[start : start + size],
                     participant_seed=participant_seed,
                     session_seed=session_seed + c,
+                    regime=regime,
+                    layout=layout,
                 )
             )
     return tasks
@@ -201,29 +336,32 @@ def _CheckRecording(base: Scenario, path: Path) -> None:
             )
 
 
-def _Inputs(task: _Task) -> ScenarioInputs:
+def SimulateTask(task: _Task) -> tuple[SimulatedSession, list[PlacedObject]]:
+    """A simulated task's session (with its hidden truth) and its objects."""
     scenario = task.scenario
-    if task.recording is not None:
-        return LoadScenarioInputs(scenario)  # also sets the recording's hands
-    source = scenario.source
+    simulator = scenario.source.simulator
     placed = [
         PlacedObject(model, placement.X_WR(model))
         for placement in scenario.objects
         for model in [PrepareObject(scenario, placement)]
     ]
     participant = DrawParticipant(
-        source.simulator,
+        simulator,
         np.random.default_rng(task.participant_seed),
         participant_id=task.participant,
+        regime=task.regime or None,
     )
-    recording = SimulateSession(
-        placed,
-        task.trials,
-        source.simulator,
-        seed=task.session_seed,
-        participant=participant,
+    session = SimulateSessionWithTruth(
+        placed, task.trials, simulator, seed=task.session_seed, participant=participant
     )
-    return ScenarioInputs(recording, placed)
+    return session, placed
+
+
+def _Inputs(task: _Task) -> ScenarioInputs:
+    if task.recording is not None:
+        return LoadScenarioInputs(task.scenario)  # also sets the recording's hands
+    session, placed = SimulateTask(task)
+    return ScenarioInputs(session.recording, placed)
 
 
 # --- Methods: how logged metrics become targets ------------------------------
@@ -302,6 +440,8 @@ class TrialScore:
     grip: str  # "" when unknown
     executed: str  # "executed", "simulated" or "unknown"
     camera_side: str
+    regime: str  # the participant's speed regime ("" for recordings)
+    layout: str  # the participant's table layout ("" for recordings)
     duration: float  # onset to contact (s)
     target_paper: bool
     target_delay: float  # NaN when never identified
@@ -341,6 +481,8 @@ class IdleScore:
     kind: str  # rest, manipulation, empty_reach, or other_hand_rest
     minutes: float
     activations: int
+    regime: str = ""
+    layout: str = ""
 
 
 @dataclasses.dataclass
@@ -356,6 +498,43 @@ def _Nan(x: float | None) -> float:
     return float("nan") if x is None else float(x)
 
 
+def _PaperRuleFields(
+    times: np.ndarray,
+    right: np.ndarray,
+    right_grip: np.ndarray,
+    trial: Trial,
+    window: tuple[float, float],
+) -> dict:
+    """The TrialScore fields of the paper rule, both variants."""
+    t0, tc = trial.onset_time, trial.contact_time
+    paper = ev.PaperRuleAsWritten(times, right, t0, tc)
+    streak = ev.PaperRuleLongestStreak(times, right, *window)
+    grip_paper = ev.PaperRuleAsWritten(times, right_grip, t0, tc)
+    grip_streak = ev.PaperRuleLongestStreak(times, right_grip, *window)
+    joint = ev.PaperRuleAsWritten(times, right & right_grip, t0, tc)
+    has_grip = bool(trial.grip)
+
+    def Grip(value, fallback):
+        return value if has_grip else fallback
+
+    nan = float("nan")
+    return dict(
+        target_paper=paper.success,
+        target_delay=_Nan(paper.delay),
+        target_margin=_Nan(paper.margin),
+        target_paper_streak=streak.success,
+        target_delay_streak=_Nan(streak.delay),
+        target_margin_streak=_Nan(streak.margin),
+        grip_paper=Grip(grip_paper.success, False),
+        grip_delay=Grip(_Nan(grip_paper.delay), nan),
+        grip_margin=Grip(_Nan(grip_paper.margin), nan),
+        grip_paper_streak=Grip(grip_streak.success, False),
+        grip_delay_streak=Grip(_Nan(grip_streak.delay), nan),
+        grip_margin_streak=Grip(_Nan(grip_streak.margin), nan),
+        joint_paper=Grip(joint.success, False),
+    )
+
+
 def ScoreReach(
     participant: str,
     index: int,
@@ -365,6 +544,8 @@ def ScoreReach(
     names: list[str],
     targets: np.ndarray,
     grips: np.ndarray,
+    regime: str = "",
+    layout: str = "",
 ) -> TrialScore:
     """All the per-reach metrics of one method."""
     times = log.times
@@ -375,12 +556,7 @@ def ScoreReach(
     right_grip = grips == grip_code
     speeds = np.linalg.norm(log.outputs["estimated_hand_state"][:, 3:6], axis=1)
     window = ev.SpeedOnsetEnd(times, speeds, t0 - 0.3, tc + 0.3, smoothing=5)
-    window = window or (t0, tc)
-    paper = ev.PaperRuleAsWritten(times, right, t0, tc)
-    streak = ev.PaperRuleLongestStreak(times, right, *window)
-    grip_paper = ev.PaperRuleAsWritten(times, right_grip, t0, tc)
-    grip_streak = ev.PaperRuleLongestStreak(times, right_grip, *window)
-    joint = ev.PaperRuleAsWritten(times, right & right_grip, t0, tc)
+    paper = _PaperRuleFields(times, right, right_grip, trial, window or (t0, tc))
     stats = ev.Commitments(times, targets, truth, t0, tc)
     stable = ev.StableDecisionTime(times, right, t0, tc)
     strict_grip = (
@@ -399,20 +575,10 @@ def ScoreReach(
         grip=trial.grip or "",
         executed=executed,
         camera_side=trial.camera_side or "",
+        regime=regime,
+        layout=layout,
         duration=tc - t0,
-        target_paper=paper.success,
-        target_delay=_Nan(paper.delay),
-        target_margin=_Nan(paper.margin),
-        target_paper_streak=streak.success,
-        target_delay_streak=_Nan(streak.delay),
-        target_margin_streak=_Nan(streak.margin),
-        grip_paper=grip_paper.success if trial.grip else False,
-        grip_delay=_Nan(grip_paper.delay) if trial.grip else float("nan"),
-        grip_margin=_Nan(grip_paper.margin) if trial.grip else float("nan"),
-        grip_paper_streak=grip_streak.success if trial.grip else False,
-        grip_delay_streak=_Nan(grip_streak.delay) if trial.grip else float("nan"),
-        grip_margin_streak=_Nan(grip_streak.margin) if trial.grip else float("nan"),
-        joint_paper=joint.success if trial.grip else False,
+        **paper,
         strict=stats.strict_success,
         joint_strict=bool(strict_grip),
         stable_time=_Nan(None if stable is None else stable - t0),
@@ -462,21 +628,11 @@ def _IdleWindows(recording: Recording, hands: Sequence[str]):
                     yield hand, "other_hand_rest", trial.start_time, trial.end_time
 
 
-def RunTask(task: _Task) -> TaskResult:
-    """Runs one task through the estimator and scores every method."""
-    start = time.perf_counter()
-    inputs = _Inputs(task)
-    result = RunScenario(task.scenario, inputs=inputs)
+def _ScoreReaches(task: _Task, recording: Recording, result: RunResult, targets: dict):
+    """Every method's score of every reach; and i-GRIP's (confidence, hit)
+    pairs for the calibration."""
     names = result.object_names
-    params = task.scenario.estimator.target_selector
-    period = task.scenario.estimator.update_period
-    targets = {
-        (hand, method): MethodTargets(log, method, params, period)
-        for hand, log in result.hands.items()
-        for method in METHODS
-    }
-    reaches, idle, confidence, hits = [], [], [], []
-    recording = inputs.recording
+    reaches, confidence, hits = [], [], []
     for index, trial in enumerate(recording.trials):
         log = result.hands.get(trial.hand)
         if trial.target is None or log is None:
@@ -493,6 +649,8 @@ def RunTask(task: _Task) -> TaskResult:
                 names,
                 chosen,
                 _GripCodes(log, chosen),
+                task.regime,
+                task.layout,
             )
             if method == "igrip":
                 score.cue_accuracy_tau = CueAccuracy(log, trial, names)
@@ -506,6 +664,14 @@ def RunTask(task: _Task) -> TaskResult:
                 confidence.append(c)
                 hits.append(h)
             reaches.append(score)
+    return reaches, confidence, hits
+
+
+def _ScoreIdle(
+    task: _Task, recording: Recording, result: RunResult, targets: dict
+) -> list[IdleScore]:
+    """Every method's commitments in every idle window."""
+    idle = []
     for hand, kind, t_start, t_end in _IdleWindows(recording, list(result.hands)):
         log = result.hands[hand]
         for method in METHODS:
@@ -518,8 +684,28 @@ def RunTask(task: _Task) -> TaskResult:
                     kind,
                     (t_end - t_start) / 60.0,
                     ev.CountCommitments(log.times, committed, t_start, t_end),
+                    task.regime,
+                    task.layout,
                 )
             )
+    return idle
+
+
+def RunTask(task: _Task) -> TaskResult:
+    """Runs one task through the estimator and scores every method."""
+    start = time.perf_counter()
+    inputs = _Inputs(task)
+    result = RunScenario(task.scenario, inputs=inputs)
+    params = task.scenario.estimator.target_selector
+    period = task.scenario.estimator.update_period
+    targets = {
+        (hand, method): MethodTargets(log, method, params, period)
+        for hand, log in result.hands.items()
+        for method in METHODS
+    }
+    recording = inputs.recording
+    reaches, confidence, hits = _ScoreReaches(task, recording, result, targets)
+    idle = _ScoreIdle(task, recording, result, targets)
     calibration = (
         np.concatenate(confidence) if confidence else np.zeros(0),
         np.concatenate(hits) if hits else np.zeros(0, dtype=bool),
@@ -558,8 +744,13 @@ def RunStudy(
     cores), and gathers their scores in a deterministic order."""
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
     # Models are prepared (and cached) once, before the workers need them.
-    for placement in tasks[0].scenario.objects:
-        PrepareObject(tasks[0].scenario, placement)
+    prepared = set()
+    for task in tasks:
+        for placement in task.scenario.objects:
+            key = (placement.name, placement.mesh)
+            if key not in prepared:
+                PrepareObject(task.scenario, placement)
+                prepared.add(key)
     start = time.perf_counter()
     results: list[TaskResult | None] = [None] * len(tasks)
     if jobs == 1:
@@ -598,21 +789,3 @@ def RunStudy(
 def _Indexed(item: tuple[int, _Task]) -> tuple[int, TaskResult]:
     index, task = item
     return index, RunTask(task)
-
-
-def ProgressBar(stream=sys.stderr) -> Callable[[int, int, float], None]:
-    """A one-line progress bar with an estimate of the time left."""
-
-    def report(done: int, total: int, elapsed: float) -> None:
-        width = 30
-        filled = int(width * done / total)
-        eta = elapsed / done * (total - done) if done else 0.0
-        stream.write(
-            f"\r  [{'#' * filled}{'.' * (width - filled)}] {done}/{total} tasks,"
-            f" {elapsed:5.0f} s elapsed, ~{eta:4.0f} s left"
-        )
-        if done == total:
-            stream.write("\n")
-        stream.flush()
-
-    return report
