@@ -1,115 +1,34 @@
 """The `igrip` command line.
 
-Each subcommand is a function that adds its parser (`_RunCommand`, ...,
-listed in SUBCOMMANDS) and a handler taking the parsed arguments; the
-options several subcommands share are defined once, in OPTIONS, and added by
-name (AddOptions).
+Each subcommand is a handler taking the parsed arguments (`_Run`, ...),
+whose docstring is the subcommand's help, and a function that adds its
+parser (`_RunCommand`, ..., listed in SUBCOMMANDS) with AddCommand; the
+options several subcommands share are defined once, in
+`igrip_drake.app.arguments.OPTIONS`, and added by name (AddOptions).
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from igrip_drake.app.progress import ProgressBar
-from igrip_drake.app.scenario import (
-    DEFAULT_SCENARIO_FILE,
-    LoadScenario,
-    Recorded,
-    Scenario,
-    ScenarioError,
-    Simulated,
+from igrip_drake.app.arguments import (
+    SCENARIO_OPTIONS,
+    VIEWING_OPTIONS,
+    AddCommand,
+    AddOptions,
+    Commands,
+    ScenarioFromArguments,
 )
+from igrip_drake.app.progress import ProgressBar
+from igrip_drake.app.scenario import Recorded, ScenarioError, Simulated
 from igrip_drake.inputs.models import ModelError
 from igrip_drake.inputs.recording import RecordingError
 from igrip_drake.visualization.replay import ReplayError
 
 USER_ERRORS = (ScenarioError, RecordingError, ModelError, ReplayError)
-
-OPTIONS: dict[str, dict] = {
-    "--scenario_file": dict(
-        metavar="PATH", help="scenario YAML (default: the embedded simulated scene)"
-    ),
-    "--scenario_name": dict(
-        metavar="NAME",
-        help="top-level key of the scenario in the file (the embedded file has"
-        " 'default', 'mustard_pinch' and 'device_demo')",
-    ),
-    "--scenario_text": dict(
-        metavar="YAML",
-        help="YAML applied on top of the loaded scenario, e.g."
-        " '{estimator: {target_selector: {commit_threshold: 0.5}}}'",
-    ),
-    "--seed": dict(
-        type=int,
-        help="seed of the simulated source (evaluate: the cohort's, default 0)",
-    ),
-    "--duration": dict(type=float, metavar="S", help="stop after S seconds"),
-    "--meshcat": dict(
-        action="store_true",
-        help="watch it live in Meshcat (prints the URL; real time by default)",
-    ),
-    "--html": dict(
-        metavar="PATH",
-        help="write the run as a self-contained HTML replay (plays offline)",
-    ),
-    "--realtime_rate": dict(
-        type=float,
-        metavar="R",
-        help="pace the run at R times real time (default: 1 with --meshcat,"
-        " otherwise as fast as possible)",
-    ),
-    "--quiet": dict(action="store_true", help="no progress bar"),
-}
-"""The options several subcommands take: name -> add_argument's keywords."""
-
-SCENARIO_OPTIONS = ("--scenario_file", "--scenario_name", "--scenario_text")
-"""What names a scenario."""
-
-VIEWING_OPTIONS = ("--seed", "--duration", "--meshcat", "--html", "--realtime_rate")
-"""What a viewed run takes besides its scenario (RunViewed)."""
-
-
-def AddOptions(parser: argparse.ArgumentParser, *names: str) -> None:
-    """Adds the shared options `names` (keys of OPTIONS) to `parser`."""
-    for name in names:
-        parser.add_argument(name, **OPTIONS[name])
-
-
-def _Scenario(args: argparse.Namespace, default_name: str = "default") -> Scenario:
-    """The scenario the arguments name (`default_name` of the embedded file
-    if none), with --scenario_text applied on top, then --recording, --seed
-    and --duration."""
-    if args.scenario_file is None:
-        scenario = LoadScenario(
-            filename=DEFAULT_SCENARIO_FILE,
-            scenario_name=args.scenario_name or default_name,
-        )
-    else:
-        scenario = LoadScenario(
-            filename=args.scenario_file, scenario_name=args.scenario_name
-        )
-    if args.scenario_text:
-        try:
-            scenario = LoadScenario(data=args.scenario_text, defaults=scenario)
-        except ScenarioError as e:
-            message = str(e).replace("<scenario data>", "--scenario_text", 1)
-            raise ScenarioError(message) from None
-    if getattr(args, "recording", None):
-        scenario.source = Recorded(file=str(Path(args.recording).resolve()))
-        if args.scenario_file is None:
-            scenario.objects = []  # take the recording's objects
-            scenario.hands = []  # and its hands
-    if getattr(args, "seed", None) is not None:
-        if not isinstance(scenario.source, Simulated):
-            raise ScenarioError("--seed applies to simulated sources only")
-        scenario.source = dataclasses.replace(scenario.source, seed=args.seed)
-    if getattr(args, "duration", None) is not None:
-        scenario.duration = args.duration
-    return scenario
 
 
 def _Progress(args: argparse.Namespace, unit: str, decimals: int):
@@ -118,11 +37,17 @@ def _Progress(args: argparse.Namespace, unit: str, decimals: int):
 
 
 def _Run(args: argparse.Namespace) -> int:
+    """run the estimator on a scenario or a recording
+
+    Runs the estimator and prints, per hand, when target and grip were
+    decided, against ground truth when the input has it. With no arguments:
+    the default simulated scene.
+    """
     from igrip_drake.app.runner import RunScenario, WriteLog
     from igrip_drake.app.scenario import LoadScenarioInputs
     from igrip_drake.study.timeline import FormatTimeline
 
-    scenario = _Scenario(args)
+    scenario = ScenarioFromArguments(args)
     inputs = LoadScenarioInputs(scenario)
     if args.write_recording:
         from igrip_drake.inputs.recording import WriteRecording
@@ -215,6 +140,11 @@ def _FinishMeshcat(args: argparse.Namespace, meshcat) -> None:
 
 
 def _Screenshot(args: argparse.Namespace) -> int:
+    """screenshot an HTML replay with a headless Chromium
+
+    Opens a replay written by `igrip run --html` in a headless Chromium
+    (Debian's `chromium`, or $IGRIP_CHROMIUM) and saves a PNG.
+    """
     from igrip_drake.visualization.replay import ScreenshotHtml
 
     try:
@@ -234,10 +164,15 @@ def _Screenshot(args: argparse.Namespace) -> int:
 
 
 def _Simulate(args: argparse.Namespace) -> int:
+    """write a simulated session as a recording
+
+    Simulates the scenario's reaches and writes them, with ground truth, as
+    a recording file.
+    """
     from igrip_drake.app.scenario import LoadScenarioInputs
     from igrip_drake.inputs.recording import WriteRecording
 
-    scenario = _Scenario(args)
+    scenario = ScenarioFromArguments(args)
     if not isinstance(scenario.source, Simulated):
         raise ScenarioError("igrip simulate needs a scenario with a !Simulated source")
     inputs = LoadScenarioInputs(scenario)
@@ -250,10 +185,19 @@ def _Simulate(args: argparse.Namespace) -> int:
 
 
 def _DeviceDemo(args: argparse.Namespace) -> int:
+    """i-GRIP driving a simulated assistive hand
+
+    Runs the estimator composed with a Drake model of an assistive hand
+    (models/assistive_hand.sdf) that pre-shapes for the decided grip, closes
+    at contact and opens when the hand leaves; prints, per trial, when it
+    pre-shaped and closed relative to contact. With no arguments: the
+    embedded 'device_demo' scenario (reaches of both grips with both hands, a
+    rest and reaches past the objects).
+    """
     from igrip_drake.app.device_runner import FormatDeviceReport, RunDeviceDemo
     from igrip_drake.app.scenario import LoadScenarioInputs
 
-    scenario = _Scenario(args, default_name="device_demo")
+    scenario = ScenarioFromArguments(args, default_name="device_demo")
     inputs = LoadScenarioInputs(scenario)
     print(
         f"igrip: device demo, {len(inputs.objects)} objects, an assistive hand on"
@@ -267,6 +211,15 @@ def _DeviceDemo(args: argparse.Namespace) -> int:
 
 
 def _Evaluate(args: argparse.Namespace) -> int:
+    """run the study (simulated cohort or recordings) and report
+
+    Reproduces the paper's study: by default 11 simulated participants × 128
+    reaches over hand × object × grip × executed/simulated × camera side,
+    with idle segments; or every recording with ground truth in --recordings
+    DIR. Reports the paper rule (both variants), the strict rule and the
+    other metrics of BENCHMARK.md §3 for i-GRIP, the baselines and the
+    ablations.
+    """
     from igrip_drake.study.cohort import (
         CohortParams,
         CohortTasks,
@@ -275,7 +228,7 @@ def _Evaluate(args: argparse.Namespace) -> int:
     )
     from igrip_drake.study.report import WriteStudy
 
-    base = _Scenario(args)
+    base = ScenarioFromArguments(args)
     if args.recordings:
         folder = Path(args.recordings)
         if args.scenario_file is None:  # the recordings' objects and hands
@@ -343,6 +296,7 @@ def _StudySummary(g: dict) -> str:
 
 
 def _Models(args: argparse.Namespace) -> int:
+    """prepare the object models and show their cylinders and grip zones"""
     from igrip_drake.inputs.models import LoadCatalogue, PrepareObjectModel
 
     names = args.names or list(LoadCatalogue())
@@ -355,18 +309,8 @@ def _Models(args: argparse.Namespace) -> int:
     return 0
 
 
-Commands = argparse._SubParsersAction
-"""What each subcommand's function adds its parser to."""
-
-
 def _RunCommand(commands: Commands) -> None:
-    run = commands.add_parser(
-        "run",
-        help="run the estimator on a scenario or a recording",
-        description="Runs the estimator and prints, per hand, when target and grip"
-        " were decided, against ground truth when the input has it. With no"
-        " arguments: the default simulated scene.",
-    )
+    run = AddCommand(commands, "run", _Run)
     AddOptions(run, *SCENARIO_OPTIONS)
     run.add_argument(
         "--recording",
@@ -374,58 +318,24 @@ def _RunCommand(commands: Commands) -> None:
         help="play this recording (JSON Lines, see README) instead of the"
         " scenario's source",
     )
-    run.add_argument(
-        "--log_file", metavar="PATH", help="write a per-frame CSV log here"
-    )
-    run.add_argument(
-        "--write_recording",
-        metavar="PATH",
-        help="also write the input streams (e.g. the simulated ones) as a recording",
-    )
-    AddOptions(run, *VIEWING_OPTIONS, "--quiet")
-    run.set_defaults(handler=_Run)
+    AddOptions(run, "--log_file", "--write_recording", *VIEWING_OPTIONS, "--quiet")
 
 
 def _SimulateCommand(commands: Commands) -> None:
-    simulate = commands.add_parser(
-        "simulate",
-        help="write a simulated session as a recording",
-        description="Simulates the scenario's reaches and writes them, with ground"
-        " truth, as a recording file.",
-    )
+    simulate = AddCommand(commands, "simulate", _Simulate)
     AddOptions(simulate, *SCENARIO_OPTIONS, "--seed")
     simulate.add_argument(
         "--output", "-o", required=True, metavar="PATH", help="recording to write"
     )
-    simulate.set_defaults(handler=_Simulate)
 
 
 def _DeviceDemoCommand(commands: Commands) -> None:
-    device = commands.add_parser(
-        "device-demo",
-        help="i-GRIP driving a simulated assistive hand",
-        description="Runs the estimator composed with a Drake model of an assistive"
-        " hand (models/assistive_hand.sdf) that pre-shapes for the decided grip,"
-        " closes at contact and opens when the hand leaves; prints, per trial, when"
-        " it pre-shaped and closed relative to contact. With no arguments: the"
-        " embedded 'device_demo' scenario (reaches of both grips with both hands,"
-        " a rest and reaches past the objects).",
-    )
+    device = AddCommand(commands, "device-demo", _DeviceDemo)
     AddOptions(device, *SCENARIO_OPTIONS, *VIEWING_OPTIONS, "--quiet")
-    device.set_defaults(handler=_DeviceDemo)
 
 
 def _EvaluateCommand(commands: Commands) -> None:
-    evaluate = commands.add_parser(
-        "evaluate",
-        help="run the study (simulated cohort or recordings) and report",
-        description="Reproduces the paper's study: by default 11 simulated"
-        " participants × 128 reaches over hand × object × grip ×"
-        " executed/simulated × camera side, with idle segments; or every"
-        " recording with ground truth in --recordings DIR. Reports the paper"
-        " rule (both variants), the strict rule and the other metrics of"
-        " BENCHMARK.md §3 for i-GRIP, the baselines and the ablations.",
-    )
+    evaluate = AddCommand(commands, "evaluate", _Evaluate)
     AddOptions(evaluate, *SCENARIO_OPTIONS)
     evaluate.add_argument(
         "--recordings", metavar="DIR", help="evaluate these recordings (*.jsonl)"
@@ -449,25 +359,15 @@ def _EvaluateCommand(commands: Commands) -> None:
     )
     evaluate.add_argument("--json", metavar="PATH", help="also write the summary JSON")
     AddOptions(evaluate, "--quiet")
-    evaluate.set_defaults(handler=_Evaluate)
 
 
 def _ModelsCommand(commands: Commands) -> None:
-    models = commands.add_parser(
-        "models",
-        help="prepare the object models and show their cylinders and grip zones",
-    )
+    models = AddCommand(commands, "models", _Models)
     models.add_argument("names", nargs="*", help="catalogue names (default: all)")
-    models.set_defaults(handler=_Models)
 
 
 def _ScreenshotCommand(commands: Commands) -> None:
-    screenshot = commands.add_parser(
-        "screenshot",
-        help="screenshot an HTML replay with a headless Chromium",
-        description="Opens a replay written by `igrip run --html` in a headless"
-        " Chromium (Debian's `chromium`, or $IGRIP_CHROMIUM) and saves a PNG.",
-    )
+    screenshot = AddCommand(commands, "screenshot", _Screenshot)
     screenshot.add_argument("html", metavar="HTML", help="the replay")
     screenshot.add_argument(
         "--output", "-o", required=True, metavar="PNG", help="screenshot to write"
@@ -484,7 +384,6 @@ def _ScreenshotCommand(commands: Commands) -> None:
     screenshot.add_argument(
         "--show_controls", action="store_true", help="keep Meshcat's control panel"
     )
-    screenshot.set_defaults(handler=_Screenshot)
 
 
 def _LiveCommands(commands: Commands) -> None:

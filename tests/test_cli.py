@@ -180,9 +180,37 @@ def test_every_subcommand_shares_the_common_options():
 
     parser = _Parser()
     commands = parser._subparsers._group_actions[0].choices
-    for name in ("run", "simulate", "device-demo", "evaluate"):
+    for name in ("run", "simulate", "device-demo", "evaluate", "live"):
         options = {o for a in commands[name]._actions for o in a.option_strings}
-        assert set(SCENARIO_OPTIONS) | {"--seed"} <= options, name
+        assert set(SCENARIO_OPTIONS) <= options, name
+        assert name == "live" or "--seed" in options, name
+    for name in ("run", "live"):
+        options = {o for a in commands[name]._actions for o in a.option_strings}
+        assert {"--log_file", "--write_recording", "--duration"} <= options, name
+
+
+def test_each_subcommand_is_documented_by_its_handler(capsys):
+    from igrip_drake.cli import _Parser
+
+    parser = _Parser()
+    commands = parser._subparsers._group_actions[0]
+    helps = {a.dest: a.help for a in commands._choices_actions}
+    for name, subparser in commands.choices.items():
+        handler = subparser.get_default("handler")
+        if handler is None:  # `import`: its kinds have the handlers
+            continue
+        first = handler.__doc__.split("\n\n")[0]
+        assert helps[name] == " ".join(first.split()), name
+        assert "\n" not in helps[name] and helps[name], name
+    run = commands.choices["run"].format_help()
+    assert "Runs the estimator and prints, per hand," in run
+
+
+def test_live_scenario_text_errors_are_one_line(capsys):
+    argv = ["live", "--lcm_url", "memq://", "--scenario_text", "{hands: [knee]}"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("igrip: error: --scenario_text") and "\n" not in err
 
 
 def test_study_summary_quotes_the_papers_figures():

@@ -30,6 +30,13 @@ from pydrake.systems.lcm import (
 )
 from pydrake.systems.primitives import LogVectorOutput
 
+from igrip_drake.app.arguments import (
+    SCENARIO_OPTIONS,
+    AddCommand,
+    AddOptions,
+    Commands,
+    ScenarioFromArguments,
+)
 from igrip_drake.app.diagrams.igrip_diagram import AddScenarioEstimator
 from igrip_drake.app.runner import LOGGED_OUTPUTS, HandLog, RunResult
 from igrip_drake.app.scenario import PrepareObject, Scenario, ScenarioInputs
@@ -509,33 +516,17 @@ def PublishRecording(
 # --- The command line: `igrip live` and `igrip publish` ----------------------
 
 
-def AddLiveCommands(commands) -> None:
+def AddLiveCommands(commands: Commands) -> None:
     """Adds `live` and `publish` to the `igrip` subparsers `commands`."""
-    live = commands.add_parser(
-        "live",
-        help="run the estimator at real time on an LCM stream",
-        description="Reads hand points and object poses (Drake's lcmt_viewer_draw:"
-        " links left_hand, right_hand and the scenario's objects; timestamp ="
-        " capture time in ms) on --channel and publishes, per hand at every"
-        " tick, an lcmt_drake_signal on IGRIP_INTENT_<HAND> (target index,"
-        " target confidence, grip, target distance, the N + 1 probabilities)."
-        " Runs until Ctrl-C (or --duration).",
-    )
+    live = AddCommand(commands, "live", _Live)
     _LcmOptions(live)
-    live.add_argument(
-        "--scenario_file",
-        metavar="PATH",
-        help="scenario YAML: its objects (catalogue names or meshes), hands and"
-        " estimator parameters (default: the embedded default scene)",
-    )
-    live.add_argument("--scenario_name", metavar="NAME", help="key in the file")
-    live.add_argument("--duration", type=float, default=0.0, metavar="S")
-    live.add_argument("--meshcat", action="store_true", help="watch it in Meshcat")
-    live.add_argument("--log_file", metavar="PATH", help="per-frame CSV log")
-    live.add_argument(
+    AddOptions(
+        live,
+        *SCENARIO_OPTIONS,
+        "--duration",
+        "--meshcat",
+        "--log_file",
         "--write_recording",
-        metavar="PATH",
-        help="write what came in as a recording (igrip run --recording replays it)",
     )
     live.add_argument(
         "--report_latency",
@@ -548,20 +539,12 @@ def AddLiveCommands(commands) -> None:
         help="also play this recording onto --channel from within the loop"
         " (a self-contained trial, e.g. with --lcm_url memq://); stops after it",
     )
-    live.set_defaults(handler=_Live)
-    publish = commands.add_parser(
-        "publish",
-        help="play a recording onto the LCM poses channel at real time",
-        description="Publishes each frame of a recording at its received time as"
-        " the lcmt_viewer_draw `igrip live` reads, stamped with its capture time"
-        " on this machine's clock (ms).",
-    )
+    publish = AddCommand(commands, "publish", _Publish)
     _LcmOptions(publish)
     publish.add_argument("--recording", required=True, metavar="PATH")
     publish.add_argument(
         "--realtime_rate", type=float, default=1.0, metavar="R", help="default 1"
     )
-    publish.set_defaults(handler=_Publish)
 
 
 def _LcmOptions(parser) -> None:
@@ -586,19 +569,25 @@ def _Lcm(url: str | None) -> DrakeLcm:
 
 
 def _Live(args) -> int:
+    """run the estimator at real time on an LCM stream
+
+    Reads hand points and object poses (Drake's lcmt_viewer_draw: links
+    left_hand, right_hand and the scenario's objects; timestamp = capture
+    time in ms) on --channel and publishes, per hand at every tick, an
+    lcmt_drake_signal on IGRIP_INTENT_<HAND> (target index, target
+    confidence, grip, target distance, the N + 1 probabilities). The
+    scenario gives the objects (catalogue names or meshes), the hands and the
+    estimator's parameters. Runs until Ctrl-C (or --duration).
+    """
     from pydrake.geometry import StartMeshcat
 
     from igrip_drake.app.runner import WriteLog
-    from igrip_drake.app.scenario import DEFAULT_SCENARIO_FILE, LoadScenario
     from igrip_drake.inputs.recording import HANDS, ReadRecording, WriteRecording
 
-    scenario = LoadScenario(
-        filename=args.scenario_file or DEFAULT_SCENARIO_FILE,
-        scenario_name=args.scenario_name or (None if args.scenario_file else "default"),
-    )
+    scenario = ScenarioFromArguments(args)
     scenario.hands = scenario.hands or list(HANDS)
     lcm = _Lcm(args.lcm_url)
-    options = LiveOptions(channel=args.channel, duration=args.duration)
+    options = LiveOptions(channel=args.channel, duration=args.duration or 0.0)
     add_systems = None
     if args.play:
         played = ReadRecording(args.play)
@@ -667,6 +656,12 @@ def _PrintSummary(result: LiveResult, latency: bool) -> None:
 
 
 def _Publish(args) -> int:
+    """play a recording onto the LCM poses channel at real time
+
+    Publishes each frame of a recording at its received time as the
+    lcmt_viewer_draw `igrip live` reads, stamped with its capture time on
+    this machine's clock (ms).
+    """
     from igrip_drake.inputs.recording import ReadRecording
 
     recording = ReadRecording(args.recording)

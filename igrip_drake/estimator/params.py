@@ -12,6 +12,11 @@ from igrip_drake.estimator.systems.trajectory_predictor import (
 )
 
 
+def _Defaults(params_type: type):
+    """A field holding one system's params block, its defaults unless given."""
+    return dataclasses.field(default_factory=params_type)
+
+
 @dataclasses.dataclass
 class EstimatorParams:
     """Parameters of the whole estimator, one block per system.
@@ -21,21 +26,11 @@ class EstimatorParams:
     """
 
     update_period: float = 1.0 / 30.0
-    hand_state_estimator: HandStateEstimatorParams = dataclasses.field(
-        default_factory=HandStateEstimatorParams
+    hand_state_estimator: HandStateEstimatorParams = _Defaults(HandStateEstimatorParams)
+    trajectory_predictor: TrajectoryPredictorParams = _Defaults(
+        TrajectoryPredictorParams
     )
-    trajectory_predictor: TrajectoryPredictorParams = dataclasses.field(
-        default_factory=TrajectoryPredictorParams
-    )
-    intent_metrics: IntentMetricsParams = dataclasses.field(
-        default_factory=IntentMetricsParams
-    )
-    target_selector: TargetSelectorParams = dataclasses.field(
-        default_factory=TargetSelectorParams
-    )
-    grip_selector: GripSelectorParams = dataclasses.field(
-        default_factory=GripSelectorParams
-    )
-    object_pose_source: ObjectPoseSourceParams = dataclasses.field(
-        default_factory=ObjectPoseSourceParams
-    )
+    intent_metrics: IntentMetricsParams = _Defaults(IntentMetricsParams)
+    target_selector: TargetSelectorParams = _Defaults(TargetSelectorParams)
+    grip_selector: GripSelectorParams = _Defaults(GripSelectorParams)
+    object_pose_source: ObjectPoseSourceParams = _Defaults(ObjectPoseSourceParams)

@@ -352,6 +352,19 @@ def _ParseHeaderObjects(parser: _LineParser, objects) -> list[str]:
     return list(objects)
 
 
+def _Entries(parser: _LineParser, value, field: str, index: dict, unknown: str):
+    """(field, index, entry) of each non-null entry of a frame's `field`
+    (name -> entry, the names those of `index`; `unknown` the error for
+    another)."""
+    if not isinstance(value, dict):
+        raise parser.Fail(field, f"expected an object, got {_Describe(value)}")
+    for name, entry in value.items():
+        if name not in index:
+            raise parser.Fail(f"{field}.{name}", unknown)
+        if entry is not None:
+            yield f"{field}.{name}", index[name], entry
+
+
 class _FrameBuffer:
     """Accumulates the parsed frames in file units and frame F."""
 
@@ -394,21 +407,9 @@ class _FrameBuffer:
         self._AddObjects(parser, k, value.get("objects", {}))
 
     def _AddHands(self, parser: _LineParser, k: int, hands) -> None:
-        if not isinstance(hands, dict):
-            raise parser.Fail(
-                "frames.hands", f"expected an object, got {_Describe(hands)}"
-            )
-        for hand, entry in hands.items():
-            field = f"frames.hands.{hand}"
-            if hand not in self.hand_index:
-                raise parser.Fail(
-                    field,
-                    "unknown hand (the header lists "
-                    + ", ".join(self.header.hands)
-                    + ")",
-                )
-            if entry is None:
-                continue
+        unknown = f"unknown hand (the header lists {', '.join(self.header.hands)})"
+        entries = _Entries(parser, hands, "frames.hands", self.hand_index, unknown)
+        for field, i, entry in entries:
             parser.Object(entry, field, required=("p",), optional=("confidence",))
             p = parser.Vector(entry["p"], 3, f"{field}.p")
             confidence = 1.0
@@ -419,19 +420,14 @@ class _FrameBuffer:
                         f"{field}.confidence",
                         f"expected a number in [0, 1], got {confidence:g}",
                     )
-            self.hand_rows.append((k, self.hand_index[hand], p, confidence))
+            self.hand_rows.append((k, i, p, confidence))
 
     def _AddObjects(self, parser: _LineParser, k: int, objects) -> None:
-        if not isinstance(objects, dict):
-            raise parser.Fail(
-                "frames.objects", f"expected an object, got {_Describe(objects)}"
-            )
-        for name, entry in objects.items():
-            field = f"frames.objects.{name}"
-            if name not in self.object_index:
-                raise parser.Fail(field, "unknown object (not in the header's objects)")
-            if entry is None:
-                continue
+        unknown = "unknown object (not in the header's objects)"
+        entries = _Entries(
+            parser, objects, "frames.objects", self.object_index, unknown
+        )
+        for field, j, entry in entries:
             parser.Object(entry, field, optional=("p", "q", "detected"))
             detected = entry.get("detected", True)
             if not isinstance(detected, bool):
@@ -448,7 +444,7 @@ class _FrameBuffer:
             p = parser.Vector(entry["p"], 3, f"{field}.p") if "p" in entry else None
             q = parser.Quaternion(entry["q"], f"{field}.q") if "q" in entry else None
             if detected:
-                self.object_rows.append((k, self.object_index[name], p, q))
+                self.object_rows.append((k, j, p, q))
 
     def ToRecording(self, trials: list[Trial]) -> Recording:
         header = self.header

@@ -75,25 +75,18 @@ def Shift(live_recording, recording) -> float:
     return first(live_recording) - first(recording)
 
 
+def LiveInProcess(recording, *more: str) -> int:
+    """`igrip live` with the mustard_pinch scenario, playing `recording` on
+    an in-process LCM (memq://), with the arguments `more`."""
+    live = ["live", "--lcm_url", "memq://", "--scenario_name", "mustard_pinch"]
+    return main([*live, "--play", str(recording), *more])
+
+
 def test_live_in_process_reproduces_run(reaches, capsys):
     folder, recording, run_log = reaches
     live_log, written = folder / "live.csv", folder / "live.jsonl"
-    status = main(
-        [
-            "live",
-            "--lcm_url",
-            "memq://",
-            "--play",
-            str(recording),
-            "--scenario_name",
-            "mustard_pinch",
-            "--log_file",
-            str(live_log),
-            "--write_recording",
-            str(written),
-            "--report_latency",
-        ]
-    )
+    writes = ["--log_file", str(live_log), "--write_recording", str(written)]
+    status = LiveInProcess(recording, *writes, "--report_latency")
     assert status == 0
     out = capsys.readouterr().out
     assert "99 frames in" in out, out
@@ -257,20 +250,8 @@ def test_sigint_ends_live_cleanly(reaches, tmp_path, capsys):
     timer = threading.Thread(target=interrupt, daemon=True)
     timer.start()
     try:
-        status = main(
-            [
-                "live",
-                "--lcm_url",
-                "memq://",
-                "--play",
-                str(recording),
-                "--log_file",
-                str(log),
-                "--write_recording",
-                str(written),
-                "--scenario_name",
-                "mustard_pinch",
-            ]
+        status = LiveInProcess(
+            recording, "--log_file", str(log), "--write_recording", str(written)
         )
     finally:
         timer.join(timeout=30)

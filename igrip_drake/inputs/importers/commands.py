@@ -73,6 +73,16 @@ def _Common(parser, frame: str) -> None:
     parser.add_argument("--frame_quaternion", metavar="W,X,Y,Z", help="R_WF")
 
 
+def _FrameOptions(args) -> dict[str, str | None]:
+    """The data frame's options (_Common), as both importers' options take
+    them."""
+    return {
+        "frame_name": args.frame_name,
+        "frame_translation": args.frame_translation,
+        "frame_quaternion": args.frame_quaternion,
+    }
+
+
 def _Csv(args) -> int:
     from igrip_drake.inputs.importers.csv_import import CsvMapping, ImportCsv
 
@@ -95,9 +105,7 @@ def _Csv(args) -> int:
         objects=objects,
         length_unit=args.length_unit,
         time_unit=args.time_unit,
-        frame_name=args.frame_name,
-        frame_translation=args.frame_translation,
-        frame_quaternion=args.frame_quaternion,
+        **_FrameOptions(args),
         delimiter=args.delimiter,
     )
     recording = ImportCsv(Path(args.input), Path(args.output), mapping, args.trials)
@@ -136,9 +144,7 @@ def _MediaPipe(args) -> int:
         camera=camera,
         image_size=size,
         mirrored=args.mirrored,
-        frame_name=args.frame_name,
-        frame_translation=args.frame_translation,
-        frame_quaternion=args.frame_quaternion,
+        **_FrameOptions(args),
         bop_dir=Path(args.bop_scene) if args.bop_scene else None,
         bop_objects=objects,
     )

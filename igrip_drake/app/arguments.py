@@ -1,0 +1,135 @@
+"""What the `igrip` subcommands share: their options, defined once
+(OPTIONS, added by name with AddOptions), how a subcommand is added
+(AddCommand, its help from its handler's docstring) and the scenario the
+options name (ScenarioFromArguments).
+
+It sits in the application layer, below the CLI, so that the subcommands
+defined here (`igrip live`, `igrip publish`) take the same options as those
+of `igrip_drake.cli`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import inspect
+from collections.abc import Callable
+from pathlib import Path
+
+from igrip_drake.app.scenario import (
+    DEFAULT_SCENARIO_FILE,
+    LoadScenario,
+    Recorded,
+    Scenario,
+    ScenarioError,
+    Simulated,
+)
+
+OPTIONS: dict[str, dict] = {
+    "--scenario_file": dict(
+        metavar="PATH", help="scenario YAML (default: the embedded simulated scene)"
+    ),
+    "--scenario_name": dict(
+        metavar="NAME",
+        help="top-level key of the scenario in the file (the embedded file has"
+        " 'default', 'mustard_pinch' and 'device_demo')",
+    ),
+    "--scenario_text": dict(
+        metavar="YAML",
+        help="YAML applied on top of the loaded scenario, e.g."
+        " '{estimator: {target_selector: {commit_threshold: 0.5}}}'",
+    ),
+    "--seed": dict(
+        type=int,
+        help="seed of the simulated source (evaluate: the cohort's, default 0)",
+    ),
+    "--duration": dict(type=float, metavar="S", help="stop after S seconds"),
+    "--meshcat": dict(
+        action="store_true",
+        help="watch it live in Meshcat (prints the URL; real time by default)",
+    ),
+    "--html": dict(
+        metavar="PATH",
+        help="write the run as a self-contained HTML replay (plays offline)",
+    ),
+    "--realtime_rate": dict(
+        type=float,
+        metavar="R",
+        help="pace the run at R times real time (default: 1 with --meshcat,"
+        " otherwise as fast as possible)",
+    ),
+    "--log_file": dict(metavar="PATH", help="write a per-frame CSV log here"),
+    "--write_recording": dict(
+        metavar="PATH",
+        help="also write the input streams (e.g. the simulated ones, or what came"
+        " in live) as a recording, which `igrip run --recording` replays",
+    ),
+    "--quiet": dict(action="store_true", help="no progress bar"),
+}
+"""The options several subcommands take: name -> add_argument's keywords."""
+
+SCENARIO_OPTIONS = ("--scenario_file", "--scenario_name", "--scenario_text")
+"""What names a scenario (ScenarioFromArguments)."""
+
+VIEWING_OPTIONS = ("--seed", "--duration", "--meshcat", "--html", "--realtime_rate")
+"""What a viewed run takes besides its scenario (cli's RunViewed)."""
+
+Commands = argparse._SubParsersAction
+"""What a subcommand's parser is added to."""
+
+
+def AddOptions(parser: argparse.ArgumentParser, *names: str) -> None:
+    """Adds the shared options `names` (keys of OPTIONS) to `parser`."""
+    for name in names:
+        parser.add_argument(name, **OPTIONS[name])
+
+
+def AddCommand(
+    commands: Commands, name: str, handler: Callable[[argparse.Namespace], int]
+) -> argparse.ArgumentParser:
+    """Adds the subcommand `name`, run by `handler` (parsed arguments -> exit
+    status), and returns its parser. The handler's docstring is the
+    subcommand's documentation: its first paragraph the one-line help of
+    `igrip --help`, the rest (if any) the description of `igrip NAME --help`.
+    """
+    first, _, rest = inspect.cleandoc(handler.__doc__).partition("\n\n")
+    parser = commands.add_parser(
+        name, help=" ".join(first.split()), description=" ".join(rest.split()) or None
+    )
+    parser.set_defaults(handler=handler)
+    return parser
+
+
+def ScenarioFromArguments(
+    args: argparse.Namespace, default_name: str = "default"
+) -> Scenario:
+    """The scenario the arguments name (`default_name` of the embedded file
+    if none), with --scenario_text applied on top, then --recording, --seed
+    and --duration (those of them the subcommand takes)."""
+    if args.scenario_file is None:
+        scenario = LoadScenario(
+            filename=DEFAULT_SCENARIO_FILE,
+            scenario_name=args.scenario_name or default_name,
+        )
+    else:
+        scenario = LoadScenario(
+            filename=args.scenario_file, scenario_name=args.scenario_name
+        )
+    if args.scenario_text:
+        try:
+            scenario = LoadScenario(data=args.scenario_text, defaults=scenario)
+        except ScenarioError as e:
+            message = str(e).replace("<scenario data>", "--scenario_text", 1)
+            raise ScenarioError(message) from None
+    if getattr(args, "recording", None):
+        scenario.source = Recorded(file=str(Path(args.recording).resolve()))
+        if args.scenario_file is None:
+            scenario.objects = []  # take the recording's objects
+            scenario.hands = []  # and its hands
+    if getattr(args, "seed", None) is not None:
+        if not isinstance(scenario.source, Simulated):
+            raise ScenarioError("--seed applies to simulated sources only")
+        scenario.source = dataclasses.replace(scenario.source, seed=args.seed)
+    if getattr(args, "duration", None) is not None:
+        scenario.duration = args.duration
+    return scenario
