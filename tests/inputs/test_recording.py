@@ -346,6 +346,16 @@ _ERROR_CASES = {
         2,
         "frames.hands.right.confidence",
     ),
+    "hands not an object": (
+        [_Header(), _Frame(0.0, hands=[[0, 0, 0]])],
+        2,
+        "frames.hands",
+    ),
+    "objects not an object": (
+        [_Header(), _Frame(0.0, objects=3)],
+        2,
+        "frames.objects",
+    ),
     "unknown object": (
         [_Header(), _Frame(0.0, objects={"mug": {"p": [0, 0, 0], "q": [1, 0, 0, 0]}})],
         2,
