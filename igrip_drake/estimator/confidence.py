@@ -1,10 +1,20 @@
-"""From metrics to confidences: the math of TargetSelector (plain numpy)."""
+"""TargetSelector's parameters, and the paper's selector: per-metric
+confidences, a velocity-weighted sum, integration and hysteresis (plain
+numpy). The default selector, sequential goal inference, is in evidence.py;
+ReplaySelector replays either on logged metrics.
+"""
 
 import dataclasses
 
 import numpy as np
 
-NO_TARGET = -1
+from igrip_drake.estimator import evidence
+from igrip_drake.estimator.evidence import NO_TARGET, EvidenceParams
+from igrip_drake.estimator.wires import STATE_SIZE
+
+SELECTOR_METHODS = ("evidence", "weighted_sum")
+"""TargetSelectorParams.method: sequential goal inference (evidence.py, the
+default) or the paper's velocity-weighted sum of confidences (this module)."""
 
 
 @dataclasses.dataclass
@@ -12,6 +22,15 @@ class TargetSelectorParams:
     """Parameters of TargetSelector.
 
     Attributes:
+      method: "evidence" (sequential goal inference, evidence.py: the
+        default) or "weighted_sum" (the paper's method, kept as its
+        baseline and for ablations); see SELECTOR_METHODS.
+      evidence: the evidence selector's parameters.
+
+    The other attributes are the weighted sum's; its per-metric confidences
+    (rays_saturation … future_distance_scale) also fill the
+    `metric_confidences` port whatever the method.
+
       rays_saturation: ray-hit fraction that counts as full confidence.
       approach_speed_floor: speed (m/s) below which the approach rate is
         measured against this floor instead (a still hand approaches nothing).
@@ -41,6 +60,8 @@ class TargetSelectorParams:
       none_confidence: pseudo-confidence of "no target" in the probabilities.
     """
 
+    method: str = "evidence"
+    evidence: EvidenceParams = dataclasses.field(default_factory=EvidenceParams)
     rays_saturation: float = 0.5
     approach_speed_floor: float = 0.15
     approach_sharpness: float = 2.0
@@ -193,6 +214,23 @@ class SelectorState:
         return SelectorState(np.zeros(num_objects))
 
 
+def PerMetricConfidences(
+    params: TargetSelectorParams, metrics: np.ndarray, v_WH: np.ndarray
+) -> np.ndarray:
+    """MetricConfidences with the params' scales; the approach rates are
+    normalised by the horizontal speed (across upright objects' axes)."""
+    p = params
+    return MetricConfidences(
+        metrics,
+        float(np.hypot(v_WH[0], v_WH[1])),
+        rays_saturation=p.rays_saturation,
+        approach_speed_floor=p.approach_speed_floor,
+        approach_sharpness=p.approach_sharpness,
+        distance_scale=p.distance_scale,
+        future_distance_scale=p.future_distance_scale,
+    )
+
+
 def SelectorStep(
     params: TargetSelectorParams,
     period: float,
@@ -231,16 +269,7 @@ def SelectorStep(
     speed = max(
         0.0, float(np.linalg.norm(velocity)) - p.speed_uncertainty_gain * velocity_std
     )
-    horizontal_speed = float(np.hypot(v_WH[0], v_WH[1]))
-    per_metric = MetricConfidences(
-        metrics,
-        horizontal_speed,
-        rays_saturation=p.rays_saturation,
-        approach_speed_floor=p.approach_speed_floor,
-        approach_sharpness=p.approach_sharpness,
-        distance_scale=p.distance_scale,
-        future_distance_scale=p.future_distance_scale,
-    )
+    per_metric = PerMetricConfidences(p, metrics, v_WH)
     weights = SpeedWeights(
         speed,
         float(np.min(metrics[2], initial=np.inf)),
@@ -267,7 +296,7 @@ def SelectorStep(
 def VelocityStd(covariance: np.ndarray) -> np.ndarray:
     """Per-axis velocity standard deviation (m/s) from flattened 9×9 state
     covariances (..., 81) of [p, v, a]."""
-    P = np.asarray(covariance).reshape(*np.shape(covariance)[:-1], 9, 9)
+    P = np.asarray(covariance).reshape(*np.shape(covariance)[:-1], STATE_SIZE, STATE_SIZE)
     variances = np.diagonal(P, axis1=-2, axis2=-1)[..., 3:6]
     return np.sqrt(np.clip(variances, 0.0, None).mean(axis=-1))
 
@@ -276,23 +305,30 @@ def ReplaySelector(
     params: TargetSelectorParams,
     period: float,
     metrics: np.ndarray,
-    velocities: np.ndarray,
+    states: np.ndarray,
     tracked: np.ndarray,
-    velocity_std: np.ndarray | None = None,
+    covariances: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Runs SelectorStep over a logged sequence, e.g. to tune or ablate the
-    selector without casting the rays again.
+    """Runs the selector of `params.method` over a logged sequence, e.g. to
+    tune or ablate it without casting the rays again. Given what
+    TargetSelector read at each update, it reproduces its outputs exactly.
 
     Args:
-      metrics: (T, 4, N) per-tick metrics; velocities: (T, 3) v_WH;
-      tracked: (T,) bool; velocity_std: (T,) m/s (zeros when not given).
+      metrics: (T, 4, N) per-tick metrics; states: (T, 9) [p, v, a];
+      tracked: (T,) bool; covariances: (T, 81) of the states.
 
     Returns:
-      (targets (T,) int, confidences (T, N)).
+      (targets (T,) int, target probabilities (T, N + 1), the last column
+      for no target).
     """
-    steps, n = len(velocities), metrics.shape[-1]
+    if params.method == "evidence":
+        return evidence.ReplayEvidence(
+            params.evidence, period, metrics, states, covariances, tracked
+        )
+    steps, n = len(states), metrics.shape[-1]
     targets = np.empty(steps, dtype=int)
-    confidences = np.empty((steps, n))
+    probabilities = np.empty((steps, n + 1))
+    velocity_std = VelocityStd(covariances)
     state = SelectorState.Initial(n)
     for k in range(steps):
         state, _ = SelectorStep(
@@ -300,9 +336,10 @@ def ReplaySelector(
             period,
             state,
             metrics[k],
-            velocities[k],
+            states[k, 3:6],
             bool(tracked[k]),
-            0.0 if velocity_std is None else float(velocity_std[k]),
+            float(velocity_std[k]),
         )
-        targets[k], confidences[k] = state.target, state.confidences
-    return targets, confidences
+        targets[k] = state.target
+        probabilities[k] = TargetProbabilities(state.confidences, params.none_confidence)
+    return targets, probabilities

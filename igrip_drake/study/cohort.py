@@ -25,11 +25,7 @@ from igrip_drake.app.scenario import (
     ScenarioInputs,
     Simulated,
 )
-from igrip_drake.estimator.confidence import (
-    ReplaySelector,
-    TargetSelectorParams,
-    VelocityStd,
-)
+from igrip_drake.estimator.confidence import ReplaySelector, TargetSelectorParams
 from igrip_drake.estimator.objects import GRIPS, PlacedObject
 from igrip_drake.estimator.systems.intent_metrics import NUM_METRICS
 from igrip_drake.inputs.recording import Recording, Trial
@@ -42,6 +38,7 @@ IDLE_KINDS = ("rest", "manipulation", "empty_reach")
 
 METHODS = (
     "igrip",
+    "weighted_sum",
     "nearest_object",
     "direction_cosine",
     "rays_only",
@@ -50,7 +47,9 @@ METHODS = (
     "future_distance_only",
     "no_velocity_weighting",
 )
-"""i-GRIP, the two baselines, and the ablations (BENCHMARK.md §4)."""
+"""i-GRIP (its selector as configured: sequential evidence by default), the
+paper's weighted-sum selector, the two baselines, and the ablations of the
+weighted sum (BENCHMARK.md §4)."""
 
 
 @dataclasses.dataclass
@@ -189,6 +188,9 @@ def _Inputs(task: _Task) -> ScenarioInputs:
 def _ReplayParams(base: TargetSelectorParams, method: str) -> TargetSelectorParams:
     if method == "_replay_check":  # i-GRIP's own parameters, replayed
         return base
+    base = dataclasses.replace(base, method="weighted_sum")
+    if method == "weighted_sum":
+        return base
     if method == "no_velocity_weighting":
         mean = (np.array(base.fast_weights) + np.array(base.slow_weights)) / 2
         return dataclasses.replace(
@@ -227,12 +229,7 @@ def MethodTargets(
         return np.where(moving, np.argmax(cosine, axis=1), -1)
     covariance = np.vstack([np.zeros((1, 81)), o["hand_state_covariance"][:-1]])
     targets, _ = ReplaySelector(
-        _ReplayParams(params, method),
-        period,
-        metrics,
-        state[:, 3:6],
-        tracked,
-        VelocityStd(covariance),
+        _ReplayParams(params, method), period, metrics, state, tracked, covariance
     )
     return targets
 

@@ -1,14 +1,28 @@
-"""One hand's target object: confidences, weighted sum, integration, hysteresis."""
+"""One hand's target object: sequential goal inference (the default) or the
+paper's velocity-weighted sum, with commitment, hysteresis and release."""
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from igrip_drake.estimator import confidence
-from igrip_drake.estimator.confidence import NO_TARGET, TargetSelectorParams
-from igrip_drake.estimator.motion_model import STATE_SIZE
-from igrip_drake.estimator.systems.intent_metrics import NUM_METRICS
+from igrip_drake.estimator import confidence, evidence
+from igrip_drake.estimator.confidence import (
+    NO_TARGET,
+    SELECTOR_METHODS,
+    TargetSelectorParams,
+)
+from igrip_drake.estimator.wires import (
+    NUM_METRICS,
+    STATE_SIZE,
+    TRACKING_SIZE,
+    Tracked,
+)
 
-__all__ = ["NO_TARGET", "TargetSelector", "TargetSelectorParams"]
+__all__ = ["NO_TARGET", "SELECTOR_METHODS", "TargetSelector", "TargetSelectorParams"]
+
+Commitment = namedview("Commitment", ["candidate", "dwell"])
+"""The evidence selector's commit test in progress: the object passing it
+(-1 none) and for how long (s)."""
 
 
 class TargetSelector(LeafSystem):
@@ -30,13 +44,22 @@ class TargetSelector(LeafSystem):
         - metric_confidences
         - last_intent_metrics
 
-    Each tick: every metric becomes a confidence in [0, 1] per object
-    (confidence.MetricConfidences); a velocity-dependent weighted sum of them
-    (confidence.SpeedWeights) is the global confidence c_glob(h|o^j),
-    integrated over time (first-order, ``time_constant``); target =
-    argmax_j c_glob under hysteresis, with an explicit no-target state
-    (confidence.NextTarget). While the hand is not tracked the confidences
-    decay and there is no target.
+    ``params.method`` chooses how metrics become a target:
+
+    - "evidence" (default, evidence.py): a posterior over the N objects and
+      no target, from the evidence each tick's heading gives for a reach to
+      each object against idle motion, scaled by the heading's
+      signal-to-noise ratio (from the covariance) and the distance
+      travelled, accumulated as bounded CUSUM statistics; commit when one
+      object's posterior stays above a threshold for a dwell time, release
+      below a lower one.
+    - "weighted_sum" (the paper's, confidence.py): every metric becomes a
+      confidence in [0, 1] per object; a velocity-dependent weighted sum of
+      them is the global confidence c_glob(h|o^j), integrated over time;
+      target = argmax_j c_glob under hysteresis, with a no-target state.
+
+    Either way, while the hand is not tracked there is no target.
+    `confidence.ReplaySelector` replays both on logged inputs exactly.
 
     Ports:
       intent_metrics: (4, N) metrics row-major, from IntentMetrics.
@@ -44,10 +67,15 @@ class TargetSelector(LeafSystem):
       hand_tracking: [tracked, estimate time] (2).
       hand_state_covariance: the estimate's 9×9 covariance, row-major (81).
       target_object_index: the target's index in the object list, -1 none.
-      target_confidence: the target's integrated confidence (0 when none).
-      object_confidences: integrated c_glob per object, in [0, 1] (N).
-      target_probabilities: N + 1 probabilities, the last for no target.
-      metric_confidences: the (4, N) per-metric confidences, row-major.
+      target_confidence: the target's entry of object_confidences (0 when
+        none).
+      object_confidences: per object, in [0, 1] (N): the posterior
+        (evidence) or the integrated c_glob (weighted sum).
+      target_probabilities: N + 1 probabilities, the last for no target:
+        the posterior (evidence), or the normalised confidences beside a
+        pseudo-confidence for none (weighted sum).
+      metric_confidences: the (4, N) per-metric confidences of the last
+        update (confidence.MetricConfidences), row-major.
       last_intent_metrics: the (4, N) metrics of the last update, as held in
         the state (logging them costs no new ray casts).
 
@@ -61,65 +89,69 @@ class TargetSelector(LeafSystem):
         self, num_objects: int, params: TargetSelectorParams, update_period: float
     ):
         super().__init__()
+        if params.method not in SELECTOR_METHODS:
+            raise ValueError(
+                f"target_selector.method: expected one of {SELECTOR_METHODS},"
+                f" got {params.method!r}"
+            )
+        params.evidence.Check()
         self._params = params
         self._update_period = update_period
-        self._n = num_objects
-        self._metrics = self.DeclareVectorInputPort(
-            "intent_metrics", NUM_METRICS * num_objects
-        )
+        self._n = n = num_objects
+        metrics_size = NUM_METRICS * n
+        self._metrics = self.DeclareVectorInputPort("intent_metrics", metrics_size)
         self._state_input = self.DeclareVectorInputPort(
             "estimated_hand_state", STATE_SIZE
         )
-        self._tracking = self.DeclareVectorInputPort("hand_tracking", 2)
+        self._tracking = self.DeclareVectorInputPort("hand_tracking", TRACKING_SIZE)
         self._covariance = self.DeclareVectorInputPort(
             "hand_state_covariance", STATE_SIZE * STATE_SIZE
         )
-        # State: [integrated confidences (N), target (1), averaged velocity
-        # (3), metric confidences (4N), metrics (4N)].
-        initial = np.zeros(num_objects + 4 + 2 * NUM_METRICS * num_objects)
-        initial[num_objects] = NO_TARGET
-        self._state = self.DeclareDiscreteState(initial)
+        # One discrete-state group per quantity; every output but
+        # target_confidence is one of them.
+        no_metrics = np.zeros((NUM_METRICS, n))
+        no_metrics[2:] = np.inf  # what IntentMetrics gives for a lost hand
+        self._no_metrics = no_metrics.ravel()
+        self._groups = {
+            "target": self.DeclareDiscreteState([float(NO_TARGET)]),
+            "object_confidences": self.DeclareDiscreteState(n),
+            "target_probabilities": self.DeclareDiscreteState(
+                confidence.TargetProbabilities(np.zeros(n), 1.0)
+            ),
+            "metric_confidences": self.DeclareDiscreteState(metrics_size),
+            "last_intent_metrics": self.DeclareDiscreteState(self._no_metrics),
+        }
+        if params.method == "evidence":
+            self._groups["evidence"] = self.DeclareDiscreteState(n)
+            self._groups["commitment"] = self.DeclareDiscreteState(
+                [float(NO_TARGET), 0.0]
+            )
+        else:
+            self._groups["velocity"] = self.DeclareDiscreteState(3)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
-        state_ticket = {self.discrete_state_ticket(self._state)}
-        n = num_objects
-        self._target = self.DeclareVectorOutputPort(
-            "target_object_index",
-            1,
-            lambda c, o: o.SetFromVector(self._State(c)[n : n + 1]),
-            prerequisites_of_calc=state_ticket,
-        )
-        self._target_confidence = self.DeclareVectorOutputPort(
+        self._outputs = {
+            "target_object_index": self.DeclareStateOutputPort(
+                "target_object_index", self._groups["target"]
+            )
+        }
+        self._outputs["target_confidence"] = self.DeclareVectorOutputPort(
             "target_confidence",
             1,
             self.CalcTargetConfidence,
-            prerequisites_of_calc=state_ticket,
+            prerequisites_of_calc={
+                self.discrete_state_ticket(self._groups["target"]),
+                self.discrete_state_ticket(self._groups["object_confidences"]),
+            },
         )
-        self._confidences = self.DeclareVectorOutputPort(
+        for name in (
             "object_confidences",
-            n,
-            lambda c, o: o.SetFromVector(self._State(c)[:n]),
-            prerequisites_of_calc=state_ticket,
-        )
-        self._probabilities = self.DeclareVectorOutputPort(
             "target_probabilities",
-            n + 1,
-            self.CalcTargetProbabilities,
-            prerequisites_of_calc=state_ticket,
-        )
-        self._metric_confidences = self.DeclareVectorOutputPort(
             "metric_confidences",
-            NUM_METRICS * n,
-            lambda c, o: o.SetFromVector(self._State(c)[n + 4 : 5 * n + 4]),
-            prerequisites_of_calc=state_ticket,
-        )
-        self._last_metrics = self.DeclareVectorOutputPort(
             "last_intent_metrics",
-            NUM_METRICS * n,
-            lambda c, o: o.SetFromVector(self._State(c)[5 * n + 4 :]),
-            prerequisites_of_calc=state_ticket,
-        )
+        ):
+            self._outputs[name] = self.DeclareStateOutputPort(name, self._groups[name])
 
     def get_intent_metrics_input_port(self):
         return self._metrics
@@ -134,64 +166,97 @@ class TargetSelector(LeafSystem):
         return self._covariance
 
     def get_target_object_index_output_port(self):
-        return self._target
+        return self._outputs["target_object_index"]
 
     def get_target_confidence_output_port(self):
-        return self._target_confidence
+        return self._outputs["target_confidence"]
 
     def get_object_confidences_output_port(self):
-        return self._confidences
+        return self._outputs["object_confidences"]
 
     def get_target_probabilities_output_port(self):
-        return self._probabilities
+        return self._outputs["target_probabilities"]
 
     def get_metric_confidences_output_port(self):
-        return self._metric_confidences
+        return self._outputs["metric_confidences"]
 
     def get_last_intent_metrics_output_port(self):
-        return self._last_metrics
+        return self._outputs["last_intent_metrics"]
 
-    def _State(self, context: Context) -> np.ndarray:
-        return context.get_discrete_state(self._state).get_value()
+    def _Group(self, context: Context, name: str) -> np.ndarray:
+        return context.get_discrete_state(self._groups[name]).get_value()
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
-        n = self._n
-        s = self._State(context)
-        tracked = self._tracking.Eval(context)[0] > 0.5
-        metrics = self._metrics.Eval(context).reshape(NUM_METRICS, n)
-        state, per_metric = confidence.SelectorStep(
-            self._params,
+        tracked = Tracked(self._tracking.Eval(context))
+        metrics = self._metrics.Eval(context).reshape(NUM_METRICS, self._n)
+        x_WH = self._state_input.Eval(context)
+        covariance = self._covariance.Eval(context)
+        if self._params.method == "evidence":
+            values = self._EvidenceUpdate(context, metrics, x_WH, covariance, tracked)
+        else:
+            values = self._WeightedSumUpdate(
+                context, metrics, x_WH, covariance, tracked
+            )
+        if tracked:
+            values["metric_confidences"] = confidence.PerMetricConfidences(
+                self._params, metrics, x_WH[3:6]
+            ).ravel()
+            values["last_intent_metrics"] = metrics.ravel()
+        else:
+            values["metric_confidences"] = np.zeros(NUM_METRICS * self._n)
+            values["last_intent_metrics"] = self._no_metrics
+        for name, value in values.items():
+            discrete_state.set_value(self._groups[name], value)
+
+    def _EvidenceUpdate(self, context, metrics, x_WH, covariance, tracked) -> dict:
+        commitment = Commitment(self._Group(context, "commitment"))
+        state, posterior = evidence.EvidenceStep(
+            self._params.evidence,
             self._update_period,
-            confidence.SelectorState(s[:n], int(s[n]), s[n + 1 : n + 4]),
-            metrics,
-            self._state_input.Eval(context)[3:6],
-            tracked,
-            float(confidence.VelocityStd(self._covariance.Eval(context))),
-        )
-        if not tracked:
-            metrics = np.zeros((NUM_METRICS, n))
-            metrics[2:] = np.inf
-        discrete_state.set_value(
-            self._state,
-            np.concatenate(
-                [
-                    state.confidences,
-                    [state.target],
-                    state.velocity,
-                    per_metric.ravel(),
-                    metrics.ravel(),
-                ]
+            evidence.EvidenceState(
+                self._Group(context, "evidence").copy(),
+                int(self._Group(context, "target")[0]),
+                int(commitment.candidate),
+                float(commitment.dwell),
             ),
+            metrics,
+            x_WH,
+            covariance,
+            tracked,
         )
+        return {
+            "evidence": state.evidence,
+            "target": [state.target],
+            "commitment": [state.candidate, state.dwell],
+            "object_confidences": posterior[:-1],
+            "target_probabilities": posterior,
+        }
+
+    def _WeightedSumUpdate(self, context, metrics, x_WH, covariance, tracked) -> dict:
+        p = self._params
+        state, _ = confidence.SelectorStep(
+            p,
+            self._update_period,
+            confidence.SelectorState(
+                self._Group(context, "object_confidences").copy(),
+                int(self._Group(context, "target")[0]),
+                self._Group(context, "velocity").copy(),
+            ),
+            metrics,
+            x_WH[3:6],
+            tracked,
+            float(confidence.VelocityStd(covariance)),
+        )
+        return {
+            "object_confidences": state.confidences,
+            "target": [state.target],
+            "velocity": state.velocity,
+            "target_probabilities": confidence.TargetProbabilities(
+                state.confidences, p.none_confidence
+            ),
+        }
 
     def CalcTargetConfidence(self, context: Context, output: BasicVector) -> None:
-        s = self._State(context)
-        target = int(s[self._n])
-        output.SetFromVector([s[target] if target != NO_TARGET else 0.0])
-
-    def CalcTargetProbabilities(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(
-            confidence.TargetProbabilities(
-                self._State(context)[: self._n], self._params.none_confidence
-            )
-        )
+        target = int(self._Group(context, "target")[0])
+        confidences = self._Group(context, "object_confidences")
+        output.SetFromVector([confidences[target] if target != NO_TARGET else 0.0])

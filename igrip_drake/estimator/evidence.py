@@ -1,0 +1,325 @@
+"""Sequential goal inference: the default math of TargetSelector (plain numpy).
+
+Which object is the hand going for, or none? A posterior over the N objects
+and *no target* (∅), updated every tick from the hand's estimated velocity
+and its covariance, and committed on when one object is probable enough for
+long enough.
+
+Model
+-----
+Goal prediction from a partial path (Dragan & Srinivasa 2013, "Legibility and
+predictability of robot motion"; Baker, Saxe & Tenenbaum 2009, "Action
+understanding as inverse planning"): an agent heading for goal g with path
+length as its cost makes, for a path ξ from S to Q,
+
+    P(g | ξ) ∝ P(g) · exp(β [d_g(S) − d_g(Q) − L(ξ)])
+             = P(g) · exp(β ∫_ξ (c_g − 1) ds),
+
+with L the path length, d_g the distance to g and c_g the cosine between the
+heading and the direction to g: evidence is *progress toward g per metre
+travelled*. Here, per tick of length dt, with v the hand's horizontal
+velocity estimate (speed s) and σ_v its standard deviation per axis (from the
+Kalman covariance):
+
+- c_j = −ḋ_j / s, the approach cosine to object j's axis (the distance
+  derivative metric over the speed across the axis);
+- the heading is a von Mises variable about the direction to the goal whose
+  concentration adds the reaches' own heading spread σ_h (curved paths) and
+  the estimate's heading noise σ_v / s (small-angle):
+      κ = 1 / (σ_h² + σ_v² / s²),
+  so the evidence's scale is the heading's signal-to-noise ratio, not a
+  speed in m/s: a slow reach the filter sees clearly counts as much per
+  metre as a fast one, a hand whose speed is within its noise counts nothing;
+- the distance travelled is debiased by the noise's share of the speed,
+  ds = √max(0, s² − 2σ_v²)·dt, and one heading observation is counted per
+  `decorrelation_length` ℓ of travel (successive ticks are not independent);
+- no target: idle motion (rest, in-place manipulation, tremor, drift) has no
+  preferred heading; its heading density is taken as the von Mises density a
+  reach gives to a heading θ₀ = `idle_heading_deg` off its goal. The log
+  likelihood ratio of goal j against ∅ per observation is then
+  κ (c_j − cos θ₀), and per tick
+
+      ΔΛ_j = κ (c_j − cos θ₀) ds / ℓ.
+
+  A heading within θ₀ of j is evidence for j, anything else against it; idle
+  motion that turns, strokes to and fro, or stays still, gives none or
+  negative evidence for every object, while a reach (a sustained, straight
+  approach with displacement) accumulates it in proportion to the distance
+  it covers toward j. Between two objects the ratio is κ (c_j − c_k) ds / ℓ,
+  the von Mises likelihood ratio of their headings, i.e. Dragan's β = κ/ℓ.
+
+Each Λ_j is a CUSUM statistic (Page 1954), the sequential test for a change
+from idle to "reaching for j":
+
+    Λ_j ← clip(Λ_j · λ_j + ΔΛ_j, 0, Λ_max),
+
+bounded below by 0 (idle motion does not bank evidence against a reach to
+come) and above by Λ_max (a reach can be abandoned within finite
+evidence), with λ_j = exp(−dt / τ_leak) the hazard that the goal is
+abandoned (Baker et al.'s changing goals) — except while the hand is
+*arriving* at j (its distance or its future distance to j's mesh within
+`arrival_distance`), where a reach is expected to slow down and stop: a
+hand stopped at its object keeps its goal until it leaves. While the hand
+is not tracked, every Λ_j leaks and no evidence comes.
+
+The posterior, with prior P(∅) = π_∅ and P(j) = (1 − π_∅) / N:
+
+    P(j) = P(j) e^{Λ_j} / Z,    P(∅) = π_∅ / Z.
+
+Commit (Wald's SPRT on the posterior): to the most probable object once its
+posterior has been at least `commit_probability` for `dwell` seconds; a
+committed object is held while its posterior is at least
+`release_probability`, replaced by another object that passes the same
+commit test, and dropped at once when the hand is lost. Hence a still hand
+never activates (no travel, no evidence); a hand that stops away from its
+object or leaves it drops the decision (leak, or negative evidence).
+
+Assumptions: objects stand upright (the approach is measured across their
+vertical axis); the hand point travels roughly straight toward its goal
+(bow up to ~10 % of the distance, BENCHMARK.md §2); σ_v is isotropic in the
+horizontal plane. The rays and the metrics' absolute distances are not
+evidence here: the rays are cast only above a speed threshold and carry the
+heading's information again; distances enter only through arrival.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from igrip_drake.estimator.wires import NUM_METRICS, STATE_SIZE
+
+NO_TARGET = -1
+
+
+@dataclasses.dataclass
+class EvidenceParams:
+    """Parameters of the evidence (sequential goal inference) selector.
+
+    Attributes:
+      window: τ_w (s), the time constant of the exponential window over
+        which the recent displacement and progress are taken.
+      heading_spread_deg: σ_h, the reaches' own heading spread about the
+        direction to their goal (deg): a path bowed by 5–10 % of its length
+        starts about 10–20° off.
+      idle_heading_deg: θ₀: a heading this far from an object is as likely
+        under idle motion as under a reach to it (deg).
+      decorrelation_length: ℓ, travel (m) per independent heading
+        observation.
+      max_evidence: Λ_max, the CUSUM's ceiling (nats).
+      leak_time_constant: τ_leak (s), the mean time a goal survives without
+        new evidence (away from the object).
+      arrival_distance: within this distance (m) of an object's mesh, or of
+        it at the predicted points, the hand is arriving: its evidence does
+        not leak.
+      no_target_prior: π_∅.
+      commit_probability: posterior at which an object may be committed to.
+      release_probability: a committed object is dropped below this.
+      dwell: time (s) the commit test must hold before a commitment.
+    """
+
+    window: float = 0.25
+    heading_spread_deg: float = 15.0
+    idle_heading_deg: float = 30.0
+    decorrelation_length: float = 0.03
+    max_evidence: float = 8.0
+    leak_time_constant: float = 1.5
+    arrival_distance: float = 0.05
+    no_target_prior: float = 0.5
+    commit_probability: float = 0.8
+    release_probability: float = 0.4
+    dwell: float = 0.1
+
+    def Check(self) -> None:
+        """Raises ValueError naming the first field out of its range."""
+        positive = (
+            "window",
+            "decorrelation_length",
+            "max_evidence",
+            "leak_time_constant",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: expected a positive value")
+        if not 0 <= self.idle_heading_deg <= 180:
+            raise ValueError("idle_heading_deg: expected 0 to 180 (deg)")
+        if not 0 < self.no_target_prior < 1:
+            raise ValueError("no_target_prior: expected a probability in (0, 1)")
+        if not 0 < self.release_probability <= self.commit_probability < 1:
+            raise ValueError(
+                "release_probability, commit_probability: expected"
+                " 0 < release ≤ commit < 1"
+            )
+        if self.dwell < 0 or self.heading_spread_deg < 0:
+            raise ValueError("dwell, heading_spread_deg: expected 0 or more")
+
+
+@dataclasses.dataclass
+class EvidenceState:
+    """What the evidence selector carries from tick to tick.
+
+    Attributes:
+      evidence: (N,) Λ_j, the CUSUM statistics (nats).
+      displacement: (2,) D, the hand's recent horizontal displacement (m).
+      progress: (N,) A_j, its recent progress toward each object (m).
+      target: the committed object (NO_TARGET for none).
+      candidate: the object passing the commit test (NO_TARGET for none).
+      dwell: how long it has passed it (s).
+    """
+
+    evidence: np.ndarray
+    displacement: np.ndarray
+    progress: np.ndarray
+    target: int = NO_TARGET
+    candidate: int = NO_TARGET
+    dwell: float = 0.0
+
+    @staticmethod
+    def Initial(num_objects: int) -> "EvidenceState":
+        return EvidenceState(np.zeros(num_objects), np.zeros(2), np.zeros(num_objects))
+
+
+def HorizontalPositionStd(covariance: np.ndarray) -> float:
+    """σ_p (m per axis) of the horizontal position, from the flattened 9×9
+    covariance of [p, v, a]."""
+    P = np.asarray(covariance).reshape(STATE_SIZE, STATE_SIZE)
+    return float(np.sqrt(max(0.0, 0.5 * (P[0, 0] + P[1, 1]))))
+
+
+def EvidenceIncrements(
+    params: EvidenceParams,
+    period: float,
+    displacement: np.ndarray,
+    progress: np.ndarray,
+    position_std: float,
+) -> np.ndarray:
+    """ΔΛ_j of one tick (see the module docstring).
+
+    Args:
+      displacement: D, the recent horizontal displacement (m).
+      progress: (N,) A_j, the recent progress toward each object (m).
+      position_std: σ_p (m per horizontal axis).
+    """
+    length = float(np.hypot(*displacement))
+    noise = np.sqrt(2.0) * position_std  # σ_D: D is a difference of positions
+    travel = np.sqrt(max(0.0, length**2 - 2.0 * noise**2))
+    if travel <= 0.0:
+        return np.zeros(len(progress))
+    travel *= period / params.window
+    cosines = np.clip(np.asarray(progress) / length, -1.0, 1.0)
+    spread = np.radians(params.heading_spread_deg)
+    kappa = 1.0 / (spread**2 + (noise / length) ** 2)
+    idle = np.cos(np.radians(params.idle_heading_deg))
+    return kappa * (cosines - idle) * travel / params.decorrelation_length
+
+
+def Posterior(params: EvidenceParams, evidence: np.ndarray) -> np.ndarray:
+    """(N + 1) posterior: the objects, then no target; sums to 1."""
+    n = len(evidence)
+    prior_object = (1.0 - params.no_target_prior) / max(n, 1)
+    log_odds = np.append(
+        np.log(prior_object) + np.asarray(evidence), np.log(params.no_target_prior)
+    )
+    weights = np.exp(log_odds - log_odds.max())
+    return weights / weights.sum()
+
+
+def NextCommitment(
+    params: EvidenceParams, period: float, state: EvidenceState, posterior: np.ndarray
+) -> tuple[int, int, float]:
+    """(target, candidate, dwell) after this tick's posterior."""
+    objects = posterior[:-1]
+    if len(objects) == 0:
+        return NO_TARGET, NO_TARGET, 0.0
+    best = int(np.argmax(objects))
+    candidate = best if objects[best] >= params.commit_probability else NO_TARGET
+    if candidate == NO_TARGET:
+        dwell = 0.0
+    elif candidate == state.candidate:
+        dwell = state.dwell + period
+    else:
+        dwell = period
+    target = state.target
+    if target != NO_TARGET and objects[target] < params.release_probability:
+        target = NO_TARGET
+    # The dwell counts ticks passed: compare with half a tick's slack.
+    if candidate != NO_TARGET and dwell >= params.dwell - 0.5 * period:
+        target = candidate
+    return target, candidate, dwell
+
+
+def EvidenceStep(
+    params: EvidenceParams,
+    period: float,
+    state: EvidenceState,
+    metrics: np.ndarray,
+    x_WH: np.ndarray,
+    covariance: np.ndarray,
+    tracked: bool,
+) -> tuple[EvidenceState, np.ndarray]:
+    """One tick: (the next state, the (N + 1) posterior).
+
+    Args:
+      metrics: (4, N) this tick's metrics (IntentMetrics).
+      x_WH: the hand's estimated state [p, v, a] (9).
+      covariance: its flattened 9×9 covariance (81).
+      tracked: False while the hand is lost: evidence leaks, no target.
+    """
+    p = params
+    leak = np.exp(-period / p.leak_time_constant)
+    if not tracked:
+        n = len(state.evidence)
+        lost = EvidenceState(state.evidence * leak, np.zeros(2), np.zeros(n))
+        return lost, Posterior(p, lost.evidence)
+    metrics = np.asarray(metrics).reshape(NUM_METRICS, -1)
+    forget = np.exp(-period / p.window)
+    displacement = forget * state.displacement + np.asarray(x_WH)[3:5] * period
+    progress = forget * state.progress - metrics[1] * period
+    increments = EvidenceIncrements(
+        p, period, displacement, progress, HorizontalPositionStd(covariance)
+    )
+    arriving = np.minimum(metrics[2], metrics[3]) <= p.arrival_distance
+    evidence = np.clip(
+        state.evidence * np.where(arriving, 1.0, leak) + increments,
+        0.0,
+        p.max_evidence,
+    )
+    posterior = Posterior(p, evidence)
+    target, candidate, dwell = NextCommitment(p, period, state, posterior)
+    next_state = EvidenceState(
+        evidence, displacement, progress, target, candidate, dwell
+    )
+    return next_state, posterior
+
+
+def ReplayEvidence(
+    params: EvidenceParams,
+    period: float,
+    metrics: np.ndarray,
+    states: np.ndarray,
+    covariances: np.ndarray,
+    tracked: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """EvidenceStep over a logged sequence.
+
+    Args:
+      metrics: (T, 4, N); states: (T, 9); covariances: (T, 81); tracked: (T,).
+
+    Returns:
+      (targets (T,) int, posteriors (T, N + 1)).
+    """
+    steps, n = len(states), metrics.shape[-1]
+    targets = np.empty(steps, dtype=int)
+    posteriors = np.empty((steps, n + 1))
+    state = EvidenceState.Initial(n)
+    for k in range(steps):
+        state, posteriors[k] = EvidenceStep(
+            params,
+            period,
+            state,
+            metrics[k],
+            states[k],
+            covariances[k],
+            bool(tracked[k]),
+        )
+        targets[k] = state.target
+    return targets, posteriors
