@@ -16,6 +16,7 @@ from igrip_drake.app.scenario import (
     ScenarioError,
     Simulated,
 )
+from igrip_drake.estimator.confidence import SELECTOR_METHODS
 from igrip_drake.inputs.models import ModelError
 from igrip_drake.inputs.recording import RecordingError
 from igrip_drake.visualization.replay import ReplayError
@@ -45,6 +46,8 @@ def _Scenario(args: argparse.Namespace, default_name: str = "default") -> Scenar
         scenario.source = dataclasses.replace(scenario.source, seed=args.seed)
     if getattr(args, "duration", None) is not None:
         scenario.duration = args.duration
+    if getattr(args, "selector", None):
+        scenario.estimator.target_selector.method = args.selector
     return scenario
 
 
@@ -309,6 +312,11 @@ def _Parser() -> argparse.ArgumentParser:
             metavar="NAME",
             help="top-level key of the scenario in the file"
             " (the embedded file has 'default', 'mustard_pinch' and 'device_demo')",
+        )
+        p.add_argument(
+            "--selector",
+            choices=SELECTOR_METHODS,
+            help="how metrics become a target (default: the scenario's, evidence)",
         )
 
     def viewing_options(p: argparse.ArgumentParser) -> None:

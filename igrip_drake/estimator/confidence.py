@@ -296,7 +296,9 @@ def SelectorStep(
 def VelocityStd(covariance: np.ndarray) -> np.ndarray:
     """Per-axis velocity standard deviation (m/s) from flattened 9×9 state
     covariances (..., 81) of [p, v, a]."""
-    P = np.asarray(covariance).reshape(*np.shape(covariance)[:-1], STATE_SIZE, STATE_SIZE)
+    P = np.asarray(covariance).reshape(
+        *np.shape(covariance)[:-1], STATE_SIZE, STATE_SIZE
+    )
     variances = np.diagonal(P, axis1=-2, axis2=-1)[..., 3:6]
     return np.sqrt(np.clip(variances, 0.0, None).mean(axis=-1))
 
@@ -341,5 +343,7 @@ def ReplaySelector(
             float(velocity_std[k]),
         )
         targets[k] = state.target
-        probabilities[k] = TargetProbabilities(state.confidences, params.none_confidence)
+        probabilities[k] = TargetProbabilities(
+            state.confidences, params.none_confidence
+        )
     return targets, probabilities

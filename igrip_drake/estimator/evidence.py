@@ -17,22 +17,30 @@ length as its cost makes, for a path ξ from S to Q,
 
 with L the path length, d_g the distance to g and c_g the cosine between the
 heading and the direction to g: evidence is *progress toward g per metre
-travelled*. Here, per tick of length dt, with v the hand's horizontal
-velocity estimate (speed s) and σ_v its standard deviation per axis (from the
-Kalman covariance):
+travelled*. Here the path is the hand's recent one, seen through an
+exponential window of time constant τ_w (`window`), and the heading is that
+path's, not the instantaneous velocity's (whose noise, 0.1–0.2 m/s at 30 fps,
+is that of a slow reach's peak speed). Per tick of length dt:
 
-- c_j = −ḋ_j / s, the approach cosine to object j's axis (the distance
-  derivative metric over the speed across the axis);
+- D ← e^{−dt/τ_w} D + v dt, the recent horizontal displacement (v the
+  estimated velocity), and A_j ← e^{−dt/τ_w} A_j − ḋ_j dt, the recent
+  progress toward object j's axis (ḋ_j the distance derivative metric), so
+  c_j = A_j / |D| is the cosine between the recent path and the direction
+  to j;
 - the heading is a von Mises variable about the direction to the goal whose
   concentration adds the reaches' own heading spread σ_h (curved paths) and
-  the estimate's heading noise σ_v / s (small-angle):
-      κ = 1 / (σ_h² + σ_v² / s²),
+  the heading noise of D, σ_D / |D| (small-angle), σ_D = √2 σ_p with σ_p the
+  position's standard deviation per horizontal axis from the Kalman
+  covariance (D is a difference of two positions):
+      κ = 1 / (σ_h² + σ_D² / |D|²),
   so the evidence's scale is the heading's signal-to-noise ratio, not a
   speed in m/s: a slow reach the filter sees clearly counts as much per
-  metre as a fast one, a hand whose speed is within its noise counts nothing;
-- the distance travelled is debiased by the noise's share of the speed,
-  ds = √max(0, s² − 2σ_v²)·dt, and one heading observation is counted per
-  `decorrelation_length` ℓ of travel (successive ticks are not independent);
+  metre as a fast one, a hand whose displacement is within its noise
+  counts nothing;
+- the distance travelled is debiased by the noise's share,
+  ds = √max(0, |D|² − 2σ_D²) · dt / τ_w, and one heading observation is
+  counted per `decorrelation_length` ℓ of travel (successive ticks are not
+  independent);
 - no target: idle motion (rest, in-place manipulation, tremor, drift) has no
   preferred heading; its heading density is taken as the von Mises density a
   reach gives to a heading θ₀ = `idle_heading_deg` off its goal. The log
@@ -76,8 +84,8 @@ object or leaves it drops the decision (leak, or negative evidence).
 
 Assumptions: objects stand upright (the approach is measured across their
 vertical axis); the hand point travels roughly straight toward its goal
-(bow up to ~10 % of the distance, BENCHMARK.md §2); σ_v is isotropic in the
-horizontal plane. The rays and the metrics' absolute distances are not
+(bow up to ~10 % of the distance, BENCHMARK.md §2); the position noise is
+isotropic in the horizontal plane. The rays and the metrics' absolute distances are not
 evidence here: the rays are cast only above a speed threshold and carry the
 heading's information again; distances enter only through arrival.
 """
@@ -108,26 +116,34 @@ class EvidenceParams:
       max_evidence: Λ_max, the CUSUM's ceiling (nats).
       leak_time_constant: τ_leak (s), the mean time a goal survives without
         new evidence (away from the object).
+      future_distance_scale: σ_f (m): per observation, the predicted
+        position's distance to each object beyond the nearest one's, over
+        σ_f, counts against it (0: not used).
       arrival_distance: within this distance (m) of an object's mesh, or of
-        it at the predicted points, the hand is arriving: its evidence does
-        not leak.
+        it at the predicted points, the hand is arriving: its evidence
+        neither leaks nor falls, and a target there is not released.
+      arrival_rate: evidence (nats/s) that arriving adds to an object
+        whose evidence is already positive (it confirms a reach, never
+        starts one).
       no_target_prior: π_∅.
       commit_probability: posterior at which an object may be committed to.
       release_probability: a committed object is dropped below this.
       dwell: time (s) the commit test must hold before a commitment.
     """
 
-    window: float = 0.25
+    window: float = 0.15
     heading_spread_deg: float = 15.0
     idle_heading_deg: float = 30.0
-    decorrelation_length: float = 0.03
+    decorrelation_length: float = 0.02
     max_evidence: float = 8.0
     leak_time_constant: float = 1.5
-    arrival_distance: float = 0.05
+    future_distance_scale: float = 0.1
+    arrival_distance: float = 0.08
+    arrival_rate: float = 6.0
     no_target_prior: float = 0.5
-    commit_probability: float = 0.8
+    commit_probability: float = 0.6
     release_probability: float = 0.4
-    dwell: float = 0.1
+    dwell: float = 0.0
 
     def Check(self) -> None:
         """Raises ValueError naming the first field out of its range."""
@@ -191,6 +207,7 @@ def EvidenceIncrements(
     displacement: np.ndarray,
     progress: np.ndarray,
     position_std: float,
+    future_distances: np.ndarray | None = None,
 ) -> np.ndarray:
     """ΔΛ_j of one tick (see the module docstring).
 
@@ -198,6 +215,7 @@ def EvidenceIncrements(
       displacement: D, the recent horizontal displacement (m).
       progress: (N,) A_j, the recent progress toward each object (m).
       position_std: σ_p (m per horizontal axis).
+      future_distances: (N,) the future distance metric (m), if any.
     """
     length = float(np.hypot(*displacement))
     noise = np.sqrt(2.0) * position_std  # σ_D: D is a difference of positions
@@ -209,7 +227,12 @@ def EvidenceIncrements(
     spread = np.radians(params.heading_spread_deg)
     kappa = 1.0 / (spread**2 + (noise / length) ** 2)
     idle = np.cos(np.radians(params.idle_heading_deg))
-    return kappa * (cosines - idle) * travel / params.decorrelation_length
+    log_ratio = kappa * (cosines - idle)
+    if future_distances is not None and params.future_distance_scale > 0:
+        f = np.asarray(future_distances, dtype=float)
+        if np.all(np.isfinite(f)):
+            log_ratio = log_ratio - (f - f.min()) / params.future_distance_scale
+    return log_ratio * travel / params.decorrelation_length
 
 
 def Posterior(params: EvidenceParams, evidence: np.ndarray) -> np.ndarray:
@@ -224,9 +247,14 @@ def Posterior(params: EvidenceParams, evidence: np.ndarray) -> np.ndarray:
 
 
 def NextCommitment(
-    params: EvidenceParams, period: float, state: EvidenceState, posterior: np.ndarray
+    params: EvidenceParams,
+    period: float,
+    state: EvidenceState,
+    posterior: np.ndarray,
+    arriving: np.ndarray | None = None,
 ) -> tuple[int, int, float]:
-    """(target, candidate, dwell) after this tick's posterior."""
+    """(target, candidate, dwell) after this tick's posterior; a target the
+    hand is arriving at (`arriving`, per object) is not released."""
     objects = posterior[:-1]
     if len(objects) == 0:
         return NO_TARGET, NO_TARGET, 0.0
@@ -239,12 +267,21 @@ def NextCommitment(
     else:
         dwell = period
     target = state.target
+    held = arriving is not None and bool(arriving[max(target, 0)])
     if target != NO_TARGET and objects[target] < params.release_probability:
-        target = NO_TARGET
+        target = target if held else NO_TARGET
     # The dwell counts ticks passed: compare with half a tick's slack.
     if candidate != NO_TARGET and dwell >= params.dwell - 0.5 * period:
         target = candidate
     return target, candidate, dwell
+
+
+def Bounded(evidence: np.ndarray, params: EvidenceParams) -> np.ndarray:
+    """The CUSUM's bounds: at least 0; the strongest at most Λ_max, the others
+    lowered by as much (their differences, the posterior's odds between
+    objects, stay)."""
+    excess = max(0.0, float(np.max(evidence, initial=0.0)) - params.max_evidence)
+    return np.maximum(evidence - excess, 0.0)
 
 
 def EvidenceStep(
@@ -275,16 +312,19 @@ def EvidenceStep(
     displacement = forget * state.displacement + np.asarray(x_WH)[3:5] * period
     progress = forget * state.progress - metrics[1] * period
     increments = EvidenceIncrements(
-        p, period, displacement, progress, HorizontalPositionStd(covariance)
+        p, period, displacement, progress, HorizontalPositionStd(covariance), metrics[3]
     )
     arriving = np.minimum(metrics[2], metrics[3]) <= p.arrival_distance
-    evidence = np.clip(
-        state.evidence * np.where(arriving, 1.0, leak) + increments,
-        0.0,
-        p.max_evidence,
+    # Arrival confirms a reach under way (Λ_j > 0), it never starts one.
+    confirmed = np.where(arriving & (state.evidence > 0), p.arrival_rate * period, 0)
+    evidence = Bounded(
+        state.evidence * np.where(arriving, 1.0, leak)
+        + np.where(arriving, np.maximum(increments, 0.0), increments)
+        + confirmed,
+        p,
     )
     posterior = Posterior(p, evidence)
-    target, candidate, dwell = NextCommitment(p, period, state, posterior)
+    target, candidate, dwell = NextCommitment(p, period, state, posterior, arriving)
     next_state = EvidenceState(
         evidence, displacement, progress, target, candidate, dwell
     )

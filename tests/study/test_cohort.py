@@ -1,3 +1,4 @@
+import dataclasses
 import json
 from collections import Counter
 
@@ -7,6 +8,7 @@ import pytest
 from igrip_drake.app.runner import RunScenario
 from igrip_drake.app.scenario import PrepareObject, Scenario
 from igrip_drake.cli import main
+from igrip_drake.estimator.confidence import SELECTOR_METHODS, ReplaySelector
 from igrip_drake.estimator.objects import PlacedObject
 from igrip_drake.simulation.layouts import LAYOUT_KINDS
 from igrip_drake.simulation.simulator import DrawParticipant, SimulateSessionWithTruth
@@ -141,25 +143,46 @@ def test_default_cohort_speeds_and_idle_work(default_cohort):
     assert idle["rest"] > 1.0 and idle["empty_reach"] > 0.5
 
 
-@pytest.fixture(scope="module")
-def small_task_log():
+@pytest.fixture(scope="module", params=SELECTOR_METHODS)
+def small_task_log(request):
     params = cohort.CohortParams(
         participants=1, trials_per_participant=6, idle_per_participant=1
     )
     (task,) = cohort.CohortTasks(Scenario(), params)
+    estimator = task.scenario.estimator
+    selector = dataclasses.replace(estimator.target_selector, method=request.param)
+    task.scenario = dataclasses.replace(
+        task.scenario,
+        estimator=dataclasses.replace(estimator, target_selector=selector),
+    )
     inputs = cohort._Inputs(task)
     return task, RunScenario(task.scenario, inputs=inputs)
 
 
 def test_replay_reproduces_the_online_selector(small_task_log):
+    """For either selector, replaying the logged inputs gives the online
+    targets and probabilities exactly (what the study's methods rely on)."""
     task, result = small_task_log
     params = task.scenario.estimator.target_selector
     period = task.scenario.estimator.update_period
+    committed = 0
     for log in result.hands.values():
         online = cohort.MethodTargets(log, "igrip", params, period)
-        # The ablation machinery with the full weights is i-GRIP itself.
         replayed = cohort.MethodTargets(log, "_replay_check", params, period)
         np.testing.assert_array_equal(replayed, online)
+        committed += np.count_nonzero(online >= 0)
+        o = log.outputs
+        n = o["object_confidences"].shape[1]
+        _, probabilities = ReplaySelector(
+            params,
+            period,
+            o["last_intent_metrics"].reshape(-1, 4, n),
+            np.vstack([np.zeros((1, 9)), o["estimated_hand_state"][:-1]]),
+            np.concatenate([[0.0], o["hand_tracking"][:-1, 0]]) > 0.5,
+            np.vstack([np.zeros((1, 81)), o["hand_state_covariance"][:-1]]),
+        )
+        np.testing.assert_allclose(probabilities, o["target_probabilities"])
+    assert committed > 0
 
 
 def test_small_cohort_end_to_end(tmp_path, capsys):

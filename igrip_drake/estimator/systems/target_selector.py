@@ -116,13 +116,17 @@ class TargetSelector(LeafSystem):
             "target": self.DeclareDiscreteState([float(NO_TARGET)]),
             "object_confidences": self.DeclareDiscreteState(n),
             "target_probabilities": self.DeclareDiscreteState(
-                confidence.TargetProbabilities(np.zeros(n), 1.0)
+                evidence.Posterior(params.evidence, np.zeros(n))
+                if params.method == "evidence"
+                else confidence.TargetProbabilities(np.zeros(n), 1.0)
             ),
             "metric_confidences": self.DeclareDiscreteState(metrics_size),
             "last_intent_metrics": self.DeclareDiscreteState(self._no_metrics),
         }
         if params.method == "evidence":
             self._groups["evidence"] = self.DeclareDiscreteState(n)
+            self._groups["displacement"] = self.DeclareDiscreteState(2)
+            self._groups["progress"] = self.DeclareDiscreteState(n)
             self._groups["commitment"] = self.DeclareDiscreteState(
                 [float(NO_TARGET), 0.0]
             )
@@ -215,6 +219,8 @@ class TargetSelector(LeafSystem):
             self._update_period,
             evidence.EvidenceState(
                 self._Group(context, "evidence").copy(),
+                self._Group(context, "displacement").copy(),
+                self._Group(context, "progress").copy(),
                 int(self._Group(context, "target")[0]),
                 int(commitment.candidate),
                 float(commitment.dwell),
@@ -226,6 +232,8 @@ class TargetSelector(LeafSystem):
         )
         return {
             "evidence": state.evidence,
+            "displacement": state.displacement,
+            "progress": state.progress,
             "target": [state.target],
             "commitment": [state.candidate, state.dwell],
             "object_confidences": posterior[:-1],

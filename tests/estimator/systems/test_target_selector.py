@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from igrip_drake.estimator.systems.target_selector import (
@@ -10,9 +11,12 @@ from igrip_drake.estimator.systems.target_selector import (
 N = 3
 
 
+WEIGHTED_SUM = TargetSelectorParams(method="weighted_sum")
+
+
 class Harness:
-    def __init__(self, params=None):
-        self.system = TargetSelector(N, params or TargetSelectorParams(), 1 / 30)
+    def __init__(self, params=WEIGHTED_SUM):
+        self.system = TargetSelector(N, params, 1 / 30)
         self.context = self.system.CreateDefaultContext()
 
     def Step(self, metrics, speed=0.5, tracked=1.0, ticks=1, velocity_std=0.01):
@@ -42,8 +46,9 @@ def Metrics(rays, approach, distance, future):
 FAR = [0.4, 0.4, 0.4]
 
 
-def test_ports():
-    system = TargetSelector(N, TargetSelectorParams(), 1 / 30)
+@pytest.mark.parametrize("method", ["evidence", "weighted_sum"])
+def test_ports(method):
+    system = TargetSelector(N, TargetSelectorParams(method=method), 1 / 30)
     assert system.GetInputPort("intent_metrics").size() == 4 * N
     for name, size in [
         ("target_object_index", 1),
@@ -104,8 +109,43 @@ def test_uncertain_velocity_does_not_count_as_transport():
     """After a dropout the filter's velocity is a guess: with the velocity
     uncertainty subtracted, a fast but uncertain hand is treated as slow, so
     the rays and heading (fast cues) do not commit it."""
-    params = TargetSelectorParams(speed_uncertainty_gain=2.0)
+    params = TargetSelectorParams(method="weighted_sum", speed_uncertainty_gain=2.0)
     metrics = Metrics([0.0, 0.5, 0.0], [0.0, -0.5, 0.1], FAR, FAR)
     sure, unsure = Harness(params), Harness(params)
     assert sure.Step(metrics, ticks=30, velocity_std=0.02) == 1
     assert unsure.Step(metrics, ticks=30, velocity_std=0.3) == NO_TARGET
+
+
+def test_unknown_method_is_one_clear_error():
+    with pytest.raises(ValueError, match="target_selector.method"):
+        TargetSelector(N, TargetSelectorParams(method="vote"), 1 / 30)
+
+
+def ReachMetrics(speed):
+    """Metrics of a hand heading straight at object 1 at `speed`, with
+    objects 0 and 2 25° to either side, 0.3 m away."""
+    cos_side = np.cos(np.radians(25))
+    return Metrics([0, 0, 0], [-speed * cos_side, -speed, -speed * cos_side], FAR, FAR)
+
+
+def test_evidence_reach_commits_and_outputs_its_posterior():
+    h = Harness(TargetSelectorParams())
+    metrics = ReachMetrics(0.5)
+    assert h.Step(metrics, ticks=1) == NO_TARGET  # evidence takes travel
+    assert h.Step(metrics, ticks=20) == 1
+    probabilities = h.Output("target_probabilities")
+    assert_allclose(probabilities.sum(), 1.0)
+    assert np.argmax(probabilities) == 1
+    assert_allclose(h.Output("object_confidences"), probabilities[:N])
+    assert_allclose(h.Output("target_confidence")[0], probabilities[1])
+    assert_allclose(h.Output("last_intent_metrics"), metrics.ravel())
+    assert h.Step(metrics, tracked=0.0) == NO_TARGET
+    assert_allclose(h.Output("metric_confidences"), 0.0)
+
+
+def test_evidence_still_hand_near_an_object_does_not_activate():
+    """Unlike the weighted sum (test above), nearness alone is no reach."""
+    h = Harness(TargetSelectorParams())
+    metrics = Metrics([0, 0, 0], [0, 0, 0], [0.4, 0.4, 0.01], [0.4, 0.4, 0.01])
+    assert h.Step(metrics, speed=0.02, ticks=60) == NO_TARGET
+    assert h.Output("target_probabilities")[-1] > 0.4

@@ -1,0 +1,188 @@
+import dataclasses
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from igrip_drake.estimator import evidence
+from igrip_drake.estimator.evidence import NO_TARGET, EvidenceParams
+
+PERIOD = 1 / 30
+# Three upright objects 0.3 m ahead of the start, 25° apart, radius 4 cm.
+OBJECTS = 0.3 * np.array([[np.sin(a), np.cos(a)] for a in np.radians([-25, 0, 25])])
+RADIUS = 0.04
+
+
+def Covariance(position_std=0.01, velocity_std=0.15):
+    return np.diag(np.repeat([position_std**2, velocity_std**2, 1.0], 3)).ravel()
+
+
+def Metrics(p, v):
+    """(4, N) metrics of a hand at p (2D) moving at v (2D): no rays; the
+    distance derivative to each axis; distances to the cylinders (the future
+    distance is the distance a tenth of a second ahead)."""
+    r = p - OBJECTS
+    d = np.linalg.norm(r, axis=1)
+    ddot = r @ v / d
+    future = np.linalg.norm(p + 0.1 * v - OBJECTS, axis=1) - RADIUS
+    return np.array([np.zeros(len(d)), ddot, d - RADIUS, future])
+
+
+def Run(path, velocity, params=None, tracked=None, covariance=None):
+    """Steps the kernel along a sampled path; returns (targets, posteriors)."""
+    params = params or EvidenceParams()
+    covariance = Covariance() if covariance is None else covariance
+    state = evidence.EvidenceState.Initial(len(OBJECTS))
+    targets, posteriors = [], []
+    for k, (p, v) in enumerate(zip(path, velocity, strict=True)):
+        x = np.concatenate([p, [0.05], v, [0.0], np.zeros(3)])
+        ok = True if tracked is None else bool(tracked[k])
+        state, posterior = evidence.EvidenceStep(
+            params, PERIOD, state, Metrics(p, v), x, covariance, ok
+        )
+        targets.append(state.target)
+        posteriors.append(posterior)
+    return np.array(targets), np.array(posteriors)
+
+
+def Reach(goal, duration, hold=0.0, start=(0.0, 0.0)):
+    """A minimum-jerk reach from `start` to `goal` (2D), then a hold."""
+    t = np.arange(0.0, duration + hold, PERIOD)
+    s = np.clip(t / duration, 0.0, 1.0)
+    shape = 10 * s**3 - 15 * s**4 + 6 * s**5
+    rate = (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
+    delta = np.asarray(goal) - start
+    return start + shape[:, None] * delta, rate[:, None] * delta, t
+
+
+def CommitTime(targets, t, expected):
+    committed = np.flatnonzero(targets >= 0)
+    assert len(committed), "never committed"
+    assert targets[committed[0]] == expected
+    return t[committed[0]]
+
+
+def test_posterior_is_normalised_and_starts_at_the_prior():
+    params = EvidenceParams(no_target_prior=0.4)
+    p = evidence.Posterior(params, np.zeros(3))
+    assert_allclose(p, [0.2, 0.2, 0.2, 0.4])
+    p = evidence.Posterior(params, np.array([800.0, 0.0, 0.0]))
+    assert_allclose(p.sum(), 1.0)
+    assert p[0] > 0.999
+
+
+def test_reach_commits_to_its_object_early_and_holds_it_to_contact():
+    goal = OBJECTS[2] * (1 - RADIUS / 0.3)
+    path, velocity, t = Reach(goal, duration=0.9, hold=0.5)
+    targets, posteriors = Run(path, velocity)
+    assert CommitTime(targets, t, 2) < 0.6 * 0.9
+    assert np.all(targets[np.flatnonzero(targets >= 0)[0] :] == 2)
+    assert_allclose(posteriors.sum(axis=1), 1.0)
+
+
+@pytest.mark.parametrize("duration", [0.6, 1.8])
+def test_evidence_counts_distance_travelled_not_speed(duration):
+    """A slow reach (peak 0.3 m/s over 0.27 m) commits after about as much
+    of its path as a fast one (1.1 m/s): evidence per metre, not per m/s."""
+    goal = OBJECTS[0] * (1 - RADIUS / 0.3)
+    path, velocity, t = Reach(goal, duration)
+    targets, _ = Run(path, velocity)
+    committed_at = np.linalg.norm(path[np.searchsorted(t, CommitTime(targets, t, 0))])
+    assert 0.04 < committed_at < 0.16
+
+
+def test_a_hand_at_rest_never_activates():
+    """A still hand whose velocity estimate is noise (white, 0.15 m/s per
+    axis, what the filter's covariance says) and whose position jitters by
+    its σ, for a minute: no commitment."""
+    rng = np.random.default_rng(0)
+    steps = int(60 / PERIOD)
+    velocity = rng.normal(0.0, 0.15, (steps, 2))
+    path = np.array([0.0, 0.05]) + rng.normal(0.0, 0.005, (steps, 2))
+    targets, posteriors = Run(path, velocity)
+    assert np.all(targets == NO_TARGET)
+    assert posteriors[:, -1].min() > 0.3
+
+
+def test_strokes_to_and_fro_near_objects_do_not_activate():
+    """In-place work 15 cm from the objects: 4 cm strokes at up to 0.3 m/s,
+    toward an object and back, heading changing each stroke."""
+    rng = np.random.default_rng(1)
+    centre = np.array([0.0, 0.12])
+    p, path, velocity = centre.copy(), [], []
+    for _ in range(60):
+        angle = rng.uniform(0, 2 * np.pi)
+        goal = centre + 0.02 * np.array([np.cos(angle), np.sin(angle)])
+        stroke, v, _ = Reach(goal, duration=0.3, start=p)
+        path.append(stroke)
+        velocity.append(v)
+        p = goal
+    targets, _ = Run(np.vstack(path), np.vstack(velocity))
+    assert np.all(targets == NO_TARGET)
+
+
+def test_release_when_the_hand_leaves_or_is_lost_and_hold_at_the_object():
+    goal = OBJECTS[1] * (1 - RADIUS / 0.3)
+    path, velocity, t = Reach(goal, duration=0.9, hold=3.0)
+    targets, _ = Run(path, velocity)
+    assert targets[-1] == 1  # stopped at its object: held
+    back, back_v, _ = Reach(np.zeros(2), duration=0.9, start=goal)
+    targets, _ = Run(np.vstack([path, back]), np.vstack([velocity, back_v]))
+    leaving = len(path)
+    assert targets[leaving - 1] == 1
+    assert np.all(targets[leaving + int(0.4 / PERIOD) :] == NO_TARGET)
+    tracked = np.ones(len(path), dtype=bool)
+    tracked[int(1.5 / PERIOD)] = False
+    targets, _ = Run(path, velocity, tracked=tracked)
+    assert targets[int(1.5 / PERIOD) - 1] == 1
+    assert targets[int(1.5 / PERIOD)] == NO_TARGET
+
+
+def test_a_hand_that_stops_away_from_the_objects_drops_the_decision():
+    short = OBJECTS[1] * 0.45  # stops 0.16 m short of the object
+    path, velocity, t = Reach(short, duration=0.6, hold=8.0)
+    params = EvidenceParams()
+    targets, _ = Run(path, velocity, params)
+    assert CommitTime(targets, t, 1) < 0.6
+    assert np.all(targets[t > 0.6 + 4 * params.leak_time_constant] == NO_TARGET)
+
+
+def test_uncertain_motion_gives_no_evidence():
+    """The same displacement counts less when the position is less certain
+    (after a dropout): evidence scales with the heading's signal-to-noise."""
+    params = EvidenceParams()
+    progress = np.array([0.03, 0.0, -0.03])
+    sure = evidence.EvidenceIncrements(params, PERIOD, [0, 0.03], progress, 0.003)
+    unsure = evidence.EvidenceIncrements(params, PERIOD, [0, 0.03], progress, 0.015)
+    assert sure[0] > unsure[0] >= 0
+    assert np.all(
+        evidence.EvidenceIncrements(params, PERIOD, [0, 0.03], progress, 0.03) == 0
+    )
+
+
+def test_commitment_needs_the_dwell():
+    params = EvidenceParams(dwell=0.2)
+    state = evidence.EvidenceState.Initial(2)
+    posterior = np.array([0.9, 0.05, 0.05])
+    for tick in range(1, 7):
+        target, candidate, dwell = evidence.NextCommitment(
+            params, 0.05, state, posterior
+        )
+        state = dataclasses.replace(
+            state, target=target, candidate=candidate, dwell=dwell
+        )
+        assert (target == 0) == (tick >= 4)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("window", 0.0),
+        ("no_target_prior", 1.0),
+        ("release_probability", 0.9),
+        ("idle_heading_deg", 200.0),
+    ],
+)
+def test_check_names_the_bad_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        dataclasses.replace(EvidenceParams(), **{field: value}).Check()
