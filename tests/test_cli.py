@@ -143,3 +143,13 @@ def test_run_live_in_meshcat_prints_the_url(capsys):
     # simulator waits before each step, not after the last: 1 tick early.
     factor = float(re.search(r"real-time factor ([0-9.]+)", out).group(1))
     assert factor <= 1.3
+
+
+def test_selector_option_chooses_the_target_selector():
+    from igrip_drake.cli import _Parser, _Scenario
+
+    for command in ("run", "evaluate"):
+        args = _Parser().parse_args([command, "--selector", "weighted_sum"])
+        assert _Scenario(args).estimator.target_selector.method == "weighted_sum"
+        args = _Parser().parse_args([command])
+        assert _Scenario(args).estimator.target_selector.method == "evidence"

@@ -54,40 +54,63 @@ is that of a slow reach's peak speed). Per tick of length dt:
   negative evidence for every object, while a reach (a sustained, straight
   approach with displacement) accumulates it in proportion to the distance
   it covers toward j. Between two objects the ratio is κ (c_j − c_k) ds / ℓ,
-  the von Mises likelihood ratio of their headings, i.e. Dragan's β = κ/ℓ.
+  the von Mises likelihood ratio of their headings, i.e. Dragan's β = κ/ℓ;
+- the future distance f_j (from the barycentre of the predicted points,
+  which the deceleration pulls back toward where the hand will stop) is a
+  second observation per ℓ, Laplace about the goal: log p(f | j) =
+  −f_j / σ_f + const, and idle motion is taken to be as likely as a reach
+  to the object it is predicted nearest to, so that the term only tells
+  objects apart, never a reach from idle:
+
+      ΔΛ_j = [κ (c_j − cos θ₀) − (f_j − min_k f_k) / σ_f] ds / ℓ.
 
 Each Λ_j is a CUSUM statistic (Page 1954), the sequential test for a change
 from idle to "reaching for j":
 
-    Λ_j ← clip(Λ_j · λ_j + ΔΛ_j, 0, Λ_max),
+    Λ_j ← bound(Λ_j · λ_j + ΔΛ_j),
 
 bounded below by 0 (idle motion does not bank evidence against a reach to
-come) and above by Λ_max (a reach can be abandoned within finite
-evidence), with λ_j = exp(−dt / τ_leak) the hazard that the goal is
-abandoned (Baker et al.'s changing goals) — except while the hand is
-*arriving* at j (its distance or its future distance to j's mesh within
-`arrival_distance`), where a reach is expected to slow down and stop: a
-hand stopped at its object keeps its goal until it leaves. While the hand
-is not tracked, every Λ_j leaks and no evidence comes.
+come), and its largest at most Λ_max (a reach can be abandoned within
+finite evidence; the others are lowered by as much, so the odds between
+objects stay), with λ_j = exp(−dt / τ_leak) the hazard that the goal is
+abandoned (Baker et al.'s changing goals). Arrival: within
+`arrival_distance` of j's mesh (now or at the predicted points) a reach is
+expected to slow down, stop and turn about the object's axis, so Λ_j
+neither leaks nor falls there, a committed target there is not released,
+and an object with evidence already (Λ_j > 0) gains `arrival_rate` nats per
+second (arrival confirms a reach under way; it never starts one). While
+the hand is not tracked every Λ_j leaks and no evidence comes.
 
 The posterior, with prior P(∅) = π_∅ and P(j) = (1 − π_∅) / N:
 
-    P(j) = P(j) e^{Λ_j} / Z,    P(∅) = π_∅ / Z.
+    P(j | ξ) = P(j) e^{Λ_j} / Z,    P(∅ | ξ) = π_∅ / Z.
 
-Commit (Wald's SPRT on the posterior): to the most probable object once its
-posterior has been at least `commit_probability` for `dwell` seconds; a
-committed object is held while its posterior is at least
-`release_probability`, replaced by another object that passes the same
-commit test, and dropped at once when the hand is lost. Hence a still hand
-never activates (no travel, no evidence); a hand that stops away from its
-object or leaves it drops the decision (leak, or negative evidence).
+Commit (Wald's SPRT read on the posterior, A = p / (1 − p)): to the most
+probable object once its posterior reaches p = `commit_probability` (held
+for `dwell` seconds, 0 by default: the threshold crossing is the SPRT's
+decision); a committed object is held while its posterior is at least
+`release_probability` (or the hand is arriving at it), replaced by another
+object that passes the commit test, and dropped at once when the hand is
+lost. Hence a still hand never activates (no travel, no evidence); a hand
+that leaves its object or stops away from it drops the decision (negative
+evidence, or the leak).
 
 Assumptions: objects stand upright (the approach is measured across their
 vertical axis); the hand point travels roughly straight toward its goal
 (bow up to ~10 % of the distance, BENCHMARK.md §2); the position noise is
-isotropic in the horizontal plane. The rays and the metrics' absolute distances are not
-evidence here: the rays are cast only above a speed threshold and carry the
-heading's information again; distances enter only through arrival.
+isotropic in the horizontal plane. The rays are not evidence here: they are
+cast only above a speed threshold (IntentMetricsParams.min_speed, the m/s
+scale this selector avoids) and carry the heading's information again; the
+distance enters through arrival, the future distance as above.
+
+Parameters (EvidenceParams) and how they were chosen: σ_h = 15° and
+θ₀ = 30° from the reaches' curvature (a bow of 5–10 % of the distance
+starts the path 10–20° off its chord); τ_w = 0.15 s, ℓ = 2 cm,
+σ_f = 10 cm, the arrival terms and p = 0.6 by replaying a development
+cohort (`igrip evaluate --seed 101`, 6 participants × 64 reaches, every
+speed regime and layout) through ReplayEvidence, on the frontier of
+earliness against false activations in in-place manipulation; none of
+them is a speed.
 """
 
 import dataclasses
