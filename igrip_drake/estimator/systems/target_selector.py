@@ -98,8 +98,7 @@ class TargetSelector(LeafSystem):
         self._params = params
         self._update_period = update_period
         self._n = n = num_objects
-        metrics_size = NUM_METRICS * n
-        self._metrics = self.DeclareVectorInputPort("intent_metrics", metrics_size)
+        self._metrics = self.DeclareVectorInputPort("intent_metrics", NUM_METRICS * n)
         self._state_input = self.DeclareVectorInputPort(
             "estimated_hand_state", STATE_SIZE
         )
@@ -107,31 +106,7 @@ class TargetSelector(LeafSystem):
         self._covariance = self.DeclareVectorInputPort(
             "hand_state_covariance", STATE_SIZE * STATE_SIZE
         )
-        # One discrete-state group per quantity; every output but
-        # target_confidence is one of them.
-        no_metrics = np.zeros((NUM_METRICS, n))
-        no_metrics[2:] = np.inf  # what IntentMetrics gives for a lost hand
-        self._no_metrics = no_metrics.ravel()
-        self._groups = {
-            "target": self.DeclareDiscreteState([float(NO_TARGET)]),
-            "object_confidences": self.DeclareDiscreteState(n),
-            "target_probabilities": self.DeclareDiscreteState(
-                evidence.Posterior(params.evidence, np.zeros(n))
-                if params.method == "evidence"
-                else confidence.TargetProbabilities(np.zeros(n), 1.0)
-            ),
-            "metric_confidences": self.DeclareDiscreteState(metrics_size),
-            "last_intent_metrics": self.DeclareDiscreteState(self._no_metrics),
-        }
-        if params.method == "evidence":
-            self._groups["evidence"] = self.DeclareDiscreteState(n)
-            self._groups["displacement"] = self.DeclareDiscreteState(2)
-            self._groups["progress"] = self.DeclareDiscreteState(n)
-            self._groups["commitment"] = self.DeclareDiscreteState(
-                [float(NO_TARGET), 0.0]
-            )
-        else:
-            self._groups["velocity"] = self.DeclareDiscreteState(3)
+        self._groups = self._DeclareStateGroups(params, n)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
@@ -156,6 +131,32 @@ class TargetSelector(LeafSystem):
             "last_intent_metrics",
         ):
             self._outputs[name] = self.DeclareStateOutputPort(name, self._groups[name])
+
+    def _DeclareStateGroups(self, params: TargetSelectorParams, n: int) -> dict:
+        """One discrete-state group per quantity (for the constructor); every
+        output but target_confidence is one of them."""
+        no_metrics = np.zeros((NUM_METRICS, n))
+        no_metrics[2:] = np.inf  # what IntentMetrics gives for a lost hand
+        self._no_metrics = no_metrics.ravel()
+        if params.method == "evidence":
+            prior = evidence.Posterior(params.evidence, np.zeros(n))
+        else:
+            prior = confidence.TargetProbabilities(np.zeros(n), 1.0)
+        groups = {
+            "target": self.DeclareDiscreteState([float(NO_TARGET)]),
+            "object_confidences": self.DeclareDiscreteState(n),
+            "target_probabilities": self.DeclareDiscreteState(prior),
+            "metric_confidences": self.DeclareDiscreteState(NUM_METRICS * n),
+            "last_intent_metrics": self.DeclareDiscreteState(self._no_metrics),
+        }
+        if params.method == "evidence":
+            groups["evidence"] = self.DeclareDiscreteState(n)
+            groups["displacement"] = self.DeclareDiscreteState(2)
+            groups["progress"] = self.DeclareDiscreteState(n)
+            groups["commitment"] = self.DeclareDiscreteState([float(NO_TARGET), 0.0])
+        else:
+            groups["velocity"] = self.DeclareDiscreteState(3)
+        return groups
 
     def get_intent_metrics_input_port(self):
         return self._metrics
