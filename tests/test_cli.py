@@ -234,3 +234,14 @@ def test_study_summary_quotes_the_papers_figures():
     paper = f"(paper: {100 * PAPER['target_success_paper']:.1f} %"
     assert paper in text and "(paper: 89.9 % / 94.8 %)" in text
     assert "(paper: 0.52 s / 0.39 s)" in text
+
+
+def test_selector_option_chooses_the_target_selector():
+    from igrip_drake.app.arguments import ScenarioFromArguments as _Scenario
+    from igrip_drake.cli import _Parser
+
+    for command in ("run", "evaluate"):
+        args = _Parser().parse_args([command, "--selector", "weighted_sum"])
+        assert _Scenario(args).estimator.target_selector.method == "weighted_sum"
+        args = _Parser().parse_args([command])
+        assert _Scenario(args).estimator.target_selector.method == "evidence"

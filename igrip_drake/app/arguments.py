@@ -24,6 +24,7 @@ from igrip_drake.app.scenario import (
     ScenarioError,
     Simulated,
 )
+from igrip_drake.estimator.confidence import SELECTOR_METHODS
 
 OPTIONS: dict[str, dict] = {
     "--scenario_file": dict(
@@ -38,6 +39,11 @@ OPTIONS: dict[str, dict] = {
         metavar="YAML",
         help="YAML applied on top of the loaded scenario, e.g."
         " '{estimator: {target_selector: {commit_threshold: 0.5}}}'",
+    ),
+    "--selector": dict(
+        choices=SELECTOR_METHODS,
+        help="how metrics become a target (default: the scenario's, evidence;"
+        " weighted_sum is the paper's)",
     ),
     "--seed": dict(
         type=int,
@@ -68,7 +74,12 @@ OPTIONS: dict[str, dict] = {
 }
 """The options several subcommands take: name -> add_argument's keywords."""
 
-SCENARIO_OPTIONS = ("--scenario_file", "--scenario_name", "--scenario_text")
+SCENARIO_OPTIONS = (
+    "--scenario_file",
+    "--scenario_name",
+    "--scenario_text",
+    "--selector",
+)
 """What names a scenario (ScenarioFromArguments)."""
 
 VIEWING_OPTIONS = ("--seed", "--duration", "--meshcat", "--html", "--realtime_rate")
@@ -105,7 +116,7 @@ def ScenarioFromArguments(
 ) -> Scenario:
     """The scenario the arguments name (`default_name` of the embedded file
     if none), with --scenario_text applied on top, then --recording, --seed
-    and --duration (those of them the subcommand takes)."""
+    --duration and --selector (those of them the subcommand takes)."""
     if args.scenario_file is None:
         scenario = LoadScenario(
             filename=DEFAULT_SCENARIO_FILE,
@@ -132,4 +143,6 @@ def ScenarioFromArguments(
         scenario.source = dataclasses.replace(scenario.source, seed=args.seed)
     if getattr(args, "duration", None) is not None:
         scenario.duration = args.duration
+    if getattr(args, "selector", None):
+        scenario.estimator.target_selector.method = args.selector
     return scenario

@@ -88,6 +88,8 @@ def RunScenario(
     """
     if inputs is None:
         inputs = LoadScenarioInputs(scenario)
+    if not scenario.hands:  # unset: the hands the streams have
+        scenario = dataclasses.replace(scenario, hands=list(inputs.recording.hands))
     system = make_diagram(scenario, meshcat, inputs=inputs)
     builder = DiagramBuilder()
     builder.AddSystem(system)

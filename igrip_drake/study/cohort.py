@@ -37,11 +37,7 @@ from igrip_drake.app.scenario import (
     ScenarioInputs,
     Simulated,
 )
-from igrip_drake.estimator.confidence import (
-    ReplaySelector,
-    TargetSelectorParams,
-    VelocityStd,
-)
+from igrip_drake.estimator.confidence import ReplaySelector, TargetSelectorParams
 from igrip_drake.estimator.objects import GRIPS, PlacedObject
 from igrip_drake.estimator.wires import NUM_METRICS
 from igrip_drake.inputs.models import DefaultCacheDir, LoadCatalogue
@@ -70,6 +66,7 @@ from igrip_drake.study import scoring as ev
 
 METHODS = [
     "igrip",
+    "weighted_sum",
     "nearest_object",
     "direction_cosine",
     "rays_only",
@@ -78,8 +75,10 @@ METHODS = [
     "future_distance_only",
     "no_velocity_weighting",
 ]
-"""i-GRIP, the two baselines, and the ablations (BENCHMARK.md §4); a new
-method is one more name here and a case in `MethodTargets`."""
+"""i-GRIP (its selector as configured: sequential evidence by default), the
+paper's weighted-sum selector, the two baselines, and the ablations of the
+weighted sum (BENCHMARK.md §4); a new method is one more name here and a case
+in `MethodTargets`."""
 
 
 @dataclasses.dataclass
@@ -217,7 +216,8 @@ def ParticipantScenario(
             simulator, hand_point_offset=list(params.layout.wrist_offset)
         )
     source = dataclasses.replace(base.source, simulator=simulator)
-    return dataclasses.replace(base, objects=objects, source=source)
+    hands = base.hands or list(HANDS)  # unset: both, as LoadScenario reads it
+    return dataclasses.replace(base, objects=objects, source=source, hands=hands)
 
 
 def ParticipantConditions(params: CohortParams) -> list[tuple[str, str]]:
@@ -370,6 +370,9 @@ def _Inputs(task: _Task) -> ScenarioInputs:
 def _ReplayParams(base: TargetSelectorParams, method: str) -> TargetSelectorParams:
     if method == "_replay_check":  # i-GRIP's own parameters, replayed
         return base
+    base = dataclasses.replace(base, method="weighted_sum")
+    if method == "weighted_sum":
+        return base
     if method == "no_velocity_weighting":
         mean = (np.array(base.fast_weights) + np.array(base.slow_weights)) / 2
         return dataclasses.replace(
@@ -408,12 +411,7 @@ def MethodTargets(
         return np.where(moving, np.argmax(cosine, axis=1), -1)
     covariance = np.vstack([np.zeros((1, 81)), o["hand_state_covariance"][:-1]])
     targets, _ = ReplaySelector(
-        _ReplayParams(params, method),
-        period,
-        metrics,
-        state[:, 3:6],
-        tracked,
-        VelocityStd(covariance),
+        _ReplayParams(params, method), period, metrics, state, tracked, covariance
     )
     return targets
 

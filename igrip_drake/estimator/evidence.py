@@ -1,0 +1,388 @@
+"""Sequential goal inference: the default math of TargetSelector (plain numpy).
+
+Which object is the hand going for, or none? A posterior over the N objects
+and *no target* (∅), updated every tick from the hand's estimated velocity
+and its covariance, and committed on when one object is probable enough for
+long enough.
+
+Model
+-----
+Goal prediction from a partial path (Dragan & Srinivasa 2013, "Legibility and
+predictability of robot motion"; Baker, Saxe & Tenenbaum 2009, "Action
+understanding as inverse planning"): an agent heading for goal g with path
+length as its cost makes, for a path ξ from S to Q,
+
+    P(g | ξ) ∝ P(g) · exp(β [d_g(S) − d_g(Q) − L(ξ)])
+             = P(g) · exp(β ∫_ξ (c_g − 1) ds),
+
+with L the path length, d_g the distance to g and c_g the cosine between the
+heading and the direction to g: evidence is *progress toward g per metre
+travelled*. Here the path is the hand's recent one, seen through an
+exponential window of time constant τ_w (`window`), and the heading is that
+path's, not the instantaneous velocity's (whose noise, 0.1–0.2 m/s at 30 fps,
+is that of a slow reach's peak speed). Per tick of length dt:
+
+- D ← e^{−dt/τ_w} D + v dt, the recent horizontal displacement (v the
+  estimated velocity), and A_j ← e^{−dt/τ_w} A_j − ḋ_j dt, the recent
+  progress toward object j's axis (ḋ_j the distance derivative metric), so
+  c_j = A_j / |D| is the cosine between the recent path and the direction
+  to j;
+- the heading is a von Mises variable about the direction to the goal whose
+  concentration adds the reaches' own heading spread σ_h (curved paths) and
+  the heading noise of D, σ_D / |D| (small-angle), σ_D = √2 σ_p with σ_p the
+  position's standard deviation per horizontal axis from the Kalman
+  covariance (D is a difference of two positions):
+      κ = 1 / (σ_h² + σ_D² / |D|²),
+  so the evidence's scale is the heading's signal-to-noise ratio, not a
+  speed in m/s: a slow reach the filter sees clearly counts as much per
+  metre as a fast one, a hand whose displacement is within its noise
+  counts nothing;
+- the distance travelled is debiased by the noise's share,
+  ds = √max(0, |D|² − 2σ_D²) · dt / τ_w, and one heading observation is
+  counted per `decorrelation_length` ℓ of travel (successive ticks are not
+  independent);
+- no target: idle motion (rest, in-place manipulation, tremor, drift) has no
+  preferred heading; its heading density is taken as the von Mises density a
+  reach gives to a heading θ₀ = `idle_heading_deg` off its goal. The log
+  likelihood ratio of goal j against ∅ per observation is then
+  κ (c_j − cos θ₀), and per tick
+
+      ΔΛ_j = κ (c_j − cos θ₀) ds / ℓ.
+
+  A heading within θ₀ of j is evidence for j, anything else against it; idle
+  motion that turns, strokes to and fro, or stays still, gives none or
+  negative evidence for every object, while a reach (a sustained, straight
+  approach with displacement) accumulates it in proportion to the distance
+  it covers toward j. Between two objects the ratio is κ (c_j − c_k) ds / ℓ,
+  the von Mises likelihood ratio of their headings, i.e. Dragan's β = κ/ℓ;
+- the future distance f_j (from the barycentre of the predicted points,
+  which the deceleration pulls back toward where the hand will stop) is a
+  second observation per ℓ, Laplace about the goal: log p(f | j) =
+  −f_j / σ_f + const, and idle motion is taken to be as likely as a reach
+  to the object it is predicted nearest to, so that the term only tells
+  objects apart, never a reach from idle:
+
+      ΔΛ_j = [κ (c_j − cos θ₀) − (f_j − min_k f_k) / σ_f] ds / ℓ.
+
+Each Λ_j is a CUSUM statistic (Page 1954), the sequential test for a change
+from idle to "reaching for j":
+
+    Λ_j ← bound(Λ_j · λ_j + ΔΛ_j),
+
+bounded below by 0 (idle motion does not bank evidence against a reach to
+come), and its largest at most Λ_max (a reach can be abandoned within
+finite evidence; the others are lowered by as much, so the odds between
+objects stay), with λ_j = exp(−dt / τ_leak) the hazard that the goal is
+abandoned (Baker et al.'s changing goals). Arrival: within
+`arrival_distance` of j's mesh (now or at the predicted points) a reach is
+expected to slow down, stop and turn about the object's axis, so Λ_j
+neither leaks nor falls there, a committed target there is not released,
+and an object with evidence already (Λ_j > 0) gains `arrival_rate` nats per
+second (arrival confirms a reach under way; it never starts one). While
+the hand is not tracked every Λ_j leaks and no evidence comes.
+
+The posterior, with prior P(∅) = π_∅ and P(j) = (1 − π_∅) / N:
+
+    P(j | ξ) = P(j) e^{Λ_j} / Z,    P(∅ | ξ) = π_∅ / Z.
+
+Commit (Wald's SPRT read on the posterior, A = p / (1 − p)): to the most
+probable object once its posterior reaches p = `commit_probability` (held
+for `dwell` seconds, 0 by default: the threshold crossing is the SPRT's
+decision); a committed object is held while its posterior is at least
+`release_probability` (or the hand is arriving at it), replaced by another
+object that passes the commit test, and dropped at once when the hand is
+lost. Hence a still hand never activates (no travel, no evidence); a hand
+that leaves its object or stops away from it drops the decision (negative
+evidence, or the leak).
+
+Assumptions: objects stand upright (the approach is measured across their
+vertical axis); the hand point travels roughly straight toward its goal
+(bow up to ~10 % of the distance, BENCHMARK.md §2); the position noise is
+isotropic in the horizontal plane. The rays are not evidence here: they are
+cast only above a speed threshold (IntentMetricsParams.min_speed, the m/s
+scale this selector avoids) and carry the heading's information again; the
+distance enters through arrival, the future distance as above.
+
+Parameters (EvidenceParams) and how they were chosen: σ_h = 15° and
+θ₀ = 30° from the reaches' curvature (a bow of 5–10 % of the distance
+starts the path 10–20° off its chord); τ_w = 0.15 s, ℓ = 2 cm,
+σ_f = 10 cm, the arrival terms and p = 0.6 by replaying a development
+cohort (`igrip evaluate --seed 101`, 6 participants × 64 reaches, every
+speed regime and layout) through ReplayEvidence, on the frontier of
+earliness against false activations in in-place manipulation; none of
+them is a speed.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from igrip_drake.estimator.wires import NUM_METRICS, STATE_SIZE
+
+NO_TARGET = -1
+
+
+@dataclasses.dataclass
+class EvidenceParams:
+    """Parameters of the evidence (sequential goal inference) selector.
+
+    Attributes:
+      window: τ_w (s), the time constant of the exponential window over
+        which the recent displacement and progress are taken.
+      heading_spread_deg: σ_h, the reaches' own heading spread about the
+        direction to their goal (deg): a path bowed by 5–10 % of its length
+        starts about 10–20° off.
+      idle_heading_deg: θ₀: a heading this far from an object is as likely
+        under idle motion as under a reach to it (deg).
+      decorrelation_length: ℓ, travel (m) per independent heading
+        observation.
+      max_evidence: Λ_max, the CUSUM's ceiling (nats).
+      leak_time_constant: τ_leak (s), the mean time a goal survives without
+        new evidence (away from the object).
+      future_distance_scale: σ_f (m): per observation, the predicted
+        position's distance to each object beyond the nearest one's, over
+        σ_f, counts against it (0: not used).
+      arrival_distance: within this distance (m) of an object's mesh, or of
+        it at the predicted points, the hand is arriving: its evidence
+        neither leaks nor falls, and a target there is not released.
+      arrival_rate: evidence (nats/s) that arriving adds to an object
+        whose evidence is already positive (it confirms a reach, never
+        starts one).
+      no_target_prior: π_∅.
+      commit_probability: posterior at which an object may be committed to.
+      release_probability: a committed object is dropped below this.
+      dwell: time (s) the commit test must hold before a commitment.
+    """
+
+    window: float = 0.15
+    heading_spread_deg: float = 15.0
+    idle_heading_deg: float = 30.0
+    decorrelation_length: float = 0.02
+    max_evidence: float = 8.0
+    leak_time_constant: float = 1.5
+    future_distance_scale: float = 0.1
+    arrival_distance: float = 0.08
+    arrival_rate: float = 6.0
+    no_target_prior: float = 0.5
+    commit_probability: float = 0.6
+    release_probability: float = 0.4
+    dwell: float = 0.0
+
+    def Check(self) -> None:
+        """Raises ValueError naming the first field out of its range."""
+        positive = (
+            "window",
+            "decorrelation_length",
+            "max_evidence",
+            "leak_time_constant",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: expected a positive value")
+        if not 0 <= self.idle_heading_deg <= 180:
+            raise ValueError("idle_heading_deg: expected 0 to 180 (deg)")
+        if not 0 < self.no_target_prior < 1:
+            raise ValueError("no_target_prior: expected a probability in (0, 1)")
+        if not 0 < self.release_probability <= self.commit_probability < 1:
+            raise ValueError(
+                "release_probability, commit_probability: expected"
+                " 0 < release ≤ commit < 1"
+            )
+        if self.dwell < 0 or self.heading_spread_deg < 0:
+            raise ValueError("dwell, heading_spread_deg: expected 0 or more")
+
+
+@dataclasses.dataclass
+class EvidenceState:
+    """What the evidence selector carries from tick to tick.
+
+    Attributes:
+      evidence: (N,) Λ_j, the CUSUM statistics (nats).
+      displacement: (2,) D, the hand's recent horizontal displacement (m).
+      progress: (N,) A_j, its recent progress toward each object (m).
+      target: the committed object (NO_TARGET for none).
+      candidate: the object passing the commit test (NO_TARGET for none).
+      dwell: how long it has passed it (s).
+    """
+
+    evidence: np.ndarray
+    displacement: np.ndarray
+    progress: np.ndarray
+    target: int = NO_TARGET
+    candidate: int = NO_TARGET
+    dwell: float = 0.0
+
+    @staticmethod
+    def Initial(num_objects: int) -> "EvidenceState":
+        return EvidenceState(np.zeros(num_objects), np.zeros(2), np.zeros(num_objects))
+
+
+def HorizontalPositionStd(covariance: np.ndarray) -> float:
+    """σ_p (m per axis) of the horizontal position, from the flattened 9×9
+    covariance of [p, v, a]."""
+    P = np.asarray(covariance).reshape(STATE_SIZE, STATE_SIZE)
+    return float(np.sqrt(max(0.0, 0.5 * (P[0, 0] + P[1, 1]))))
+
+
+def EvidenceIncrements(
+    params: EvidenceParams,
+    period: float,
+    displacement: np.ndarray,
+    progress: np.ndarray,
+    position_std: float,
+    future_distances: np.ndarray | None = None,
+) -> np.ndarray:
+    """ΔΛ_j of one tick (see the module docstring).
+
+    Args:
+      displacement: D, the recent horizontal displacement (m).
+      progress: (N,) A_j, the recent progress toward each object (m).
+      position_std: σ_p (m per horizontal axis).
+      future_distances: (N,) the future distance metric (m), if any.
+    """
+    length = float(np.hypot(*displacement))
+    noise = np.sqrt(2.0) * position_std  # σ_D: D is a difference of positions
+    travel = np.sqrt(max(0.0, length**2 - 2.0 * noise**2))
+    if travel <= 0.0:
+        return np.zeros(len(progress))
+    travel *= period / params.window
+    cosines = np.clip(np.asarray(progress) / length, -1.0, 1.0)
+    spread = np.radians(params.heading_spread_deg)
+    kappa = 1.0 / (spread**2 + (noise / length) ** 2)
+    idle = np.cos(np.radians(params.idle_heading_deg))
+    log_ratio = kappa * (cosines - idle)
+    if future_distances is not None and params.future_distance_scale > 0:
+        f = np.asarray(future_distances, dtype=float)
+        if np.all(np.isfinite(f)):
+            log_ratio = log_ratio - (f - f.min()) / params.future_distance_scale
+    return log_ratio * travel / params.decorrelation_length
+
+
+def Posterior(params: EvidenceParams, evidence: np.ndarray) -> np.ndarray:
+    """(N + 1) posterior: the objects, then no target; sums to 1."""
+    n = len(evidence)
+    prior_object = (1.0 - params.no_target_prior) / max(n, 1)
+    log_odds = np.append(
+        np.log(prior_object) + np.asarray(evidence), np.log(params.no_target_prior)
+    )
+    weights = np.exp(log_odds - log_odds.max())
+    return weights / weights.sum()
+
+
+def NextCommitment(
+    params: EvidenceParams,
+    period: float,
+    state: EvidenceState,
+    posterior: np.ndarray,
+    arriving: np.ndarray | None = None,
+) -> tuple[int, int, float]:
+    """(target, candidate, dwell) after this tick's posterior; a target the
+    hand is arriving at (`arriving`, per object) is not released."""
+    objects = posterior[:-1]
+    if len(objects) == 0:
+        return NO_TARGET, NO_TARGET, 0.0
+    best = int(np.argmax(objects))
+    candidate = best if objects[best] >= params.commit_probability else NO_TARGET
+    if candidate == NO_TARGET:
+        dwell = 0.0
+    elif candidate == state.candidate:
+        dwell = state.dwell + period
+    else:
+        dwell = period
+    target = state.target
+    held = arriving is not None and bool(arriving[max(target, 0)])
+    if target != NO_TARGET and objects[target] < params.release_probability:
+        target = target if held else NO_TARGET
+    # The dwell counts ticks passed: compare with half a tick's slack.
+    if candidate != NO_TARGET and dwell >= params.dwell - 0.5 * period:
+        target = candidate
+    return target, candidate, dwell
+
+
+def Bounded(evidence: np.ndarray, params: EvidenceParams) -> np.ndarray:
+    """The CUSUM's bounds: at least 0; the strongest at most Λ_max, the others
+    lowered by as much (their differences, the posterior's odds between
+    objects, stay)."""
+    excess = max(0.0, float(np.max(evidence, initial=0.0)) - params.max_evidence)
+    return np.maximum(evidence - excess, 0.0)
+
+
+def EvidenceStep(
+    params: EvidenceParams,
+    period: float,
+    state: EvidenceState,
+    metrics: np.ndarray,
+    x_WH: np.ndarray,
+    covariance: np.ndarray,
+    tracked: bool,
+) -> tuple[EvidenceState, np.ndarray]:
+    """One tick: (the next state, the (N + 1) posterior).
+
+    Args:
+      metrics: (4, N) this tick's metrics (IntentMetrics).
+      x_WH: the hand's estimated state [p, v, a] (9).
+      covariance: its flattened 9×9 covariance (81).
+      tracked: False while the hand is lost: evidence leaks, no target.
+    """
+    p = params
+    leak = np.exp(-period / p.leak_time_constant)
+    if not tracked:
+        n = len(state.evidence)
+        lost = EvidenceState(state.evidence * leak, np.zeros(2), np.zeros(n))
+        return lost, Posterior(p, lost.evidence)
+    metrics = np.asarray(metrics).reshape(NUM_METRICS, -1)
+    forget = np.exp(-period / p.window)
+    displacement = forget * state.displacement + np.asarray(x_WH)[3:5] * period
+    progress = forget * state.progress - metrics[1] * period
+    increments = EvidenceIncrements(
+        p, period, displacement, progress, HorizontalPositionStd(covariance), metrics[3]
+    )
+    arriving = np.minimum(metrics[2], metrics[3]) <= p.arrival_distance
+    # Arrival confirms a reach under way (Λ_j > 0), it never starts one.
+    confirmed = np.where(arriving & (state.evidence > 0), p.arrival_rate * period, 0)
+    evidence = Bounded(
+        state.evidence * np.where(arriving, 1.0, leak)
+        + np.where(arriving, np.maximum(increments, 0.0), increments)
+        + confirmed,
+        p,
+    )
+    posterior = Posterior(p, evidence)
+    target, candidate, dwell = NextCommitment(p, period, state, posterior, arriving)
+    next_state = EvidenceState(
+        evidence, displacement, progress, target, candidate, dwell
+    )
+    return next_state, posterior
+
+
+def ReplayEvidence(
+    params: EvidenceParams,
+    period: float,
+    metrics: np.ndarray,
+    states: np.ndarray,
+    covariances: np.ndarray,
+    tracked: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """EvidenceStep over a logged sequence.
+
+    Args:
+      metrics: (T, 4, N); states: (T, 9); covariances: (T, 81); tracked: (T,).
+
+    Returns:
+      (targets (T,) int, posteriors (T, N + 1)).
+    """
+    steps, n = len(states), metrics.shape[-1]
+    targets = np.empty(steps, dtype=int)
+    posteriors = np.empty((steps, n + 1))
+    state = EvidenceState.Initial(n)
+    for k in range(steps):
+        state, posteriors[k] = EvidenceStep(
+            params,
+            period,
+            state,
+            metrics[k],
+            states[k],
+            covariances[k],
+            bool(tracked[k]),
+        )
+        targets[k] = state.target
+    return targets, posteriors
