@@ -453,6 +453,10 @@ def _Parser() -> argparse.ArgumentParser:
         "--show_controls", action="store_true", help="keep Meshcat's control panel"
     )
     screenshot.set_defaults(handler=_Screenshot)
+
+    from igrip_drake.study.bench import AddBenchParser
+
+    AddBenchParser(commands)
     return parser
 
 

@@ -16,6 +16,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from igrip_drake.device.diagrams.assistive_hand import DeviceParams
 from igrip_drake.estimator.objects import ObjectModel, PlacedObject
 from igrip_drake.estimator.params import EstimatorParams
+from igrip_drake.estimator.ray_casting import RAY_BACKENDS
 from igrip_drake.estimator.systems.grip_selector import REFERENCE_POINTS
 from igrip_drake.inputs.models import ModelError, PrepareObjectModel
 from igrip_drake.inputs.recording import HANDS, ReadRecording, Recording
@@ -246,6 +247,12 @@ def _Validate(scenario: Scenario, where: str) -> None:
         fail("estimator.trajectory_predictor.num_points", "expected at least 1")
     if estimator.intent_metrics.rays_across < 2:
         fail("estimator.intent_metrics.rays_across", "expected at least 2")
+    if estimator.intent_metrics.ray_backend not in RAY_BACKENDS:
+        fail(
+            "estimator.intent_metrics.ray_backend",
+            f"expected one of {', '.join(RAY_BACKENDS)},"
+            f" got {estimator.intent_metrics.ray_backend!r}",
+        )
     reference = estimator.grip_selector.reference_point
     if reference not in REFERENCE_POINTS:
         fail(

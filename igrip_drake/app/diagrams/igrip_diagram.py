@@ -24,6 +24,7 @@ from igrip_drake.estimator.diagrams.igrip_estimator import (
     AddIgripEstimator,
     IgripEstimatorPorts,
 )
+from igrip_drake.estimator.systems.intent_metrics import IntentMetricsParams
 from igrip_drake.estimator.systems.object_pose_source import ObjectPoseSource
 from igrip_drake.inputs.systems.recording_source import RecordingSource
 from igrip_drake.visualization.systems.intent_visualizer import IntentVisualizer
@@ -129,7 +130,12 @@ def AddScenarioEstimator(
             ),
         )
     estimator = AddIgripEstimator(
-        builder, scene_graph, poses.tracked_objects(), params, scenario.hands
+        builder,
+        scene_graph,
+        poses.tracked_objects(),
+        params,
+        scenario.hands,
+        ray_caster=RayCasterFactory(params.intent_metrics),
     )
     for hand, ports in estimator.hands.items():
         builder.Connect(
@@ -147,6 +153,16 @@ def AddScenarioEstimator(
             meshcat,
         )
     return ScenarioEstimator(source, poses, estimator)
+
+
+def RayCasterFactory(params: IntentMetricsParams):
+    """What makes the ray backend ``params.ray_backend`` names (None for the
+    render, which the estimator builds itself)."""
+    if params.ray_backend != "exact":
+        return None
+    from igrip_drake.inputs.exact_rays import ExactRayCaster
+
+    return lambda objects: ExactRayCaster(objects, params)
 
 
 def AddIgripVisualizers(

@@ -7,13 +7,14 @@ estimator's own modules only (tests/test_layers.py checks it).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams, SceneGraph
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 
 from igrip_drake.estimator.objects import TrackedObject
 from igrip_drake.estimator.params import EstimatorParams
+from igrip_drake.estimator.ray_casting import RayCaster
 from igrip_drake.estimator.systems.grip_selector import GripSelector
 from igrip_drake.estimator.systems.hand_state_estimator import HandStateEstimator
 from igrip_drake.estimator.systems.intent_metrics import IntentMetrics
@@ -83,6 +84,7 @@ def AddIgripEstimator(
     objects: Sequence[TrackedObject],
     params: EstimatorParams,
     hands: Sequence[str] = ("left", "right"),
+    ray_caster: Callable[[Sequence[TrackedObject]], RayCaster] | None = None,
 ) -> IgripEstimatorPorts:
     """Adds one estimator chain per hand to `builder`, reading `scene_graph`.
 
@@ -91,7 +93,10 @@ def AddIgripEstimator(
     their RenderLabel and a watertight proximity geometry). A VTK renderer
     named ``params.intent_metrics.renderer_name`` is added to `scene_graph`
     if it has none of that name. The hands' ``hand_measurements`` inputs are
-    left for the caller to connect.
+    left for the caller to connect. `ray_caster`, called with the objects,
+    makes each hand's ray backend (ray_casting.RayCaster) for a
+    ``ray_backend`` other than "render", e.g. the exact one of
+    igrip_drake.inputs.exact_rays.
 
     Returns:
       The per-hand ports; systems are named "<hand>/hand_state_estimator",
@@ -118,7 +123,12 @@ def AddIgripEstimator(
         )
         metrics = builder.AddNamedSystem(
             f"{hand}/intent_metrics",
-            IntentMetrics(objects, num_points, params.intent_metrics),
+            IntentMetrics(
+                objects,
+                num_points,
+                params.intent_metrics,
+                ray_caster(objects) if ray_caster is not None else None,
+            ),
         )
         target = builder.AddNamedSystem(
             f"{hand}/target_selector",

@@ -5,21 +5,19 @@ from collections.abc import Sequence
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import (
-    ClippingRange,
-    ColorRenderCamera,
-    DepthRange,
-    DepthRenderCamera,
-    QueryObject,
-    RenderCameraCore,
-)
+from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
-from pydrake.systems.sensors import CameraInfo
 
-from igrip_drake.estimator.cones import ConeCameraRotation, ConeMask, PixelRays_C
+from igrip_drake.estimator.cones import ConeCameraRotation
 from igrip_drake.estimator.motion_model import STATE_SIZE
 from igrip_drake.estimator.objects import TrackedObject
+from igrip_drake.estimator.ray_casting import (
+    RAY_BACKENDS,
+    ConeRays_C,
+    RayCaster,
+    RenderRayCaster,
+)
 
 NUM_METRICS = 4
 METRIC_NAMES = ("rays", "distance_derivative", "distance", "future_distance")
@@ -45,6 +43,21 @@ class IntentMetricsParams:
       compute_impacts: also render depth, for ray ranges and impact points
         (the visualiser draws them); the metrics need the labels only.
       renderer_name: the SceneGraph renderer that casts the rays.
+      ray_backend: "render" (label images rendered by SceneGraph, the
+        default) or "exact" (the same rays cast against the objects' meshes
+        by an injected caster, see ray_casting.RayCaster).
+      merge_distance, merge_angle_deg: a future point within merge_distance
+        (m) of the last point whose cone was cast, its axis within
+        merge_angle_deg of that cone's, reuses that cone's hits instead of
+        casting again (slow hands put their future points close together);
+        0 casts every cone.
+      distance_threshold: the signed distances are exact up to this
+        distance (m); an object farther from the point than this (its
+        bounding cylinder, the broad phase, says so) gets the distance to its
+        bounding cylinder instead, a lower bound that is at least the
+        threshold. Its distance confidence exp(−d/scale) is then below
+        exp(−threshold/scale) either way (0.05 at 0.3 m with the default
+        0.1 m scale). inf: always exact.
     """
 
     cone_angle_deg: float = 40.0
@@ -54,6 +67,10 @@ class IntentMetricsParams:
     ray_elevation_gain: float = 0.0
     compute_impacts: bool = False
     renderer_name: str = "igrip_renderer"
+    ray_backend: str = "render"
+    merge_distance: float = 0.0
+    merge_angle_deg: float = 2.0
+    distance_threshold: float = 0.3
 
 
 @dataclasses.dataclass
@@ -110,13 +127,19 @@ class IntentMetrics(LeafSystem):
        from a camera at the point (field of view = cone aperture, far clip =
        max_range); a pixel is a ray and its label the first object it hits.
        With compute_impacts, a depth image (``RenderDepthImage``) gives each
-       ray's range and impact point.
+       ray's range and impact point. That is the "render" ray_backend; the
+       "exact" one casts the same rays against the meshes (an injected
+       ray_casting.RayCaster). Future points close together share a cone
+       (merge_distance).
     2. distance derivative: the rate of change of the hand's distance to
        the line through the centre of the object's mesh (R's origin) along
        its long axis z_R, (r·v)/|r| with r and v the components of
        p_WH − p_WR and v_WH across z_R. The hand's lift during transport
        says nothing about the target: only its approach across the axis.
-    3. distance: ``ComputeSignedDistanceToPoint`` from the hand, per object.
+    3. distance: ``ComputeSignedDistanceToPoint`` from the hand, per object,
+       exact within distance_threshold; beyond it (a broad phase on the
+       objects' bounding cylinders, and the query's threshold) the distance
+       to the bounding cylinder, a lower bound.
     4. future distance: the same from the barycentre of the future points.
 
     One cache entry computes all of them; both outputs read it.
@@ -134,6 +157,8 @@ class IntentMetrics(LeafSystem):
       objects: the tracked objects, in the order of the metric columns.
       num_future_points: K, as in TrajectoryPredictorParams.
       params: IntentMetricsParams.
+      ray_caster: the ray backend (ray_casting.RayCaster); None builds the
+        render one, which ray_backend "render" asks for.
     """
 
     def __init__(
@@ -141,8 +166,23 @@ class IntentMetrics(LeafSystem):
         objects: Sequence[TrackedObject],
         num_future_points: int,
         params: IntentMetricsParams,
+        ray_caster: RayCaster | None = None,
     ):
         super().__init__()
+        if params.ray_backend not in RAY_BACKENDS:
+            raise ValueError(
+                f"intent_metrics.ray_backend: expected one of {RAY_BACKENDS},"
+                f" got {params.ray_backend!r}"
+            )
+        if ray_caster is None:
+            if params.ray_backend != "render":
+                raise ValueError(
+                    f"intent_metrics.ray_backend: {params.ray_backend!r} needs its"
+                    " caster (ray_caster=, e.g. igrip_drake.inputs.exact_rays."
+                    "ExactRayCaster)"
+                )
+            ray_caster = RenderRayCaster(objects, params)
+        self._caster = ray_caster
         self._params = params
         self._num_points = num_future_points
         self._num_objects = len(objects)
@@ -150,24 +190,14 @@ class IntentMetrics(LeafSystem):
         self._object_of_geometry = {
             g: i for i, o in enumerate(objects) for g in o.proximity_geometry_ids
         }
-        labels = [o.render_label for o in objects]
-        self._object_of_label = np.full(max(labels, default=0) + 1, -1, dtype=int)
-        self._object_of_label[labels] = np.arange(len(objects))
-
-        n = params.rays_across
-        fov = np.radians(params.cone_angle_deg)
-        core = RenderCameraCore(
-            params.renderer_name,
-            CameraInfo(n, n, fov),
-            ClippingRange(0.005, params.max_range),
-            RigidTransform(),
-        )
-        self._label_camera = ColorRenderCamera(core, False)
-        self._depth_camera = DepthRenderCamera(
-            core, DepthRange(0.005, params.max_range)
-        )
-        self._mask = ConeMask(n, n)
-        self._rays_C = PixelRays_C(n, n, fov)[self._mask]
+        self._rays_C = ConeRays_C(params)
+        # The bounding cylinders (in R), the distances' broad phase.
+        self._radii = np.array([o.model.radius for o in objects], dtype=float)
+        self._z_ends = np.array(
+            [(o.model.z_min_R, o.model.z_max_R) for o in objects], dtype=float
+        ).reshape(-1, 2)
+        self._axis_scale = np.array([1.0, 1.0, params.ray_elevation_gain])
+        self._cos_merge = np.cos(np.radians(params.merge_angle_deg))
 
         self._trajectory = self.DeclareVectorInputPort(
             "future_trajectory", 6 * num_future_points
@@ -221,7 +251,15 @@ class IntentMetrics(LeafSystem):
 
     @property
     def rays_per_cone(self) -> int:
-        return int(self._mask.sum())
+        return len(self._rays_C)
+
+    def ConePoses(self, context: Context) -> list[RigidTransform]:
+        """The cone camera poses X_WC this tick casts (after merging), e.g.
+        to cast them with another backend; empty when untracked."""
+        if self._tracking.Eval(context)[0] < 0.5:
+            return []
+        future = self._trajectory.Eval(context).reshape(self._num_points, 6)
+        return self._Cones(future)[2]
 
     def _CalcResult(self, context: Context, value: AbstractValue) -> None:
         if self._tracking.Eval(context)[0] < 0.5:
@@ -230,75 +268,102 @@ class IntentMetrics(LeafSystem):
         query: QueryObject = self._query.Eval(context)
         x = self._state.Eval(context)
         future = self._trajectory.Eval(context).reshape(self._num_points, 6)
-        p_WH, v_WH = x[0:3], x[3:6]
+        poses = [query.GetPoseInWorld(f) for f in self._frame_ids]
+        p_WR = np.array([X.translation() for X in poses]).reshape(-1, 3)
+        R_WR = np.array([X.rotation().matrix() for X in poses]).reshape(-1, 3, 3)
         metrics = np.empty((NUM_METRICS, self._num_objects))
         metrics[0], origins, directions, impacts, impact_objects = self._CastRays(
             query, future
         )
-        metrics[1] = self._AxisDistanceDerivatives(query, p_WH, v_WH)
-        metrics[2] = self._Distances(query, p_WH)
-        metrics[3] = self._Distances(query, future[:, :3].mean(axis=0))
+        metrics[1] = self._AxisDistanceDerivatives(p_WR, R_WR, x[0:3], x[3:6])
+        metrics[2] = self._Distances(query, x[0:3], p_WR, R_WR)
+        metrics[3] = self._Distances(query, future[:, :3].mean(axis=0), p_WR, R_WR)
         value.set_value(
             IntentMetricsResult(metrics, origins, impacts, impact_objects, directions)
         )
 
+    def _Cones(self, future: np.ndarray):
+        """(origins, axes, poses, cast index) of this tick's cones: one per
+        future point fast enough; a point close to the last cast cone (merge
+        distance and angle) reuses it (its cast index names that cone)."""
+        axes = future[:, 3:] * self._axis_scale
+        speeds = np.linalg.norm(axes, axis=1)
+        fast = speeds >= self._params.min_speed
+        origins, axes, units = (
+            future[fast, :3],
+            axes[fast],
+            axes[fast] / speeds[fast, None].clip(1e-12),
+        )
+        poses, cast_index = [], np.empty(len(origins), dtype=int)
+        last = None
+        for k, (p_WF, axis_W) in enumerate(zip(origins, axes, strict=True)):
+            if last is not None and (
+                np.linalg.norm(p_WF - origins[last]) <= self._params.merge_distance
+                and units[k] @ units[last] >= self._cos_merge
+            ):
+                cast_index[k] = len(poses) - 1
+                continue
+            poses.append(
+                RigidTransform(RotationMatrix(ConeCameraRotation(axis_W)), p_WF)
+            )
+            cast_index[k] = len(poses) - 1
+            last = k
+        return origins, axes, poses, cast_index
+
     def _CastRays(self, query: QueryObject, future: np.ndarray):
-        """Renders the cones; returns (hit fractions, origins, directions,
+        """Casts the cones; returns (hit fractions, origins, directions,
         impacts, ids)."""
-        world = query.inspector().world_frame_id()
+        origins, directions, poses, cast_index = self._Cones(future)
         hits = np.zeros(self._num_objects)
-        origins, directions, impacts, impact_objects = [], [], [], []
-        axes = future[:, 3:] * [1.0, 1.0, self._params.ray_elevation_gain]
-        fast = np.linalg.norm(axes, axis=1) >= self._params.min_speed
-        for p_WF, axis_W in zip(future[fast, :3], axes[fast], strict=True):
-            X_WC = RigidTransform(RotationMatrix(ConeCameraRotation(axis_W)), p_WF)
-            labels = np.asarray(
-                query.RenderLabelImage(self._label_camera, world, X_WC).data
-            )[..., 0][self._mask]
-            objects = self._ObjectsOfLabels(labels)
-            hits += np.bincount(objects[objects >= 0], minlength=self._num_objects)
-            origins.append(p_WF)
-            directions.append(axis_W)
-            if self._params.compute_impacts:
-                depth = np.asarray(
-                    query.RenderDepthImage(self._depth_camera, world, X_WC).data
-                )[..., 0][self._mask]
-                hit = np.isfinite(depth) & (depth <= self._params.max_range)
-                p_WI = X_WC.multiply((self._rays_C[hit] * depth[hit, None]).T).T
-                impacts.append(p_WI)
-                impact_objects.append(objects[hit])
+        impacts, impact_objects = [], []
+        if poses:
+            ranges = self._params.compute_impacts
+            objects, depths = self._caster.Cast(query, poses, ranges)
+            rows = objects[cast_index]
+            hits = np.bincount(rows[rows >= 0], minlength=self._num_objects)
+            for c in cast_index if ranges else ():
+                hit = np.isfinite(depths[c])
+                X_WC = poses[c]
+                p_C = self._rays_C[hit] * depths[c][hit, None]
+                impacts.append(X_WC.multiply(p_C.T).T)
+                impact_objects.append(objects[c][hit])
         total_rays = self._num_points * self.rays_per_cone
-        origins = np.array(origins).reshape(-1, 3)
-        directions = np.array(directions).reshape(-1, 3)
         return hits / total_rays, origins, directions, impacts, impact_objects
 
     def _AxisDistanceDerivatives(
-        self, query: QueryObject, p_WH: np.ndarray, v_WH: np.ndarray
+        self, p_WR: np.ndarray, R_WR: np.ndarray, p_WH: np.ndarray, v_WH: np.ndarray
     ) -> np.ndarray:
-        rates = np.empty(self._num_objects)
-        for j, frame_id in enumerate(self._frame_ids):
-            X_WR = query.GetPoseInWorld(frame_id)
-            z_W = X_WR.rotation().col(2)
-            r = p_WH - X_WR.translation()
-            r -= (r @ z_W) * z_W
-            v = v_WH - (v_WH @ z_W) * z_W
-            rates[j] = (r @ v) / max(np.linalg.norm(r), 1e-9)
-        return rates
+        z_W = R_WR[:, :, 2]
+        r = p_WH - p_WR
+        r -= np.sum(r * z_W, axis=1, keepdims=True) * z_W
+        v = v_WH - (z_W @ v_WH)[:, None] * z_W
+        return np.sum(r * v, axis=1) / np.maximum(np.linalg.norm(r, axis=1), 1e-9)
 
-    def _ObjectsOfLabels(self, labels: np.ndarray) -> np.ndarray:
-        """Object index per label value; -1 for anything else (empty, other)."""
-        known = (labels >= 0) & (labels < len(self._object_of_label))
-        objects = np.full(labels.shape, -1, dtype=int)
-        objects[known] = self._object_of_label[labels[known]]
-        return objects
+    def _CylinderDistances(
+        self, p_WQ: np.ndarray, p_WR: np.ndarray, R_WR: np.ndarray
+    ) -> np.ndarray:
+        """Distance from p_WQ to each object's bounding cylinder (0 inside):
+        a lower bound of the distance to its mesh."""
+        p_RQ = np.einsum("nji,nj->ni", R_WR, p_WQ - p_WR)
+        radial = np.maximum(np.hypot(p_RQ[:, 0], p_RQ[:, 1]) - self._radii, 0.0)
+        below, above = self._z_ends[:, 0] - p_RQ[:, 2], p_RQ[:, 2] - self._z_ends[:, 1]
+        return np.hypot(radial, np.maximum(np.maximum(below, above), 0.0))
 
-    def _Distances(self, query: QueryObject, p_WQ: np.ndarray) -> np.ndarray:
-        distances = np.full(self._num_objects, np.inf)
-        for result in query.ComputeSignedDistanceToPoint(p_WQ):
+    def _Distances(
+        self, query: QueryObject, p_WQ: np.ndarray, p_WR: np.ndarray, R_WR: np.ndarray
+    ) -> np.ndarray:
+        """Signed distances from p_WQ: exact within distance_threshold, the
+        bounding cylinder's distance (at least the threshold) beyond it."""
+        threshold = self._params.distance_threshold
+        bound = np.maximum(self._CylinderDistances(p_WQ, p_WR, R_WR), threshold)
+        if np.isfinite(threshold) and bound.min() > threshold:
+            return bound  # nothing near: no exact query at all
+        exact = np.full(self._num_objects, np.inf)
+        for result in query.ComputeSignedDistanceToPoint(p_WQ, threshold):
             i = self._object_of_geometry.get(result.id_G)
             if i is not None:
-                distances[i] = min(distances[i], result.distance)
-        return distances
+                exact[i] = min(exact[i], result.distance)
+        return np.where(np.isfinite(exact), exact, bound)
 
     def CalcIntentMetrics(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._result.Eval(context).metrics.ravel())

@@ -1,0 +1,111 @@
+"""Ray casters: how IntentMetrics finds the first object each cone ray hits.
+
+A caster takes the cone camera poses X_WC of one tick and returns, per
+pose and per ray of the cone (the pixels of ConeMask, in row-major order,
+directions PixelRays_C), the index of the first tracked object hit (-1 for
+none or something else) and, on demand, the hit's depth along the cone's
+axis z_C (m; inf for none). Rays stop at the depth range
+[NEAR_CLIP, max_range] of IntentMetricsParams, as the render camera's
+clipping planes do.
+
+RenderRayCaster renders each cone as a small label image (SceneGraph's
+renderer); it is the default and needs nothing beyond Drake. Another
+backend (IntentMetricsParams.ray_backend) is injected into IntentMetrics as
+any object with this module's RayCaster interface — the exact Embree
+caster lives outside the estimator (igrip_drake.inputs.exact_rays) because
+the estimator imports pydrake, numpy and filterpy only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+from pydrake.geometry import (
+    ClippingRange,
+    ColorRenderCamera,
+    DepthRange,
+    DepthRenderCamera,
+    QueryObject,
+    RenderCameraCore,
+)
+from pydrake.math import RigidTransform
+from pydrake.systems.sensors import CameraInfo
+
+from igrip_drake.estimator.cones import ConeMask, PixelRays_C
+from igrip_drake.estimator.objects import TrackedObject
+
+NEAR_CLIP = 0.005
+"""Rays start this far (m, along z_C) from their origin."""
+
+RAY_BACKENDS = ("render", "exact")
+
+
+def ConeRays_C(params) -> np.ndarray:
+    """(n, 3) the cone's ray directions in C, unit z (so a depth d along
+    z_C is the point d·ray), for IntentMetricsParams `params`."""
+    n = params.rays_across
+    return PixelRays_C(n, n, np.radians(params.cone_angle_deg))[ConeMask(n, n)]
+
+
+class RayCaster(Protocol):
+    """What IntentMetrics needs of a ray backend."""
+
+    def Cast(
+        self, query: QueryObject, X_WC: Sequence[RigidTransform], ranges: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """(objects (K, n) int, depths (K, n) or None) for the K poses."""
+
+
+class RenderRayCaster:
+    """Casts the cones as label (and depth) images rendered by SceneGraph.
+
+    The camera at X_WC has the cone's aperture as field of view and
+    rays_across pixels across; a pixel inside the inscribed circle is a ray,
+    its label the first object it hits (far clip: max_range).
+
+    Args:
+      objects: the tracked objects, in the order of the object indices.
+      params: IntentMetricsParams (cone_angle_deg, rays_across, max_range,
+        renderer_name).
+    """
+
+    def __init__(self, objects: Sequence[TrackedObject], params):
+        n = params.rays_across
+        core = RenderCameraCore(
+            params.renderer_name,
+            CameraInfo(n, n, np.radians(params.cone_angle_deg)),
+            ClippingRange(NEAR_CLIP, params.max_range),
+            RigidTransform(),
+        )
+        self._label_camera = ColorRenderCamera(core, False)
+        self._depth_camera = DepthRenderCamera(
+            core, DepthRange(NEAR_CLIP, params.max_range)
+        )
+        self._mask = ConeMask(n, n)
+        self._max_range = params.max_range
+        labels = [o.render_label for o in objects]
+        # Object index per label value (+1, so that index 0 is "other").
+        self._object_of_label = np.full(max(labels, default=0) + 2, -1, dtype=int)
+        self._object_of_label[labels] = np.arange(len(objects))
+
+    def Cast(
+        self, query: QueryObject, X_WC: Sequence[RigidTransform], ranges: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        world = query.inspector().world_frame_id()
+        objects = np.empty((len(X_WC), int(self._mask.sum())), dtype=int)
+        depths = np.empty(objects.shape) if ranges else None
+        last = len(self._object_of_label) - 1
+        for k, X in enumerate(X_WC):
+            image = query.RenderLabelImage(self._label_camera, world, X)
+            labels = np.asarray(image.data)[..., 0][self._mask]
+            # Empty, unlabelled and unknown labels all fall on "last" (-1).
+            objects[k] = self._object_of_label[np.clip(labels, 0, last)]
+            objects[k, labels < 0] = -1
+            if ranges:
+                depth = query.RenderDepthImage(self._depth_camera, world, X)
+                d = np.asarray(depth.data)[..., 0][self._mask].astype(float)
+                d[~(np.isfinite(d) & (d <= self._max_range))] = np.inf
+                depths[k] = d
+        return objects, depths

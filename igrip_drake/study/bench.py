@@ -1,0 +1,552 @@
+"""`igrip bench`: the estimator's speed, as BENCHMARK.md §5 asks.
+
+Each configuration (hands × objects × ray backend × code root) runs in its
+own child process on the same fixed frames: the default scenario's
+simulated session (seed 0), cut to ``duration`` seconds; the extra objects
+are copies of the four catalogue objects standing in rows behind them, away
+from the reach. A child builds the estimator diagram (MakeIgripDiagram),
+then advances it one tick at a time, timing every tick.
+
+Stages are timed by a profiler hook: before the diagram is built, the
+methods that do each stage's work (STAGES) are wrapped at class level with
+a timer that charges each call its exclusive time (nested calls — the
+selector's update evaluating the metrics, the metrics evaluating the
+prediction — are charged to their own stage). Wrapping by name works on any
+checkout that has those methods, so ``--compare ROOT`` runs the same bench
+on another commit (e.g. a worktree of main), alternating configurations in
+one session, and reports ratios.
+
+The ray backends are compared on identical inputs: in the render child of
+this checkout, after each timed tick, every hand's cone poses are cast by
+both backends (outside the tick's timing); their costs and their agreement
+(ray by ray, the first object hit, -1 for none) are reported.
+
+Peak memory is the child's peak resident set (getrusage), which includes
+Python, Drake and the renderer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+STAGES = {
+    "filter": [("hand_state_estimator", "HandStateEstimator", "DoUpdate")],
+    "prediction": [
+        ("trajectory_predictor", "TrajectoryPredictor", "CalcFutureTrajectory")
+    ],
+    "rays": [("intent_metrics", "IntentMetrics", "_CastRays")],
+    "distances": [
+        ("intent_metrics", "IntentMetrics", "_Distances"),
+        ("intent_metrics", "IntentMetrics", "_AxisDistanceDerivatives"),
+    ],
+    "metrics_other": [("intent_metrics", "IntentMetrics", "_CalcResult")],
+    "selector": [("target_selector", "TargetSelector", "DoUpdate")],
+    "grip": [("grip_selector", "GripSelector", "DoUpdate")],
+    "poses": [
+        ("object_pose_source", "ObjectPoseSource", "DoUpdate"),
+        ("object_pose_source", "ObjectPoseSource", "CalcGeometryPose"),
+    ],
+}
+"""Stage -> (module under igrip_drake.estimator.systems, class, method):
+the methods whose exclusive time is the stage's ("metrics_other" is what
+IntentMetrics does besides rays and distances)."""
+
+EXTRA_ROWS_Y = (0.45, 0.6, 0.75, 0.9)
+EXTRA_XS = (-0.36, -0.24, -0.12, 0.0, 0.12, 0.24, 0.36)
+PERIOD_HZ = 30.0
+
+
+class StageTimer:
+    """Exclusive wall time per stage, accumulated per tick."""
+
+    def __init__(self):
+        self.totals: dict[str, float] = {}
+        self._stack: list[list[float]] = []
+
+    def Wrap(self, stage: str, method):
+        def timed(*args, **kwargs):
+            frame = [time.perf_counter(), 0.0]  # start, time in nested calls
+            self._stack.append(frame)
+            try:
+                return method(*args, **kwargs)
+            finally:
+                self._stack.pop()
+                elapsed = time.perf_counter() - frame[0]
+                self.totals[stage] = self.totals.get(stage, 0.0) + elapsed - frame[1]
+                if self._stack:
+                    self._stack[-1][1] += elapsed
+
+        return timed
+
+    def Take(self) -> dict[str, float]:
+        totals, self.totals = self.totals, {}
+        return totals
+
+
+def InstallStageTimer() -> tuple[StageTimer, list[str]]:
+    """Wraps the STAGES methods that exist in the imported igrip_drake;
+    returns the timer and the stages found."""
+    timer = StageTimer()
+    found = []
+    for stage, methods in STAGES.items():
+        for module_name, class_name, method_name in methods:
+            module = importlib.import_module(
+                f"igrip_drake.estimator.systems.{module_name}"
+            )
+            cls = getattr(module, class_name)
+            method = cls.__dict__.get(method_name)
+            if method is None:
+                continue
+            setattr(cls, method_name, timer.Wrap(stage, method))
+            if stage not in found:
+                found.append(stage)
+    return timer, found
+
+
+def _ExtraObjects(base_objects, count: int):
+    """`count` copies of the catalogue objects in rows behind them."""
+    from igrip_drake.estimator.objects import PlacedObject
+
+    extras = []
+    spots = [(x, y) for y in EXTRA_ROWS_Y for x in EXTRA_XS]
+    if count > len(spots):
+        raise ValueError(f"at most {len(base_objects) + len(spots)} objects")
+    for i, (x, y) in enumerate(spots[:count]):
+        placed = base_objects[i % len(base_objects)]
+        model = dataclasses.replace(placed.model, name=f"{placed.name}#{i + 1}")
+        X_WR = np.array(placed.X_WR, dtype=float)
+        X_WR[:2, 3] = (x, y)
+        extras.append(PlacedObject(model, X_WR))
+    return extras
+
+
+def _WithStaticObjects(recording, extras):
+    """The recording with `extras` detected, still, in every frame."""
+    from pydrake.math import RigidTransform
+
+    T = len(recording.times)
+    positions, quaternions = [], []
+    for placed in extras:
+        X_WO = RigidTransform(placed.X_WO)
+        positions.append(np.tile(X_WO.translation(), (T, 1)))
+        quaternions.append(np.tile(X_WO.rotation().ToQuaternion().wxyz(), (T, 1)))
+    return dataclasses.replace(
+        recording,
+        object_names=recording.object_names + [p.name for p in extras],
+        object_positions=np.concatenate(
+            [recording.object_positions, np.stack(positions, axis=1)], axis=1
+        ),
+        object_quaternions=np.concatenate(
+            [recording.object_quaternions, np.stack(quaternions, axis=1)], axis=1
+        ),
+        object_detected=np.concatenate(
+            [recording.object_detected, np.ones((T, len(extras)), dtype=bool)],
+            axis=1,
+        ),
+    )
+
+
+def BenchScene(num_objects: int, hands: int, duration: float, backend: str):
+    """(scenario, inputs): the default session cut to `duration`, with
+    `num_objects` objects and the first `hands` hands ("right" first)."""
+    from igrip_drake.app.scenario import (
+        DEFAULT_SCENARIO_FILE,
+        LoadScenario,
+        LoadScenarioInputs,
+        ScenarioInputs,
+    )
+
+    scenario = LoadScenario(filename=DEFAULT_SCENARIO_FILE, scenario_name="default")
+    scenario.duration = duration
+    inputs = LoadScenarioInputs(scenario)
+    base = inputs.objects
+    if num_objects > len(base):
+        extras = _ExtraObjects(base, num_objects - len(base))
+        inputs = ScenarioInputs(
+            _WithStaticObjects(inputs.recording, extras), base + extras
+        )
+    elif num_objects < len(base):
+        raise ValueError(f"at least {len(base)} objects (the default scene's)")
+    scenario.hands = ["right", "left"][:hands]
+    if backend != "render":
+        scenario.estimator.intent_metrics.ray_backend = backend
+    return scenario, inputs
+
+
+def _Casters(diagram, hands, objects, params):
+    """Per hand (IntentMetrics, its context getter), and the two backends'
+    casters, for the side-by-side comparison (this checkout only)."""
+    from igrip_drake.estimator.ray_casting import RenderRayCaster
+    from igrip_drake.inputs.exact_rays import ExactRayCaster
+
+    metrics = [diagram.GetSubsystemByName(f"{hand}/intent_metrics") for hand in hands]
+    casters = {
+        "render": RenderRayCaster(objects, params),
+        "exact": ExactRayCaster(objects, params),
+    }
+    return metrics, casters
+
+
+def _CompareBackends(diagram, context, metrics, casters, into: dict) -> None:
+    """Casts every hand's current cones with both backends; accumulates
+    their times and the rays' agreement in `into`."""
+    for system in metrics:
+        sub = system.GetMyContextFromRoot(context)
+        poses = system.ConePoses(sub)
+        if not poses:
+            continue
+        query = system.get_query_object_input_port().Eval(sub)
+        hits = {}
+        for name, caster in casters.items():
+            start = time.perf_counter()
+            hits[name], _ = caster.Cast(query, poses, ranges=False)
+            into.setdefault(f"{name}_s", []).append(time.perf_counter() - start)
+        same = hits["render"] == hits["exact"]
+        struck = (hits["render"] >= 0) | (hits["exact"] >= 0)
+        into["rays"] = into.get("rays", 0) + same.size
+        into["agree"] = into.get("agree", 0) + int(same.sum())
+        into["struck"] = into.get("struck", 0) + int(struck.sum())
+        into["struck_agree"] = into.get("struck_agree", 0) + int((same & struck).sum())
+
+
+def RunChild(config: dict) -> dict:
+    """One configuration in this process: per-tick and per-stage times."""
+    timer, stages = InstallStageTimer()
+    from pydrake.systems.analysis import Simulator
+
+    from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
+
+    scenario, inputs = BenchScene(
+        config["objects"], config["hands"], config["duration"], config["backend"]
+    )
+    diagram = MakeIgripDiagram(scenario, inputs=inputs)
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    context = simulator.get_context()
+    compare = {}
+    if config.get("compare_backends"):
+        metrics, casters = _Casters(
+            diagram,
+            scenario.hands,
+            diagram.GetSubsystemByName("object_pose_source").tracked_objects(),
+            scenario.estimator.intent_metrics,
+        )
+    period = scenario.estimator.update_period
+    ticks = int(round(config["duration"] / period))
+    tick_times, stage_times = [], []
+    timer.Take()
+    for k in range(1, ticks + 1):
+        start = time.perf_counter()
+        simulator.AdvanceTo(k * period)
+        tick_times.append(time.perf_counter() - start)
+        stage_times.append(timer.Take())
+        if config.get("compare_backends"):
+            _CompareBackends(diagram, context, metrics, casters, compare)
+    warm = config.get("warmup", 5)
+    return {
+        "config": config,
+        "tick_s": tick_times[warm:],
+        "stages": {s: [t.get(s, 0.0) for t in stage_times[warm:]] for s in stages},
+        "compare": compare,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
+
+
+_CHILD_CODE = """
+import importlib.util, json, sys
+spec = importlib.util.spec_from_file_location("igrip_bench_child", sys.argv[1])
+bench = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(bench)
+print("IGRIP_BENCH " + json.dumps(bench.RunChild(json.loads(sys.argv[2]))))
+"""
+
+
+def RunInChild(config: dict, root: Path) -> dict:
+    """Runs RunChild(config) in a fresh Python whose igrip_drake is the one
+    under `root` (this file's code, that checkout's package)."""
+    env = dict(os.environ, PYTHONPATH=str(root))
+    done = subprocess.run(
+        [sys.executable, "-c", _CHILD_CODE, __file__, json.dumps(config)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    for line in done.stdout.splitlines():
+        if line.startswith("IGRIP_BENCH "):
+            return json.loads(line[len("IGRIP_BENCH ") :])
+    tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
+    raise RuntimeError(f"bench child {config} under {root} failed: {tail}")
+
+
+@dataclasses.dataclass
+class BenchParams:
+    """What `igrip bench` runs.
+
+    Attributes:
+      hands: hand counts (1: the right hand, 2: both).
+      objects: object counts (at least the default scene's 4).
+      backends: ray backends of this checkout ("render", "exact").
+      duration: seconds of the default session per configuration.
+      compare_root: another checkout whose package is benched beside this
+        one (render backend only), or None.
+      repeats: rounds over all configurations (interleaved).
+    """
+
+    hands: tuple[int, ...] = (1, 2)
+    objects: tuple[int, ...] = (4, 8, 16, 32)
+    backends: tuple[str, ...] = ("render", "exact")
+    duration: float = 10.0
+    compare_root: Path | None = None
+    repeats: int = 1
+
+
+def _Plan(params: BenchParams, here: Path) -> list[tuple[str, Path, dict]]:
+    """(code label, root, child config) in run order: for each hands ×
+    objects, the compared checkout first, then this one's backends."""
+    plan = []
+    for _ in range(params.repeats):
+        for hands in params.hands:
+            for objects in params.objects:
+                config = {
+                    "hands": hands,
+                    "objects": objects,
+                    "duration": params.duration,
+                }
+                if params.compare_root is not None:
+                    plan.append(
+                        ("base", params.compare_root, dict(config, backend="render"))
+                    )
+                for backend in params.backends:
+                    child = dict(config, backend=backend)
+                    if backend == "render" and "exact" in params.backends:
+                        child["compare_backends"] = True
+                    plan.append(("this", here, child))
+    return plan
+
+
+def _Summary(runs: list[dict]) -> dict:
+    """The figures of one (code, hands, objects, backend) over its runs."""
+    ticks = np.concatenate([r["tick_s"] for r in runs])
+    stages = {}
+    for name in runs[0]["stages"]:
+        stages[name] = 1e3 * float(
+            np.mean(np.concatenate([r["stages"][name] for r in runs]))
+        )
+    summary = {
+        "ticks": len(ticks),
+        "tick_median_ms": 1e3 * float(np.median(ticks)),
+        "tick_p95_ms": 1e3 * float(np.percentile(ticks, 95)),
+        "tick_mean_ms": 1e3 * float(np.mean(ticks)),
+        "ticks_per_s": float(len(ticks) / ticks.sum()),
+        "stages_ms_per_tick": stages,
+        "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
+    }
+    summary["realtime_factor_30hz"] = summary["ticks_per_s"] / PERIOD_HZ
+    compare = {}
+    for r in runs:
+        for key, value in r["compare"].items():
+            if isinstance(value, list):
+                compare[key] = compare.get(key, 0.0) + float(np.sum(value))
+            else:
+                compare[key] = compare.get(key, 0) + value
+    if compare.get("rays"):
+        summary["backends"] = {
+            "render_ms_per_tick": 1e3 * compare["render_s"] / len(ticks),
+            "exact_ms_per_tick": 1e3 * compare["exact_s"] / len(ticks),
+            "exact_speedup": compare["render_s"] / compare["exact_s"],
+            "rays": compare["rays"],
+            "agreement": compare["agree"] / compare["rays"],
+            "agreement_on_hits": compare["struck_agree"] / max(compare["struck"], 1),
+        }
+    return summary
+
+
+def RunBench(params: BenchParams, progress=None) -> dict:
+    """Runs the plan; returns {"rows": [...], "ratios": {...}}."""
+    here = Path(__file__).resolve().parents[2]
+    plan = _Plan(params, here)
+    grouped: dict[tuple, list[dict]] = {}
+    for i, (code, root, config) in enumerate(plan):
+        if progress:
+            progress(i, len(plan), code, config)
+        key = (code, config["hands"], config["objects"], config["backend"])
+        grouped.setdefault(key, []).append(RunInChild(config, root))
+    if progress:
+        progress(len(plan), len(plan), "", {})
+    rows = []
+    for (code, hands, objects, backend), runs in grouped.items():
+        row = {"code": code, "hands": hands, "objects": objects, "backend": backend}
+        rows.append(row | _Summary(runs))
+    return {"params": _Jsonable(params), "rows": rows, "ratios": _Ratios(rows)}
+
+
+def _Jsonable(params: BenchParams) -> dict:
+    out = dataclasses.asdict(params)
+    out["compare_root"] = str(params.compare_root) if params.compare_root else None
+    return out
+
+
+def _Ratios(rows: list[dict]) -> dict:
+    """This checkout against the compared one (ticks/s), and each code's
+    largest scene against its smallest (mean tick)."""
+    by = {(r["code"], r["hands"], r["objects"], r["backend"]): r for r in rows}
+    ratios = {}
+    for (code, hands, objects, backend), row in by.items():
+        base = by.get(("base", hands, objects, "render"))
+        if code == "this" and base is not None:
+            ratios[f"speedup {backend} {hands}h×{objects}"] = (
+                row["ticks_per_s"] / base["ticks_per_s"]
+            )
+    for code, hands, backend in {(c, h, b) for c, h, _, b in by}:
+        counts = sorted(n for c, h, n, b in by if (c, h, b) == (code, hands, backend))
+        if len(counts) > 1:
+            small = by[(code, hands, counts[0], backend)]
+            large = by[(code, hands, counts[-1], backend)]
+            ratios[
+                f"{code} {backend} {hands}h: {counts[-1]} vs {counts[0]} objects"
+            ] = large["tick_mean_ms"] / small["tick_mean_ms"]
+    return dict(sorted(ratios.items()))
+
+
+STAGE_COLUMNS = ("filter", "prediction", "rays", "distances", "metrics_other")
+STAGE_COLUMNS += ("selector", "grip", "poses")
+
+
+def FormatBench(result: dict) -> str:
+    """The table of `igrip bench`."""
+    head = (
+        f"{'code':5} {'hands':>5} {'objs':>4} {'rays':7} {'median':>7} {'p95':>7}"
+        f" {'tick/s':>7} {'RTF30':>6} {'MB':>5} |"
+        + "".join(f" {s[:8]:>8}" for s in STAGE_COLUMNS)
+    )
+    lines = [
+        "per tick (ms): median, p95; stages: mean ms per tick (exclusive)",
+        head,
+        "-" * len(head),
+    ]
+    for r in result["rows"]:
+        stages = r["stages_ms_per_tick"]
+        lines.append(
+            f"{r['code']:5} {r['hands']:5d} {r['objects']:4d} {r['backend']:7}"
+            f" {r['tick_median_ms']:7.2f} {r['tick_p95_ms']:7.2f}"
+            f" {r['ticks_per_s']:7.1f} {r['realtime_factor_30hz']:6.1f}"
+            f" {r['peak_rss_mb']:5.0f} |"
+            + "".join(
+                f" {stages[s]:8.3f}" if s in stages else f" {'-':>8}"
+                for s in STAGE_COLUMNS
+            )
+        )
+    compared = [r for r in result["rows"] if "backends" in r]
+    if compared:
+        lines += [
+            "",
+            "ray backends on the same cones (ms per tick, agreement per ray):",
+        ]
+        for r in compared:
+            b = r["backends"]
+            lines.append(
+                f"  {r['hands']}h×{r['objects']:<3d} render {b['render_ms_per_tick']:7.3f}"
+                f"  exact {b['exact_ms_per_tick']:7.3f}  ({b['exact_speedup']:.1f}×)"
+                f"  agree {100 * b['agreement']:.2f} % of {b['rays']} rays,"
+                f" {100 * b['agreement_on_hits']:.2f} % of rays that hit"
+            )
+    if result["ratios"]:
+        lines += ["", "ratios:"]
+        lines += [f"  {k}: {v:.2f}" for k, v in result["ratios"].items()]
+    return "\n".join(lines)
+
+
+def _Counts(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers like 4,8, got {text!r}")
+
+
+def _Backends(text: str) -> tuple[str, ...]:
+    names = tuple(text.split(","))
+    for name in names:
+        if name not in ("render", "exact"):
+            raise argparse.ArgumentTypeError(f"expected render and/or exact: {text!r}")
+    return names
+
+
+def _Progress(i: int, total: int, code: str, config: dict) -> None:
+    if i < total:
+        sys.stderr.write(
+            f"igrip bench: [{i + 1}/{total}] {code} {config['hands']} hand(s),"
+            f" {config['objects']} objects, {config['backend']}\n"
+        )
+    sys.stderr.flush()
+
+
+def Bench(args: argparse.Namespace) -> int:
+    """The `igrip bench` command."""
+    root = Path(args.compare) if args.compare else None
+    if root is not None and not (root / "igrip_drake").is_dir():
+        print(f"igrip: error: --compare {root}: no igrip_drake there", file=sys.stderr)
+        return 2
+    if min(args.objects) < 4 or max(args.objects) > 4 + len(EXTRA_XS) * len(
+        EXTRA_ROWS_Y
+    ):
+        print("igrip: error: --objects: between 4 and 32", file=sys.stderr)
+        return 2
+    params = BenchParams(
+        hands=args.hands,
+        objects=args.objects,
+        backends=args.backends,
+        duration=args.duration,
+        compare_root=root,
+        repeats=args.repeats,
+    )
+    result = RunBench(params, None if args.quiet else _Progress)
+    print(FormatBench(result))
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=1))
+        print(f"igrip: bench JSON written to {path}")
+    return 0
+
+
+def AddBenchParser(commands) -> argparse.ArgumentParser:
+    """Adds `igrip bench` to the CLI's subparsers."""
+    bench = commands.add_parser(
+        "bench",
+        help="measure the estimator's speed (per tick, per stage, per backend)",
+        description="Times the estimator on fixed simulated frames (the default"
+        " session) for each hands × objects × ray backend, each in its own"
+        " process: per-tick median and p95, ticks per second and real-time"
+        " factor at 30 Hz, mean time per stage, peak memory, and the ray"
+        " backends side by side with their agreement. --compare ROOT runs the"
+        " same bench on another checkout (e.g. `git worktree add /tmp/base"
+        " main`) in the same session, alternating, and prints the ratios.",
+    )
+    bench.add_argument("--hands", type=_Counts, default=(1, 2), metavar="1,2")
+    bench.add_argument(
+        "--objects", type=_Counts, default=(4, 8, 16, 32), metavar="4,8,16,32"
+    )
+    bench.add_argument(
+        "--backends", type=_Backends, default=("render", "exact"), metavar="B,B"
+    )
+    bench.add_argument(
+        "--duration", type=float, default=10.0, metavar="S", help="s of data (10)"
+    )
+    bench.add_argument("--repeats", type=int, default=1, metavar="N")
+    bench.add_argument("--compare", metavar="ROOT", help="another checkout to bench")
+    bench.add_argument("--json", metavar="PATH", help="also write the results")
+    bench.add_argument("--quiet", action="store_true", help="no progress")
+    bench.set_defaults(handler=Bench)
+    return bench
