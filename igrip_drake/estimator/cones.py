@@ -50,7 +50,10 @@ def PixelRays_C(width: int, height: int, fov_y: float) -> np.ndarray:
     that a depth image d gives the impact points d[..., None] * rays."""
     focal = (height / 2.0) / np.tan(fov_y / 2.0)
     v, u = np.mgrid[0:height, 0:width]
-    # Drake's CameraInfo puts the principal point at the image centre.
-    x = (u + 0.5 - width / 2.0) / focal
-    y = (v + 0.5 - height / 2.0) / focal
+    # Drake's CameraInfo puts the principal point at (w/2 − 0.5, h/2 − 0.5)
+    # and its VTK renderer samples pixel u at window coordinate u + 0.5: the
+    # rendered ray of pixel u is (u + 1 − w/2)/f (measured against exact
+    # ray casts: tests/inputs/test_exact_rays.py).
+    x = (u + 1.0 - width / 2.0) / focal
+    y = (v + 1.0 - height / 2.0) / focal
     return np.stack([x, y, np.ones_like(x)], axis=-1)

@@ -28,4 +28,4 @@ def test_cone_mask_and_rays():
     rays = PixelRays_C(16, 16, np.radians(40))
     assert_allclose(rays[..., 2], 1.0)
     angles = np.degrees(np.arctan(np.hypot(rays[..., 0], rays[..., 1])))[mask]
-    assert angles.max() < 20.0 + 1.5  # within the half-aperture (+ half a pixel)
+    assert angles.max() < 20.0 + 2.5  # within the half-aperture (+ a pixel)

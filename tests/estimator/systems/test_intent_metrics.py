@@ -133,3 +133,42 @@ def test_impacts_only_when_asked(metrics_scene, scene_objects):
     metrics, result = Evaluate(scene, mustard + [0.0, -0.3, 0.0], [0.0, 0.5, 0.0])
     assert metrics[0, 0] > 0.2  # the label render alone gives the metric
     assert result.impacts == [] and len(result.ray_origins) == K
+
+
+def test_far_objects_get_their_bounding_cylinder(metrics_scene, scene_objects):
+    """Beyond distance_threshold an object's distance is the distance to its
+    bounding cylinder: a lower bound of the exact one, at least the
+    threshold; nearer objects stay exact."""
+    exact = metrics_scene(distance_threshold=np.inf)
+    bounded = metrics_scene(distance_threshold=0.3)
+    mustard = scene_objects[0].X_WR[:3, 3]
+    p_WH = mustard + [-0.1, -0.5, 0.05]  # 0.5 m from the bottle, more from the can
+    truth, _ = Evaluate(exact, p_WH, [0.0, 0.0, 0.0])
+    metrics, _ = Evaluate(bounded, p_WH, [0.0, 0.0, 0.0])
+    assert np.all(truth[2:] > 0.3)
+    assert np.all(metrics[2:] >= 0.3) and np.all(metrics[2:] <= truth[2:] + 1e-9)
+    assert np.all(truth[2:] - metrics[2:] < 0.05)  # the cylinder hugs the object
+    near = mustard + [0.0, -0.15, 0.05]
+    truth, _ = Evaluate(exact, near, [0.0, 0.0, 0.0])
+    metrics, _ = Evaluate(bounded, near, [0.0, 0.0, 0.0])
+    assert_allclose(metrics[2:, 0], truth[2:, 0])  # the bottle: exact
+
+
+def test_close_future_points_share_a_cone(metrics_scene, scene_objects):
+    each = metrics_scene()
+    merged = metrics_scene(merge_distance=0.2, merge_angle_deg=1.0)
+    mustard = scene_objects[0].X_WR[:3, 3]
+    p_WH = mustard + [0.0, -0.3, 0.0]
+    future = Future(p_WH, [0.0, 0.5, 0.0], dt=0.01)  # points 5 mm apart
+    one, _ = Evaluate(each, p_WH, [0.0, 0.5, 0.0], future)
+    shared, _ = Evaluate(merged, p_WH, [0.0, 0.5, 0.0], future)
+    assert len(merged.system.ConePoses(merged.system_context)) == 1
+    assert len(each.system.ConePoses(each.system_context)) == K
+    assert_allclose(shared[0], one[0], atol=0.03)  # the same rays, nearly
+
+
+def test_exact_backend_needs_its_caster(scene_objects):
+    with pytest.raises(ValueError, match="ray_backend: 'exact' needs its caster"):
+        IntentMetrics([], K, IntentMetricsParams(ray_backend="exact"))
+    with pytest.raises(ValueError, match="expected one of"):
+        IntentMetrics([], K, IntentMetricsParams(ray_backend="raytrace"))
