@@ -251,7 +251,13 @@ def _Evaluate(args: argparse.Namespace) -> int:
         )
     print(f"igrip: evaluating {source}: {len(tasks)} tasks")
     progress = None if args.quiet else ProgressBar()
-    study = RunStudy(tasks, jobs=args.jobs, progress=progress, source=source)
+    study = RunStudy(
+        tasks,
+        jobs=args.jobs,
+        progress=progress,
+        source=source,
+        scheduler=args.scheduler,
+    )
     out = Path(args.out)
     summary = WriteStudy(study, out, Path(args.json) if args.json else None)
     g = summary["methods"]["igrip"]
@@ -414,6 +420,11 @@ def _Parser() -> argparse.ArgumentParser:
         "--jobs", type=int, metavar="N", help="processes (default: the cores)"
     )
     evaluate.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the tasks on this Dask scheduler (tcp://host:8786)",
+    )
+    evaluate.add_argument(
         "--out",
         default="out/evaluation",
         metavar="DIR",
@@ -455,8 +466,10 @@ def _Parser() -> argparse.ArgumentParser:
     screenshot.set_defaults(handler=_Screenshot)
 
     from igrip_drake.study.bench import AddBenchParser
+    from igrip_drake.study.sweep_command import AddSweepParser
 
     AddBenchParser(commands)
+    AddSweepParser(commands)
     return parser
 
 

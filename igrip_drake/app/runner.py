@@ -109,37 +109,120 @@ def SimulateLogged(
     Returns:
       (simulated time, wall time, hand -> (tick times, name -> (T, size))).
     """
-    builder = DiagramBuilder()
-    builder.AddSystem(system)
-    period = scenario.estimator.update_period
-    loggers = {
-        hand: {
-            name: LogVectorOutput(
-                system.GetOutputPort(f"{hand}/{name}"), builder, publish_period=period
-            )
-            for name in names
+    logged = LoggedSimulator(system, scenario, names)
+    logged.simulator.set_target_realtime_rate(realtime_rate)
+    return logged.Run(scenario, inputs, progress)
+
+
+class LoggedSimulator:
+    """A Simulator of `system` with loggers of each hand's "<hand>/<name>"
+    outputs at every tick; Run plays a scenario's input from t = 0."""
+
+    def __init__(self, system: Diagram, scenario: Scenario, names: Sequence[str]):
+        builder = DiagramBuilder()
+        builder.AddSystem(system)
+        period = scenario.estimator.update_period
+        self.names = list(names)
+        self.loggers = {
+            hand: {
+                name: LogVectorOutput(
+                    system.GetOutputPort(f"{hand}/{name}"),
+                    builder,
+                    publish_period=period,
+                )
+                for name in names
+            }
+            for hand in scenario.hands
         }
-        for hand in scenario.hands
-    }
-    simulator = Simulator(builder.Build())
-    simulator.set_target_realtime_rate(realtime_rate)
-    end = scenario.duration or float(inputs.recording.received_times[-1]) + period
-    start_wall = time.perf_counter()
-    simulator.Initialize()
-    t = 0.0
-    while t < end:
-        t = min(end, t + 1.0)
-        simulator.AdvanceTo(t)
-        if progress is not None:
-            progress(t, end)
-    wall = time.perf_counter() - start_wall
-    context = simulator.get_context()
-    logs = {}
-    for hand, by_name in loggers.items():
-        found = {name: logger.FindLog(context) for name, logger in by_name.items()}
-        times = found[names[0]].sample_times()
-        logs[hand] = (times, {n: log.data().T for n, log in found.items()})
-    return end, wall, logs
+        self.system = system
+        self.simulator = Simulator(builder.Build())
+
+    def Run(
+        self,
+        scenario: Scenario,
+        inputs: ScenarioInputs,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> tuple[float, float, dict[str, tuple[np.ndarray, dict[str, np.ndarray]]]]:
+        """Simulates from the context as it stands (time 0); see
+        SimulateLogged for what it returns."""
+        period = scenario.estimator.update_period
+        end = scenario.duration or float(inputs.recording.received_times[-1]) + period
+        start_wall = time.perf_counter()
+        self.simulator.Initialize()
+        t = 0.0
+        while t < end:
+            t = min(end, t + 1.0)
+            self.simulator.AdvanceTo(t)
+            if progress is not None:
+                progress(t, end)
+        wall = time.perf_counter() - start_wall
+        context = self.simulator.get_context()
+        logs = {}
+        for hand, by_name in self.loggers.items():
+            found = {n: logger.FindLog(context) for n, logger in by_name.items()}
+            times = found[self.names[0]].sample_times()
+            logs[hand] = (times, {n: log.data().T for n, log in found.items()})
+        return end, wall, logs
+
+
+class ReusedDiagrams:
+    """Estimator diagrams built once per configuration and object set, and
+    replayed on each new input (RunScenario's results, without rebuilding).
+
+    Building a diagram (SceneGraph, its renderer, the meshes) costs seconds;
+    a study of many short recordings of the same objects, or of chunks of a
+    simulated cohort, pays it once per worker process. Each run resets the
+    context to its defaults, sets the new streams
+    (RecordingSource.SetRecording) and initial object poses
+    (ObjectPoseSource.SetInitialPoses), clears the logs and simulates from
+    t = 0: the same figures as a fresh diagram (tests/app/test_runner.py).
+    """
+
+    def __init__(self, max_entries: int = 4):
+        self._entries: dict[tuple, LoggedSimulator] = {}
+        self._max_entries = max_entries
+
+    @staticmethod
+    def _Key(scenario: Scenario, inputs: ScenarioInputs) -> tuple:
+        objects = tuple(
+            (o.model, np.asarray(o.model.X_OR, dtype=float).tobytes())
+            for o in inputs.objects
+        )
+        return repr(scenario.estimator), tuple(scenario.hands), objects
+
+    def Run(self, scenario: Scenario, inputs: ScenarioInputs) -> RunResult:
+        key = self._Key(scenario, inputs)
+        logged = self._entries.get(key)
+        if logged is None:
+            if len(self._entries) >= self._max_entries:
+                self._entries.pop(next(iter(self._entries)))
+            diagram = MakeIgripDiagram(scenario, inputs=inputs)
+            logged = self._entries[key] = LoggedSimulator(
+                diagram, scenario, LOGGED_OUTPUTS
+            )
+        else:
+            self._Reset(logged, inputs)
+        end, wall, logs = logged.Run(scenario, inputs)
+        hands = {hand: HandLog(*log) for hand, log in logs.items()}
+        return RunResult(scenario, inputs, hands, end, wall)
+
+    @staticmethod
+    def _Reset(logged: LoggedSimulator, inputs: ScenarioInputs) -> None:
+        context = logged.simulator.get_mutable_context()
+        logged.simulator.get_system().SetDefaultContext(context)
+        context.SetTime(0.0)
+        diagram = logged.system
+        source = diagram.GetSubsystemByName("recording_source")
+        source.SetRecording(
+            source.GetMyMutableContextFromRoot(context), inputs.recording
+        )
+        poses = diagram.GetSubsystemByName("object_pose_source")
+        poses.SetInitialPoses(
+            poses.GetMyMutableContextFromRoot(context), inputs.objects
+        )
+        for by_name in logged.loggers.values():
+            for logger in by_name.values():
+                logger.FindMutableLog(context).Clear()
 
 
 def WriteLog(result: RunResult, path: Path) -> None:

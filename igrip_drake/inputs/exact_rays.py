@@ -40,9 +40,7 @@ class ExactRayCaster:
         "proximity" (the watertight mesh of the signed distances).
     """
 
-    def __init__(
-        self, objects: Sequence[TrackedObject], params, mesh: str = "visual"
-    ):
+    def __init__(self, objects: Sequence[TrackedObject], params, mesh: str = "visual"):
         if mesh not in MESHES:
             raise ValueError(f"mesh: expected one of {MESHES}, got {mesh!r}")
         self._rays_C = ConeRays_C(params)

@@ -457,7 +457,8 @@ def FormatBench(result: dict) -> str:
         for r in compared:
             b = r["backends"]
             lines.append(
-                f"  {r['hands']}h×{r['objects']:<3d} render {b['render_ms_per_tick']:7.3f}"
+                f"  {r['hands']}h×{r['objects']:<3d}"
+                f" render {b['render_ms_per_tick']:7.3f}"
                 f"  exact {b['exact_ms_per_tick']:7.3f}  ({b['exact_speedup']:.1f}×)"
                 f"  agree {100 * b['agreement']:.2f} % of {b['rays']} rays,"
                 f" {100 * b['agreement_on_hits']:.2f} % of rays that hit"
@@ -472,7 +473,8 @@ def _Counts(text: str) -> tuple[int, ...]:
     try:
         return tuple(int(v) for v in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers like 4,8, got {text!r}")
+        message = f"expected numbers like 4,8, got {text!r}"
+        raise argparse.ArgumentTypeError(message) from None
 
 
 def _Backends(text: str) -> tuple[str, ...]:

@@ -7,16 +7,15 @@ frames.
 """
 
 import dataclasses
-import multiprocessing
-import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from igrip_drake.app.runner import HandLog, RunScenario
+from igrip_drake.app.runner import HandLog, ReusedDiagrams
 from igrip_drake.app.scenario import (
     LoadScenarioInputs,
     PrepareObject,
@@ -35,6 +34,7 @@ from igrip_drake.estimator.systems.intent_metrics import NUM_METRICS
 from igrip_drake.inputs.recording import Recording, Trial
 from igrip_drake.simulation.simulator import DrawParticipant, SimulateSession, TrialSpec
 from igrip_drake.study import scoring as ev
+from igrip_drake.study.engine import MapTasks
 
 HANDS = ("left", "right")
 CAMERA_SIDES = ("left", "right")
@@ -419,11 +419,22 @@ def _IdleWindows(recording: Recording, hands: Sequence[str]):
                     yield hand, "other_hand_rest", trial.start_time, trial.end_time
 
 
+_LOCAL = threading.local()
+"""Per worker thread: `diagrams`, its ReusedDiagrams (Dask may run tasks
+in threads)."""
+
+
+def _Diagrams() -> ReusedDiagrams:
+    if not hasattr(_LOCAL, "diagrams"):
+        _LOCAL.diagrams = ReusedDiagrams()
+    return _LOCAL.diagrams
+
+
 def RunTask(task: _Task) -> TaskResult:
     """Runs one task through the estimator and scores every method."""
     start = time.perf_counter()
     inputs = _Inputs(task)
-    result = RunScenario(task.scenario, inputs=inputs)
+    result = _Diagrams().Run(task.scenario, inputs)
     names = result.object_names
     params = task.scenario.estimator.target_selector
     period = task.scenario.estimator.update_period
@@ -510,30 +521,36 @@ def RunStudy(
     jobs: int | None = None,
     progress: Callable[[int, int, float], None] | None = None,
     source: str = "",
+    scheduler=None,
 ) -> StudyResult:
     """Runs the tasks, in parallel over `jobs` processes (default: the
-    cores), and gathers their scores in a deterministic order."""
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
-    # Models are prepared (and cached) once, before the workers need them.
-    for placement in tasks[0].scenario.objects:
-        PrepareObject(tasks[0].scenario, placement)
+    cores) or on a Dask `scheduler` (study/engine.py), and gathers their
+    scores in a deterministic order."""
+    PrepareModels(tasks)
     start = time.perf_counter()
-    results: list[TaskResult | None] = [None] * len(tasks)
-    if jobs == 1:
-        for i, task in enumerate(tasks):
-            results[i] = RunTask(task)
-            if progress:
-                progress(i + 1, len(tasks), time.perf_counter() - start)
-    else:
-        context = multiprocessing.get_context("spawn")
-        with context.Pool(jobs) as pool:
-            done = 0
-            for i, r in pool.imap_unordered(_Indexed, list(enumerate(tasks))):
-                results[i] = r
-                done += 1
-                if progress:
-                    progress(done, len(tasks), time.perf_counter() - start)
-    wall = time.perf_counter() - start
+
+    def report(done: int, total: int) -> None:
+        if progress:
+            progress(done, total, time.perf_counter() - start)
+
+    results, workers = MapTasks(
+        RunTask, tasks, jobs=jobs, scheduler=scheduler, progress=report
+    )
+    return GatherStudy(results, time.perf_counter() - start, workers, source)
+
+
+def PrepareModels(tasks: Sequence[_Task]) -> None:
+    """Prepares (and caches) the tasks' models once, before workers need
+    them."""
+    for scenario in {id(t.scenario): t.scenario for t in tasks}.values():
+        for placement in scenario.objects:
+            PrepareObject(scenario, placement)
+
+
+def GatherStudy(
+    results: Sequence[TaskResult], wall: float, jobs: int, source: str
+) -> StudyResult:
+    """The study of some tasks' results, in their order."""
     reaches = [s for r in results for s in r.reaches]
     idle = [s for r in results for s in r.idle]
     calibration = (
@@ -550,11 +567,6 @@ def RunStudy(
         jobs,
         source,
     )
-
-
-def _Indexed(item: tuple[int, _Task]) -> tuple[int, TaskResult]:
-    index, task = item
-    return index, RunTask(task)
 
 
 def ProgressBar(stream=sys.stderr) -> Callable[[int, int, float], None]:

@@ -58,6 +58,13 @@ def PoseMatrix(pose: np.ndarray) -> RigidTransform:
     return RigidTransform(Quaternion(q / np.linalg.norm(q)), pose[:3])
 
 
+def _InitialState(objects: Sequence[PlacedObject]) -> np.ndarray:
+    """Per object: pose X_WR (7), last fused stamp (−inf), pending jumps (0)."""
+    return np.array(
+        [np.concatenate([PoseVector(o.X_WR), [-np.inf, 0.0]]) for o in objects]
+    ).reshape(-1)
+
+
 class ObjectPoseSource(LeafSystem):
     """Registers the objects in SceneGraph and poses them from detections.
 
@@ -113,10 +120,7 @@ class ObjectPoseSource(LeafSystem):
             "object_observations", OBSERVATION_SIZE * self._n
         )
         # State per object: pose (7), last fused stamp (1), pending jumps (1).
-        initial = np.array(
-            [np.concatenate([PoseVector(o.X_WR), [-np.inf, 0.0]]) for o in objects]
-        ).reshape(-1)
-        self._state = self.DeclareDiscreteState(initial)
+        self._state = self.DeclareDiscreteState(_InitialState(objects))
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
@@ -182,6 +186,16 @@ class ObjectPoseSource(LeafSystem):
 
     def get_object_poses_output_port(self):
         return self._poses
+
+    def SetInitialPoses(
+        self, context: Context, objects: Sequence[PlacedObject]
+    ) -> None:
+        """Holds `objects`' poses X_WR (the same objects, in the same order)
+        in `context`, as the constructor does by default: for a diagram
+        reused over recordings."""
+        if len(objects) != self._n:
+            raise ValueError(f"expected {self._n} objects, got {len(objects)}")
+        context.SetDiscreteState(self._state, _InitialState(objects))
 
     def _States(self, context: Context) -> np.ndarray:
         return context.get_discrete_state(self._state).get_value().reshape(self._n, 9)

@@ -1,8 +1,10 @@
 """Plays a Recording back as the estimator's input streams."""
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from igrip_drake.estimator.wires import (
@@ -11,6 +13,36 @@ from igrip_drake.estimator.wires import (
     OBSERVATION_SIZE,
 )
 from igrip_drake.inputs.recording import Recording
+
+
+@dataclasses.dataclass(frozen=True)
+class _Streams:
+    """A recording's streams as RecordingSource reads them."""
+
+    received: np.ndarray
+    times: np.ndarray
+    hands: dict[str, np.ndarray]
+    last_detection: np.ndarray  # newest detection at or before each frame, -1
+    positions: np.ndarray
+    quaternions: np.ndarray
+
+    @staticmethod
+    def Of(recording: Recording, hands: Sequence[str]) -> "_Streams":
+        missing = [h for h in hands if h not in recording.hands]
+        if missing:
+            raise ValueError(f"the recording has no stream for hand(s) {missing}")
+        detected = np.asarray(recording.object_detected, dtype=bool)
+        frames = np.arange(len(recording.times))[:, None]
+        return _Streams(
+            received=np.asarray(recording.received_times, dtype=float),
+            times=np.asarray(recording.times, dtype=float),
+            hands={h: np.asarray(recording.hands[h], dtype=float) for h in hands},
+            last_detection=np.maximum.accumulate(
+                np.where(detected, frames, -1), axis=0
+            ),
+            positions=np.asarray(recording.object_positions, dtype=float),
+            quaternions=np.asarray(recording.object_quaternions, dtype=float),
+        )
 
 
 class RecordingSource(LeafSystem):
@@ -24,7 +56,9 @@ class RecordingSource(LeafSystem):
         - object_observations
 
     A frame is delivered at its `received` time (capture time + latency);
-    the outputs are pure functions of the context time.
+    the outputs are pure functions of the context time and of the streams,
+    an abstract parameter (SetRecording plays another recording in the same
+    diagram).
 
     Ports:
       <hand>_measurements: the MEASUREMENT_BUFFER newest delivered frames,
@@ -42,21 +76,12 @@ class RecordingSource(LeafSystem):
 
     def __init__(self, recording: Recording, hands: Sequence[str]):
         super().__init__()
-        missing = [h for h in hands if h not in recording.hands]
-        if missing:
-            raise ValueError(f"the recording has no stream for hand(s) {missing}")
-        self._received = np.asarray(recording.received_times, dtype=float)
-        self._times = np.asarray(recording.times, dtype=float)
-        self._hands = {h: np.asarray(recording.hands[h], dtype=float) for h in hands}
+        self._hand_names = list(hands)
+        streams = _Streams.Of(recording, self._hand_names)
         self._num_objects = len(recording.object_names)
-        # Index of the newest detection at or before each frame, -1 if none.
-        detected = np.asarray(recording.object_detected, dtype=bool)
-        frames = np.arange(len(self._times))[:, None]
-        self._last_detection = np.maximum.accumulate(
-            np.where(detected, frames, -1), axis=0
-        )
-        self._positions = np.asarray(recording.object_positions, dtype=float)
-        self._quaternions = np.asarray(recording.object_quaternions, dtype=float)
+        # The streams are a parameter, so that one built diagram can play
+        # another recording of the same objects (SetRecording).
+        self._streams = self.DeclareAbstractParameter(AbstractValue.Make(streams))
         self._measurement_ports = {
             hand: self.DeclareVectorOutputPort(
                 f"{hand}_measurements",
@@ -64,7 +89,10 @@ class RecordingSource(LeafSystem):
                 lambda context, output, hand=hand: self.CalcMeasurements(
                     hand, context, output
                 ),
-                prerequisites_of_calc={self.time_ticket()},
+                prerequisites_of_calc={
+                    self.time_ticket(),
+                    self.all_parameters_ticket(),
+                },
             )
             for hand in hands
         }
@@ -72,7 +100,7 @@ class RecordingSource(LeafSystem):
             "object_observations",
             OBSERVATION_SIZE * self._num_objects,
             self.CalcObjectObservations,
-            prerequisites_of_calc={self.time_ticket()},
+            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()},
         )
 
     def get_measurements_output_port(self, hand: str):
@@ -81,30 +109,48 @@ class RecordingSource(LeafSystem):
     def get_object_observations_output_port(self):
         return self._observations
 
+    def SetRecording(self, context: Context, recording: Recording) -> None:
+        """Plays `recording` (the same number of objects, every hand) in
+        `context` instead of the constructor's."""
+        if len(recording.object_names) != self._num_objects:
+            raise ValueError(
+                f"the recording has {len(recording.object_names)} objects,"
+                f" this source {self._num_objects}"
+            )
+        context.get_mutable_abstract_parameter(self._streams).set_value(
+            _Streams.Of(recording, self._hand_names)
+        )
+
+    def _Data(self, context: Context) -> _Streams:
+        return context.get_abstract_parameter(self._streams).get_value()
+
     def _NewestFrame(self, context: Context) -> int:
         """Index of the newest frame delivered by the context time, or -1."""
-        return int(np.searchsorted(self._received, context.get_time(), "right")) - 1
+        received = self._Data(context).received
+        return int(np.searchsorted(received, context.get_time(), "right")) - 1
 
     def CalcMeasurements(self, hand: str, context: Context, output: BasicVector):
+        streams = self._Data(context)
         newest = self._NewestFrame(context)
         rows = np.zeros((MEASUREMENT_BUFFER, MEASUREMENT_SIZE))
         rows[:, 3] = -np.inf
         indices = np.arange(newest - MEASUREMENT_BUFFER + 1, newest + 1)
         present = indices >= 0
-        p = self._hands[hand][indices[present]]
+        p = streams.hands[hand][indices[present]]
         rows[present, :3] = np.nan_to_num(p)
-        rows[present, 3] = self._times[indices[present]]
+        rows[present, 3] = streams.times[indices[present]]
         rows[present, 4] = np.all(np.isfinite(p), axis=1)
         output.SetFromVector(rows.ravel())
 
     def CalcObjectObservations(self, context: Context, output: BasicVector):
+        s = self._Data(context)
         newest = self._NewestFrame(context)
         values = np.zeros((self._num_objects, OBSERVATION_SIZE))
         if newest >= 0:
-            for j, k in enumerate(self._last_detection[newest]):
+            for j, k in enumerate(s.last_detection[newest]):
                 if k >= 0:
-                    values[j, :3] = self._positions[k, j]
-                    values[j, 3:7] = self._quaternions[k, j]
-                    values[j, 7] = self._times[k]
+                    values[j, :3] = s.positions[k, j]
+                    values[j, 3:7] = s.quaternions[k, j]
+                    values[j, 7] = s.times[k]
                     values[j, 8] = 1.0
         output.SetFromVector(values.ravel())

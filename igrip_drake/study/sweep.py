@@ -1,0 +1,275 @@
+"""`igrip sweep GRID.yaml`: the study at many points of the estimator's
+parameters, and the trade-off they map.
+
+A point is a set of estimator parameters (dotted paths under
+``estimator``, e.g. ``target_selector.commit_threshold``); each point is a
+whole study (a simulated cohort or a folder of recordings) run on the same
+engine as `igrip evaluate` (local processes or a Dask cluster), all points'
+tasks at once. Every task is seeded by the cohort, so the figures of a point
+do not depend on the number of workers or on the other points.
+
+GRID.yaml (all keys optional but one of grid):
+
+    scenario_file: ""            # default: the embedded scenarios
+    scenario_name: default
+    recordings: ""               # a folder: study its recordings instead
+    cohort: {participants: 2, trials_per_participant: 32,
+             idle_per_participant: 3, seed: 0}
+    grid:                        # every combination of the values
+      target_selector.commit_threshold: [0.3, 0.4, 0.5]
+      target_selector.time_constant: [0.1, 0.15, 0.2]
+    samples: 0                   # N > 0: N random points instead, each
+    seed: 0                      # value uniform in [min, max] of its list
+"""
+
+import csv
+import dataclasses
+import itertools
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_load_typed
+
+from igrip_drake.app.scenario import (
+    DEFAULT_SCENARIO_FILE,
+    LoadScenario,
+    Scenario,
+    ScenarioError,
+)
+from igrip_drake.study.cohort import (
+    CohortParams,
+    CohortTasks,
+    GatherStudy,
+    PrepareModels,
+    RecordingTasks,
+    RunTask,
+)
+from igrip_drake.study.engine import MapTasks
+from igrip_drake.study.report import Summarize
+
+FIGURES = (
+    "trials",
+    "target_success_paper",
+    "grip_success_paper",
+    "mean_delay_target_s",
+    "strict_success",
+    "joint_success_strict",
+    "false_activations_per_min",
+)
+"""The i-GRIP figures a sweep reports per point."""
+
+
+@dataclasses.dataclass
+class SweepSpec:
+    """A sweep (GRID.yaml; see the module docstring)."""
+
+    scenario_file: str = ""
+    scenario_name: str = "default"
+    recordings: str = ""
+    cohort: CohortParams = dataclasses.field(
+        default_factory=lambda: CohortParams(
+            participants=2, trials_per_participant=32, idle_per_participant=3
+        )
+    )
+    grid: dict[str, list[float]] = dataclasses.field(default_factory=dict)
+    samples: int = 0
+    seed: int = 0
+
+
+def LoadSweep(path: Path) -> SweepSpec:
+    """Reads GRID.yaml strictly; ScenarioError names the file and field."""
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such sweep file")
+    try:
+        spec = yaml_load_typed(schema=SweepSpec, filename=str(path))
+    except (RuntimeError, ValueError, TypeError) as e:
+        raise ScenarioError(f"{path}: {str(e).strip().splitlines()[0]}") from None
+    if not spec.grid:
+        raise ScenarioError(f"{path}: grid: expected at least one parameter")
+    for name, values in spec.grid.items():
+        if not values:
+            raise ScenarioError(f"{path}: grid.{name}: expected values")
+    if spec.samples < 0:
+        raise ScenarioError(f"{path}: samples: expected 0 (grid) or more")
+    if spec.recordings:
+        spec.recordings = str((path.parent / spec.recordings).resolve())
+    if spec.scenario_file:
+        spec.scenario_file = str((path.parent / spec.scenario_file).resolve())
+    return spec
+
+
+def Points(spec: SweepSpec) -> list[dict[str, float]]:
+    """The grid's combinations, or `samples` seeded random points."""
+    names = list(spec.grid)
+    if spec.samples == 0:
+        return [
+            dict(zip(names, values, strict=True))
+            for values in itertools.product(*(spec.grid[n] for n in names))
+        ]
+    rng = np.random.default_rng(spec.seed)
+    return [
+        {n: float(rng.uniform(min(spec.grid[n]), max(spec.grid[n]))) for n in names}
+        for _ in range(spec.samples)
+    ]
+
+
+def PointScenario(base: Scenario, point: dict[str, float], where: str) -> Scenario:
+    """`base` with the point's estimator parameters (dotted paths)."""
+    estimator = _Replaced(base.estimator, point, where)
+    return dataclasses.replace(base, estimator=estimator)
+
+
+def _Replaced(params, point: dict[str, float], where: str):
+    params = dataclasses.replace(params)
+    for path, value in point.items():
+        *blocks, leaf = path.split(".")
+        holder = params
+        for block in blocks:
+            child = getattr(holder, block, None)
+            if not dataclasses.is_dataclass(child):
+                raise ScenarioError(f"{where}: grid.{path}: no such parameter block")
+            child = dataclasses.replace(child)
+            setattr(holder, block, child)
+            holder = child
+        current = getattr(holder, leaf, None)
+        if not isinstance(current, (int, float)) or isinstance(current, bool):
+            raise ScenarioError(f"{where}: grid.{path}: not a numeric parameter")
+        setattr(holder, leaf, type(current)(value))
+    return params
+
+
+def _Tasks(spec: SweepSpec, scenario: Scenario) -> list:
+    if spec.recordings:
+        return RecordingTasks(scenario, Path(spec.recordings))
+    return CohortTasks(scenario, spec.cohort)
+
+
+def RunSweep(
+    spec: SweepSpec, *, where: str = "sweep", jobs=None, scheduler=None, progress=None
+) -> list[dict]:
+    """Every point's study; returns one row per point: its parameters and
+    FIGURES (i-GRIP's)."""
+    if spec.scenario_file:
+        base = LoadScenario(
+            filename=spec.scenario_file, scenario_name=spec.scenario_name
+        )
+    else:
+        base = LoadScenario(
+            filename=DEFAULT_SCENARIO_FILE, scenario_name=spec.scenario_name
+        )
+    points = Points(spec)
+    per_point = [_Tasks(spec, PointScenario(base, p, where)) for p in points]
+    tasks = [t for ts in per_point for t in ts]
+    PrepareModels(tasks)
+    start = time.perf_counter()
+    results, workers = MapTasks(
+        RunTask, tasks, jobs=jobs, scheduler=scheduler, progress=progress
+    )
+    wall = time.perf_counter() - start
+    rows, offset = [], 0
+    for point, point_tasks in zip(points, per_point, strict=True):
+        study = GatherStudy(
+            results[offset : offset + len(point_tasks)], wall, workers, ""
+        )
+        offset += len(point_tasks)
+        igrip = Summarize(
+            [r for r in study.reaches if r.method == "igrip"],
+            [i for i in study.idle if i.method == "igrip"],
+        )
+        rows.append(dict(point) | {k: igrip[k] for k in FIGURES})
+    return rows
+
+
+def ParetoFront(rows: list[dict], better_low: str, better_high: str) -> list[bool]:
+    """Whether each row is on the Pareto front of (fewer false activations,
+    lower `better_low` or higher `better_high`)."""
+    costs = np.array(
+        [
+            [
+                r["false_activations_per_min"],
+                r[better_low] if better_low else -r[better_high],
+            ]
+            for r in rows
+        ],
+        dtype=float,
+    )
+    costs = np.nan_to_num(costs, nan=np.inf)
+    front = []
+    for c in costs:
+        dominated = np.any(np.all(costs <= c, axis=1) & np.any(costs < c, axis=1))
+        front.append(not dominated)
+    return front
+
+
+def WriteSweep(rows: list[dict], folder: Path) -> list[Path]:
+    """points.csv, points.md and tradeoff.png (false activations per minute
+    against mean delay and against strict success, Pareto fronts ringed)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    names = list(rows[0])
+    with open(folder / "points.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=names)
+        writer.writeheader()
+        writer.writerows(rows)
+    (folder / "points.md").write_text(FormatSweep(rows) + "\n")
+    _Plot(rows, folder / "tradeoff.png")
+    return [folder / "points.csv", folder / "points.md", folder / "tradeoff.png"]
+
+
+def FormatSweep(rows: list[dict]) -> str:
+    """A Markdown table, one row per point; * marks the Pareto fronts
+    (d: against the delay, s: against strict success)."""
+    delay = ParetoFront(rows, "mean_delay_target_s", "")
+    strict = ParetoFront(rows, "", "strict_success")
+    params = [k for k in rows[0] if k not in FIGURES]
+    head = params + ["target", "delay (s)", "strict", "FA/min", "front"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r, d, s in zip(rows, delay, strict, strict=True):
+        cells = [f"{r[p]:g}" for p in params]
+        cells += [
+            f"{100 * r['target_success_paper']:.1f} %",
+            f"{r['mean_delay_target_s']:.3f}",
+            f"{100 * r['strict_success']:.1f} %",
+            f"{r['false_activations_per_min']:.3f}",
+            ("d" if d else "") + ("s" if s else ""),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _Plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fa = np.array([r["false_activations_per_min"] for r in rows], dtype=float)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, key, label, front in (
+        (
+            axes[0],
+            "mean_delay_target_s",
+            "mean delay, target (s)",
+            ("mean_delay_target_s", ""),
+        ),
+        (axes[1], "strict_success", "strict success", ("", "strict_success")),
+    ):
+        y = np.array([r[key] for r in rows], dtype=float)
+        on = np.array(ParetoFront(rows, *front))
+        ax.scatter(fa, y, s=18, color="0.5", label="points")
+        order = np.argsort(fa[on])
+        ax.plot(
+            fa[on][order],
+            y[on][order],
+            "o-",
+            color="C3",
+            mfc="none",
+            label="Pareto front",
+        )
+        ax.set_xlabel("false activations per idle minute")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

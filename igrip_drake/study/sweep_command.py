@@ -1,0 +1,66 @@
+"""The `igrip sweep` command (the sweep itself: study/sweep.py, imported
+when the command runs, so that building the CLI stays light)."""
+
+import sys
+import time
+from pathlib import Path
+
+
+def Sweep(args) -> int:
+    """The `igrip sweep` command."""
+    from igrip_drake.study.cohort import ProgressBar
+    from igrip_drake.study.sweep import (
+        FormatSweep,
+        LoadSweep,
+        Points,
+        RunSweep,
+        WriteSweep,
+    )
+
+    path = Path(args.grid)
+    spec = LoadSweep(path)
+    points = Points(spec)
+    print(f"igrip: sweeping {len(points)} point(s) of {', '.join(spec.grid)}")
+    bar = None if args.quiet else ProgressBar(sys.stderr)
+    start = time.perf_counter()
+
+    def progress(done, total):
+        if bar:
+            bar(done, total, time.perf_counter() - start)
+
+    rows = RunSweep(
+        spec,
+        where=str(path),
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        progress=progress,
+    )
+    written = WriteSweep(rows, Path(args.out))
+    print(FormatSweep(rows))
+    print(
+        f"igrip: {len(rows)} points in {time.perf_counter() - start:.0f} s;"
+        f" wrote {', '.join(str(p) for p in written)}"
+    )
+    return 0
+
+
+def AddSweepParser(commands) -> None:
+    """Adds `igrip sweep` to the CLI's subparsers."""
+    sweep = commands.add_parser(
+        "sweep",
+        help="run the study over a grid of estimator parameters",
+        description="Runs the study (a simulated cohort, or recordings) at every"
+        " point of GRID.yaml (a grid, or seeded random points, over estimator"
+        " parameters such as target_selector.commit_threshold) on local"
+        " processes or a Dask cluster, and writes a table and a plot of false"
+        " activations per minute against mean delay and strict success, the"
+        " Pareto fronts marked. The figures do not depend on the workers.",
+    )
+    sweep.add_argument("grid", metavar="GRID.yaml")
+    sweep.add_argument("--out", default="out/sweep", metavar="DIR")
+    sweep.add_argument("--jobs", type=int, metavar="N", help="local processes")
+    sweep.add_argument(
+        "--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)"
+    )
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(handler=Sweep)

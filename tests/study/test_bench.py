@@ -1,0 +1,44 @@
+"""igrip bench: one small configuration per backend, in child processes."""
+
+import json
+
+from igrip_drake.cli import main
+from igrip_drake.study.bench import STAGES
+
+
+def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
+    path = tmp_path / "bench.json"
+    assert (
+        main(
+            [
+                "bench",
+                "--hands",
+                "1",
+                "--objects",
+                "5",
+                "--duration",
+                "1.5",
+                "--json",
+                str(path),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "ray backends on the same cones" in out
+    result = json.loads(path.read_text())
+    rows = {r["backend"]: r for r in result["rows"]}
+    assert set(rows) == {"render", "exact"}
+    for row in rows.values():
+        assert row["objects"] == 5 and row["ticks"] == 40  # 45 ticks − 5 warm-up
+        assert 0 < row["tick_median_ms"] <= row["tick_p95_ms"]
+        assert set(row["stages_ms_per_tick"]) == set(STAGES)
+        assert row["peak_rss_mb"] > 50
+    backends = rows["render"]["backends"]
+    assert backends["rays"] > 0 and backends["agreement"] >= 0.99
+
+
+def test_bench_rejects_a_scene_it_cannot_build(capsys):
+    assert main(["bench", "--objects", "2", "--quiet"]) == 2
+    assert "--objects" in capsys.readouterr().err

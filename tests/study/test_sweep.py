@@ -1,0 +1,74 @@
+"""igrip sweep: a 3 × 3 grid on a Dask LocalCluster gives the figures of
+the same points run one by one."""
+
+import math
+
+import pytest
+
+from igrip_drake.app.scenario import ScenarioError
+from igrip_drake.study.cohort import CohortParams
+from igrip_drake.study.sweep import (
+    FIGURES,
+    LoadSweep,
+    ParetoFront,
+    Points,
+    RunSweep,
+    SweepSpec,
+    WriteSweep,
+)
+
+GRID = {
+    "target_selector.commit_threshold": [0.3, 0.4, 0.5],
+    "target_selector.time_constant": [0.1, 0.15, 0.2],
+}
+COHORT = CohortParams(participants=1, trials_per_participant=1, idle_per_participant=0)
+
+
+def Same(a, b) -> bool:
+    return a == b or (math.isnan(a) and math.isnan(b))
+
+
+def test_sweep_on_a_local_cluster_equals_the_points_one_by_one(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    spec = SweepSpec(cohort=COHORT, grid=GRID)
+    with (
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        rows = RunSweep(spec, scheduler=client)
+    assert len(rows) == 9 and rows[0]["trials"] == 1
+    for row, point in zip(rows, Points(spec), strict=True):
+        alone = SweepSpec(cohort=COHORT, grid={k: [v] for k, v in point.items()})
+        (one,) = RunSweep(alone, jobs=1)
+        assert all(Same(row[k], one[k]) for k in FIGURES), (row, one)
+    written = WriteSweep(rows, tmp_path)
+    assert all(p.stat().st_size > 0 for p in written)
+
+
+def test_random_points_are_seeded_and_bounded():
+    spec = SweepSpec(grid=GRID, samples=5, seed=3)
+    points = Points(spec)
+    assert points == Points(SweepSpec(grid=GRID, samples=5, seed=3))
+    assert len(points) == 5
+    assert all(0.3 <= p["target_selector.commit_threshold"] <= 0.5 for p in points)
+
+
+def test_pareto_front():
+    rows = [
+        {"false_activations_per_min": 0.1, "mean_delay_target_s": 0.5},
+        {"false_activations_per_min": 0.2, "mean_delay_target_s": 0.4},
+        {"false_activations_per_min": 0.3, "mean_delay_target_s": 0.6},  # dominated
+    ]
+    assert ParetoFront(rows, "mean_delay_target_s", "") == [True, True, False]
+
+
+def test_bad_grid_files_name_the_field(tmp_path):
+    path = tmp_path / "grid.yaml"
+    path.write_text("grid: {target_selector.no_such: [1, 2]}\n")
+    with pytest.raises(ScenarioError, match="grid.target_selector.no_such"):
+        RunSweep(LoadSweep(path), where=str(path), jobs=1)
+    path.write_text("grids: {}\n")
+    with pytest.raises(ScenarioError, match=str(path)):
+        LoadSweep(path)
