@@ -1,5 +1,5 @@
 """The exact ray backend: the cone rays cast against the objects' meshes
-with Embree (embreex, through trimesh's ray interface).
+with Embree (embreex; trimesh loads the meshes).
 
 It implements igrip_drake.estimator.ray_casting.RayCaster, so IntentMetrics
 uses it when ``intent_metrics.ray_backend: exact`` (the app layer injects
@@ -8,10 +8,12 @@ the object models because it reads their meshes.
 
 Each object's mesh (in its frame R) gets one Embree scene, built once; each
 tick the rays are moved into each nearby object's frame R (X_WR from
-QueryObject), cast, and the nearest hit over objects kept. A broad phase
-skips the objects whose bounding sphere no ray can reach (farther than the
-longest ray, max_range/cos of the cone's corner angle, from every origin),
-so objects away from the hand cost nothing.
+QueryObject), cast from the near clipping plane to the far one (the render
+camera's planes, along z_C), and the nearest hit over objects kept. A
+broad phase skips, per cone, the objects whose bounding sphere (about R's
+origin) lies outside the cone's depth range and aperture, so objects away
+from the cones cost nothing. (The render's near plane also hides what lies
+within NEAR_CLIP = 5 mm of the origin; so does this.)
 """
 
 from __future__ import annotations
@@ -20,9 +22,10 @@ from collections.abc import Sequence
 
 import numpy as np
 import trimesh
+from embreex import rtcore_scene
+from embreex.mesh_construction import TriangleMesh
 from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform
-from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from igrip_drake.estimator.objects import TrackedObject
 from igrip_drake.estimator.ray_casting import NEAR_CLIP, ConeRays_C
@@ -49,12 +52,18 @@ class ExactRayCaster:
         widest = float(np.linalg.norm(self._rays_C[:, :2], axis=1).max())
         self._tan_widest, self._sec_widest = widest, float(np.hypot(1.0, widest))
         self._frame_ids = [o.frame_id for o in objects]
-        self._intersectors = []
+        self._scenes = []
         radii = []
         for o in objects:
             path = o.model.visual_mesh if mesh == "visual" else o.model.proximity_mesh
             m = trimesh.load(str(path), force="mesh", process=False)
-            self._intersectors.append(RayMeshIntersector(m))
+            scene = rtcore_scene.EmbreeScene()
+            TriangleMesh(
+                scene=scene,
+                vertices=np.asarray(m.vertices, dtype=np.float32),
+                indices=np.asarray(m.faces, dtype=np.int32),
+            )
+            self._scenes.append(scene)
             radii.append(float(np.linalg.norm(m.vertices, axis=1).max()))
         self._radii = np.array(radii)
 
@@ -70,6 +79,17 @@ class ExactRayCaster:
         reach = np.maximum(along, 0.0) * self._tan_widest + r * self._sec_widest
         return (along >= -r) & (along <= self._max_range + r) & (lateral <= reach)
 
+    def _RaysNear(self, cones, origins, directions, p_WR, j):
+        """(cone, ray) indices of the rays of `cones` (bool, K) whose line
+        passes within object j's bounding sphere."""
+        k = np.flatnonzero(cones)
+        d = directions[k]  # (k, n, 3)
+        c = (p_WR - origins[k])[:, None, :]
+        t = np.sum(c * d, axis=2) / np.sum(d * d, axis=2)
+        miss = np.sum((c - t[..., None] * d) ** 2, axis=2)
+        kk, i = np.nonzero(miss <= self._radii[j] ** 2)
+        return k[kk], i
+
     def Cast(
         self, query: QueryObject, X_WC: Sequence[RigidTransform], ranges: bool
     ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -83,22 +103,22 @@ class ExactRayCaster:
         best = np.full((K, n), np.inf)
         objects = np.full((K, n), -1, dtype=int)
         for j in np.flatnonzero(near.any(axis=1)):
-            cones = np.flatnonzero(near[j])
-            R_RW = poses[j].rotation().matrix().T
-            starts_R = np.repeat((origins[cones] - p_WR[j]) @ R_RW.T, n, axis=0)
-            directions_R = directions[cones].reshape(-1, 3) @ R_RW.T
-            hits, rays, _ = self._intersectors[j].intersects_location(
-                starts_R, directions_R, multiple_hits=False
-            )
-            if len(rays) == 0:
+            k, i = self._RaysNear(near[j], origins, directions, p_WR[j], j)
+            if len(k) == 0:
                 continue
-            # Depth along z_C: the parameter of the unit-z direction.
-            depth = np.linalg.norm(hits - starts_R[rays], axis=1) / np.linalg.norm(
-                directions_R[rays], axis=1
+            R_RW = poses[j].rotation().matrix().T
+            directions_R = directions[k, i] @ R_RW.T
+            # Rays start on the near clipping plane (depth NEAR_CLIP); with
+            # unit-z directions the ray parameter is the depth along z_C.
+            starts_R = (origins[k] - p_WR[j]) @ R_RW.T + NEAR_CLIP * directions_R
+            found = self._scenes[j].run(
+                starts_R.astype(np.float32),
+                directions_R.astype(np.float32),
+                dists=np.full(len(k), self._max_range - NEAR_CLIP, np.float32),
+                output=1,
             )
-            k, i = cones[rays // n], rays % n
-            closer = (depth >= NEAR_CLIP) & (depth <= self._max_range)
-            closer &= depth < best[k, i]
+            depth = found["tfar"].astype(float) + NEAR_CLIP
+            closer = (found["geomID"] >= 0) & (depth < best[k, i])
             best[k[closer], i[closer]] = depth[closer]
             objects[k[closer], i[closer]] = j
         return objects, (best if ranges else None)

@@ -349,7 +349,10 @@ def _Summary(runs: list[dict]) -> dict:
         "tick_median_ms": 1e3 * float(np.median(ticks)),
         "tick_p95_ms": 1e3 * float(np.percentile(ticks, 95)),
         "tick_mean_ms": 1e3 * float(np.mean(ticks)),
-        "ticks_per_s": float(len(ticks) / ticks.sum()),
+        # On a shared machine the median is the robust figure; the mean
+        # (throughput) counts every stall of the other jobs too.
+        "ticks_per_s": float(1.0 / np.median(ticks)),
+        "throughput_ticks_per_s": float(len(ticks) / ticks.sum()),
         "stages_ms_per_tick": stages,
         "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
     }
@@ -358,14 +361,18 @@ def _Summary(runs: list[dict]) -> dict:
     for r in runs:
         for key, value in r["compare"].items():
             if isinstance(value, list):
-                compare[key] = compare.get(key, 0.0) + float(np.sum(value))
+                compare[key] = compare.get(key, []) + value
             else:
                 compare[key] = compare.get(key, 0) + value
     if compare.get("rays"):
+        render, exact = np.array(compare["render_s"]), np.array(compare["exact_s"])
         summary["backends"] = {
-            "render_ms_per_tick": 1e3 * compare["render_s"] / len(ticks),
-            "exact_ms_per_tick": 1e3 * compare["exact_s"] / len(ticks),
-            "exact_speedup": compare["render_s"] / compare["exact_s"],
+            "casts": len(render),
+            "render_ms_per_cast": 1e3 * float(np.median(render)),
+            "exact_ms_per_cast": 1e3 * float(np.median(exact)),
+            "exact_speedup": float(np.median(render) / np.median(exact)),
+            "render_ms_per_tick": 1e3 * float(render.sum()) / len(ticks),
+            "exact_ms_per_tick": 1e3 * float(exact.sum()) / len(ticks),
             "rays": compare["rays"],
             "agreement": compare["agree"] / compare["rays"],
             "agreement_on_hits": compare["struck_agree"] / max(compare["struck"], 1),
@@ -399,8 +406,9 @@ def _Jsonable(params: BenchParams) -> dict:
 
 
 def _Ratios(rows: list[dict]) -> dict:
-    """This checkout against the compared one (ticks/s), and each code's
-    largest scene against its smallest (mean tick)."""
+    """This checkout against the compared one (ticks/s, from the median
+    tick), and each code's largest scene against its smallest (median
+    tick)."""
     by = {(r["code"], r["hands"], r["objects"], r["backend"]): r for r in rows}
     ratios = {}
     for (code, hands, objects, backend), row in by.items():
@@ -416,7 +424,7 @@ def _Ratios(rows: list[dict]) -> dict:
             large = by[(code, hands, counts[-1], backend)]
             ratios[
                 f"{code} {backend} {hands}h: {counts[-1]} vs {counts[0]} objects"
-            ] = large["tick_mean_ms"] / small["tick_mean_ms"]
+            ] = large["tick_median_ms"] / small["tick_median_ms"]
     return dict(sorted(ratios.items()))
 
 
@@ -432,7 +440,8 @@ def FormatBench(result: dict) -> str:
         + "".join(f" {s[:8]:>8}" for s in STAGE_COLUMNS)
     )
     lines = [
-        "per tick (ms): median, p95; stages: mean ms per tick (exclusive)",
+        "per tick (ms): median, p95; tick/s and RTF30 from the median tick;"
+        " stages: mean ms per tick (exclusive)",
         head,
         "-" * len(head),
     ]
@@ -458,8 +467,8 @@ def FormatBench(result: dict) -> str:
             b = r["backends"]
             lines.append(
                 f"  {r['hands']}h×{r['objects']:<3d}"
-                f" render {b['render_ms_per_tick']:7.3f}"
-                f"  exact {b['exact_ms_per_tick']:7.3f}  ({b['exact_speedup']:.1f}×)"
+                f" render {b['render_ms_per_cast']:7.3f}"
+                f"  exact {b['exact_ms_per_cast']:7.3f}  ({b['exact_speedup']:.1f}×)"
                 f"  agree {100 * b['agreement']:.2f} % of {b['rays']} rays,"
                 f" {100 * b['agreement_on_hits']:.2f} % of rays that hit"
             )
