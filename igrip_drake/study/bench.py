@@ -21,6 +21,12 @@ this checkout, after each timed tick, every hand's cone poses are cast by
 both backends (outside the tick's timing); their costs and their agreement
 (ray by ray, the first object hit, -1 for none) are reported.
 
+Times are the child's CPU time by default (``--clock cpu``: all its
+threads, the renderer's included), which other jobs on a shared machine
+disturb far less than wall time (``--clock wall``); ticks per second and the
+real-time factor are then what one free core would do. Ratios (this
+checkout against another, 32 objects against 4) use the median tick.
+
 Peak memory is the child's peak resident set (getrusage), which includes
 Python, Drake and the renderer.
 """
@@ -67,22 +73,28 @@ EXTRA_XS = (-0.36, -0.24, -0.12, 0.0, 0.12, 0.24, 0.36)
 PERIOD_HZ = 30.0
 
 
-class StageTimer:
-    """Exclusive wall time per stage, accumulated per tick."""
+CLOCKS = {"cpu": time.process_time, "wall": time.perf_counter}
+"""The clocks a bench can time with: this process's CPU time (all its
+threads, the renderer's included), or wall time."""
 
-    def __init__(self):
+
+class StageTimer:
+    """Exclusive time per stage, accumulated per tick, on `clock`."""
+
+    def __init__(self, clock=time.process_time):
         self.totals: dict[str, float] = {}
         self._stack: list[list[float]] = []
+        self._clock = clock
 
     def Wrap(self, stage: str, method):
         def timed(*args, **kwargs):
-            frame = [time.perf_counter(), 0.0]  # start, time in nested calls
+            frame = [self._clock(), 0.0]  # start, time in nested calls
             self._stack.append(frame)
             try:
                 return method(*args, **kwargs)
             finally:
                 self._stack.pop()
-                elapsed = time.perf_counter() - frame[0]
+                elapsed = self._clock() - frame[0]
                 self.totals[stage] = self.totals.get(stage, 0.0) + elapsed - frame[1]
                 if self._stack:
                     self._stack[-1][1] += elapsed
@@ -94,10 +106,10 @@ class StageTimer:
         return totals
 
 
-def InstallStageTimer() -> tuple[StageTimer, list[str]]:
+def InstallStageTimer(clock=time.process_time) -> tuple[StageTimer, list[str]]:
     """Wraps the STAGES methods that exist in the imported igrip_drake;
     returns the timer and the stages found."""
-    timer = StageTimer()
+    timer = StageTimer(clock)
     found = []
     for stage, methods in STAGES.items():
         for module_name, class_name, method_name in methods:
@@ -198,7 +210,7 @@ def _Casters(diagram, hands, objects, params):
     return metrics, casters
 
 
-def _CompareBackends(diagram, context, metrics, casters, into: dict) -> None:
+def _CompareBackends(context, metrics, casters, clock, into: dict) -> None:
     """Casts every hand's current cones with both backends; accumulates
     their times and the rays' agreement in `into`."""
     for system in metrics:
@@ -209,9 +221,9 @@ def _CompareBackends(diagram, context, metrics, casters, into: dict) -> None:
         query = system.get_query_object_input_port().Eval(sub)
         hits = {}
         for name, caster in casters.items():
-            start = time.perf_counter()
+            start = clock()
             hits[name], _ = caster.Cast(query, poses, ranges=False)
-            into.setdefault(f"{name}_s", []).append(time.perf_counter() - start)
+            into.setdefault(f"{name}_s", []).append(clock() - start)
         same = hits["render"] == hits["exact"]
         struck = (hits["render"] >= 0) | (hits["exact"] >= 0)
         into["rays"] = into.get("rays", 0) + same.size
@@ -222,7 +234,8 @@ def _CompareBackends(diagram, context, metrics, casters, into: dict) -> None:
 
 def RunChild(config: dict) -> dict:
     """One configuration in this process: per-tick and per-stage times."""
-    timer, stages = InstallStageTimer()
+    clock = CLOCKS[config.get("clock", "cpu")]
+    timer, stages = InstallStageTimer(clock)
     from pydrake.systems.analysis import Simulator
 
     from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
@@ -247,12 +260,12 @@ def RunChild(config: dict) -> dict:
     tick_times, stage_times = [], []
     timer.Take()
     for k in range(1, ticks + 1):
-        start = time.perf_counter()
+        start = clock()
         simulator.AdvanceTo(k * period)
-        tick_times.append(time.perf_counter() - start)
+        tick_times.append(clock() - start)
         stage_times.append(timer.Take())
         if config.get("compare_backends"):
-            _CompareBackends(diagram, context, metrics, casters, compare)
+            _CompareBackends(context, metrics, casters, clock, compare)
     warm = config.get("warmup", 5)
     return {
         "config": config,
@@ -302,6 +315,8 @@ class BenchParams:
       compare_root: another checkout whose package is benched beside this
         one (render backend only), or None.
       repeats: rounds over all configurations (interleaved).
+      clock: "cpu" (the process's CPU time: on a shared machine, what the
+        estimator costs whatever the other jobs do) or "wall".
     """
 
     hands: tuple[int, ...] = (1, 2)
@@ -310,6 +325,7 @@ class BenchParams:
     duration: float = 10.0
     compare_root: Path | None = None
     repeats: int = 1
+    clock: str = "cpu"
 
 
 def _Plan(params: BenchParams, here: Path) -> list[tuple[str, Path, dict]]:
@@ -440,8 +456,8 @@ def FormatBench(result: dict) -> str:
         + "".join(f" {s[:8]:>8}" for s in STAGE_COLUMNS)
     )
     lines = [
-        "per tick (ms): median, p95; tick/s and RTF30 from the median tick;"
-        " stages: mean ms per tick (exclusive)",
+        f"per tick ({result['params']['clock']} ms): median, p95; tick/s and"
+        " RTF30 from the median tick; stages: mean ms per tick (exclusive)",
         head,
         "-" * len(head),
     ]
@@ -461,7 +477,8 @@ def FormatBench(result: dict) -> str:
     if compared:
         lines += [
             "",
-            "ray backends on the same cones (ms per tick, agreement per ray):",
+            "ray backends on the same cones (median ms per cast of a hand's"
+            " cones; agreement per ray):",
         ]
         for r in compared:
             b = r["backends"]
@@ -521,6 +538,7 @@ def Bench(args: argparse.Namespace) -> int:
         duration=args.duration,
         compare_root=root,
         repeats=args.repeats,
+        clock=args.clock,
     )
     result = RunBench(params, None if args.quiet else _Progress)
     print(FormatBench(result))
@@ -556,6 +574,13 @@ def AddBenchParser(commands) -> argparse.ArgumentParser:
         "--duration", type=float, default=10.0, metavar="S", help="s of data (10)"
     )
     bench.add_argument("--repeats", type=int, default=1, metavar="N")
+    bench.add_argument(
+        "--clock",
+        choices=tuple(CLOCKS),
+        default="cpu",
+        help="time with the process's CPU time (default: robust on a shared"
+        " machine) or wall time",
+    )
     bench.add_argument("--compare", metavar="ROOT", help="another checkout to bench")
     bench.add_argument("--json", metavar="PATH", help="also write the results")
     bench.add_argument("--quiet", action="store_true", help="no progress")
