@@ -289,11 +289,8 @@ class IntentMetrics(LeafSystem):
         axes = future[:, 3:] * self._axis_scale
         speeds = np.linalg.norm(axes, axis=1)
         fast = speeds >= self._params.min_speed
-        origins, axes, units = (
-            future[fast, :3],
-            axes[fast],
-            axes[fast] / speeds[fast, None].clip(1e-12),
-        )
+        origins, axes = future[fast, :3], axes[fast]
+        units = axes / speeds[fast, None]
         poses, cast_index = [], np.empty(len(origins), dtype=int)
         last = None
         for k, (p_WF, axis_W) in enumerate(zip(origins, axes, strict=True)):
