@@ -1,6 +1,7 @@
 """igrip sweep: a 3 × 3 grid on a Dask LocalCluster gives the figures of
 the same points run one by one."""
 
+import dataclasses
 import math
 
 import pytest
@@ -28,9 +29,22 @@ def Same(a, b) -> bool:
     return a == b or (math.isnan(a) and math.isnan(b))
 
 
+SCENE = """
+small:
+  objects:
+  - {name: 006_mustard_bottle, position: [0.0, 0.18, 0.0]}
+  - {name: 005_tomato_soup_can, position: [0.16, 0.18, 0.0]}
+  source: !Simulated {trials: []}
+"""
+
+
 def test_sweep_on_a_local_cluster_equals_the_points_one_by_one(tmp_path):
     distributed = pytest.importorskip("distributed")
-    spec = SweepSpec(cohort=COHORT, grid=GRID)
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SCENE)
+    spec = SweepSpec(
+        scenario_file=str(scene), scenario_name="small", cohort=COHORT, grid=GRID
+    )
     with (
         distributed.LocalCluster(
             n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
@@ -40,7 +54,7 @@ def test_sweep_on_a_local_cluster_equals_the_points_one_by_one(tmp_path):
         rows = RunSweep(spec, scheduler=client)
     assert len(rows) == 9 and rows[0]["trials"] == 1
     for row, point in zip(rows, Points(spec), strict=True):
-        alone = SweepSpec(cohort=COHORT, grid={k: [v] for k, v in point.items()})
+        alone = dataclasses.replace(spec, grid={k: [v] for k, v in point.items()})
         (one,) = RunSweep(alone, jobs=1)
         assert all(Same(row[k], one[k]) for k in FIGURES), (row, one)
     written = WriteSweep(rows, tmp_path)
