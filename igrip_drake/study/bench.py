@@ -68,8 +68,24 @@ STAGES = {
 the methods whose exclusive time is the stage's ("metrics_other" is what
 IntentMetrics does besides rays and distances)."""
 
-EXTRA_ROWS_Y = (0.45, 0.6, 0.75, 0.9)
-EXTRA_XS = (-0.36, -0.24, -0.12, 0.0, 0.12, 0.24, 0.36)
+LAYOUTS = {
+    # Rows behind the four objects, in the direction of the reaches (the
+    # cones' 0.5 m reach the nearer rows).
+    "behind": [
+        (x, y)
+        for y in (0.45, 0.6, 0.75, 0.9)
+        for x in (-0.36, -0.24, -0.12, 0.0, 0.12, 0.24, 0.36)
+    ],
+    # Columns on the table to either side, away from the reaches.
+    "aside": [
+        (sign * x, y)
+        for y in (0.0, 0.08, 0.16, 0.24, 0.32, 0.4, 0.48)
+        for x in (0.6, 0.75)
+        for sign in (-1.0, 1.0)
+    ],
+}
+"""Where the extra objects stand (x, y on the table, m), in order."""
+MAX_OBJECTS = 4 + 28
 PERIOD_HZ = 30.0
 
 
@@ -126,12 +142,12 @@ def InstallStageTimer(clock=time.process_time) -> tuple[StageTimer, list[str]]:
     return timer, found
 
 
-def _ExtraObjects(base_objects, count: int):
-    """`count` copies of the catalogue objects in rows behind them."""
+def _ExtraObjects(base_objects, count: int, layout: str = "behind"):
+    """`count` copies of the catalogue objects, placed as LAYOUTS[layout]."""
     from igrip_drake.estimator.objects import PlacedObject
 
     extras = []
-    spots = [(x, y) for y in EXTRA_ROWS_Y for x in EXTRA_XS]
+    spots = LAYOUTS[layout]
     if count > len(spots):
         raise ValueError(f"at most {len(base_objects) + len(spots)} objects")
     for i, (x, y) in enumerate(spots[:count]):
@@ -169,9 +185,16 @@ def _WithStaticObjects(recording, extras):
     )
 
 
-def BenchScene(num_objects: int, hands: int, duration: float, backend: str):
+def BenchScene(
+    num_objects: int,
+    hands: int,
+    duration: float,
+    backend: str,
+    layout: str = "behind",
+):
     """(scenario, inputs): the default session cut to `duration`, with
-    `num_objects` objects and the first `hands` hands ("right" first)."""
+    `num_objects` objects (the extra ones placed as LAYOUTS[layout]) and
+    the first `hands` hands ("right" first)."""
     from igrip_drake.app.scenario import (
         DEFAULT_SCENARIO_FILE,
         LoadScenario,
@@ -184,7 +207,7 @@ def BenchScene(num_objects: int, hands: int, duration: float, backend: str):
     inputs = LoadScenarioInputs(scenario)
     base = inputs.objects
     if num_objects > len(base):
-        extras = _ExtraObjects(base, num_objects - len(base))
+        extras = _ExtraObjects(base, num_objects - len(base), layout)
         inputs = ScenarioInputs(
             _WithStaticObjects(inputs.recording, extras), base + extras
         )
@@ -241,7 +264,11 @@ def RunChild(config: dict) -> dict:
     from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
 
     scenario, inputs = BenchScene(
-        config["objects"], config["hands"], config["duration"], config["backend"]
+        config["objects"],
+        config["hands"],
+        config["duration"],
+        config["backend"],
+        config.get("layout", "behind"),
     )
     diagram = MakeIgripDiagram(scenario, inputs=inputs)
     simulator = Simulator(diagram)
@@ -317,6 +344,7 @@ class BenchParams:
       repeats: rounds over all configurations (interleaved).
       clock: "cpu" (the process's CPU time: on a shared machine, what the
         estimator costs whatever the other jobs do) or "wall".
+      layout: where the extra objects stand (LAYOUTS).
     """
 
     hands: tuple[int, ...] = (1, 2)
@@ -326,6 +354,7 @@ class BenchParams:
     compare_root: Path | None = None
     repeats: int = 1
     clock: str = "cpu"
+    layout: str = "behind"
 
 
 def _Plan(params: BenchParams, here: Path) -> list[tuple[str, Path, dict]]:
@@ -526,9 +555,7 @@ def Bench(args: argparse.Namespace) -> int:
     if root is not None and not (root / "igrip_drake").is_dir():
         print(f"igrip: error: --compare {root}: no igrip_drake there", file=sys.stderr)
         return 2
-    if min(args.objects) < 4 or max(args.objects) > 4 + len(EXTRA_XS) * len(
-        EXTRA_ROWS_Y
-    ):
+    if min(args.objects) < 4 or max(args.objects) > MAX_OBJECTS:
         print("igrip: error: --objects: between 4 and 32", file=sys.stderr)
         return 2
     params = BenchParams(
@@ -539,6 +566,7 @@ def Bench(args: argparse.Namespace) -> int:
         compare_root=root,
         repeats=args.repeats,
         clock=args.clock,
+        layout=args.layout,
     )
     result = RunBench(params, None if args.quiet else _Progress)
     print(FormatBench(result))
@@ -580,6 +608,13 @@ def AddBenchParser(commands) -> argparse.ArgumentParser:
         default="cpu",
         help="time with the process's CPU time (default: robust on a shared"
         " machine) or wall time",
+    )
+    bench.add_argument(
+        "--layout",
+        choices=tuple(LAYOUTS),
+        default="behind",
+        help="the extra objects in rows behind the four (in the cones' way,"
+        " default) or in columns to either side",
     )
     bench.add_argument("--compare", metavar="ROOT", help="another checkout to bench")
     bench.add_argument("--json", metavar="PATH", help="also write the results")
