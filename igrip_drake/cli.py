@@ -260,7 +260,13 @@ def _Evaluate(args: argparse.Namespace) -> int:
         )
     print(f"igrip: evaluating {source}: {len(tasks)} tasks")
     progress = _Progress(args, "tasks", 0)
-    study = RunStudy(tasks, jobs=args.jobs, progress=progress, source=source)
+    study = RunStudy(
+        tasks,
+        jobs=args.jobs,
+        progress=progress,
+        source=source,
+        scheduler=args.scheduler,
+    )
     out = Path(args.out)
     summary = WriteStudy(study, out, Path(args.json) if args.json else None)
     print(_StudySummary(summary["methods"]["igrip"]))
@@ -352,6 +358,11 @@ def _EvaluateCommand(commands: Commands) -> None:
         "--jobs", type=int, metavar="N", help="processes (default: the cores)"
     )
     evaluate.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the tasks on this Dask scheduler (tcp://host:8786)",
+    )
+    evaluate.add_argument(
         "--out",
         default="out/evaluation",
         metavar="DIR",
@@ -398,6 +409,14 @@ def _ImportCommands(commands: Commands) -> None:
     AddImportCommands(commands)
 
 
+def _BenchCommands(commands: Commands) -> None:
+    from igrip_drake.study.bench import AddBenchParser
+    from igrip_drake.study.sweep_command import AddSweepParser
+
+    AddBenchParser(commands)
+    AddSweepParser(commands)
+
+
 SUBCOMMANDS: tuple[Callable[[Commands], None], ...] = (
     _RunCommand,
     _SimulateCommand,
@@ -407,6 +426,7 @@ SUBCOMMANDS: tuple[Callable[[Commands], None], ...] = (
     _ScreenshotCommand,
     _LiveCommands,
     _ImportCommands,
+    _BenchCommands,
 )
 """The subcommands, in the order of `igrip --help`: each adds its parser,
 with a `handler` default taking the parsed arguments and returning the exit

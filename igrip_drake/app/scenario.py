@@ -19,6 +19,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from igrip_drake.device.diagrams.assistive_hand import DeviceParams
 from igrip_drake.estimator.objects import ObjectModel, PlacedObject
 from igrip_drake.estimator.params import EstimatorParams
+from igrip_drake.estimator.ray_casting import RAY_BACKENDS
 from igrip_drake.inputs.models import ModelError, PrepareObjectModel
 from igrip_drake.inputs.recording import HANDS, ReadRecording, Recording
 from igrip_drake.simulation.simulator import (
@@ -287,6 +288,12 @@ def _CheckEstimator(scenario: Scenario) -> Problems:
         yield "estimator.trajectory_predictor.num_points", "expected at least 1"
     if estimator.intent_metrics.rays_across < 2:
         yield "estimator.intent_metrics.rays_across", "expected at least 2"
+    backend = estimator.intent_metrics.ray_backend
+    if backend not in RAY_BACKENDS:
+        yield (
+            "estimator.intent_metrics.ray_backend",
+            f"expected one of {', '.join(RAY_BACKENDS)}, got {backend!r}",
+        )
 
 
 def _CheckVisualization(scenario: Scenario) -> Problems:

@@ -179,6 +179,19 @@ class ObjectPoseSource(LeafSystem):
         poses = context.get_discrete_state(self._poses_group).get_value()
         return poses.reshape(self._n, POSE_SIZE)
 
+    def SetInitialPoses(
+        self, context: Context, objects: Sequence[PlacedObject]
+    ) -> None:
+        """Holds `objects`' poses X_WR (the same objects, in the same order)
+        in `context`, with no detection fused yet, as the constructor does
+        by default: for a diagram reused over recordings."""
+        if len(objects) != self._n:
+            raise ValueError(f"expected {self._n} objects, got {len(objects)}")
+        poses = np.concatenate([PoseVector(o.X_WR) for o in objects])
+        context.SetDiscreteState(self._poses_group, poses)
+        context.SetDiscreteState(self._times_group, np.full(self._n, -np.inf))
+        context.SetDiscreteState(self._jumps_group, np.zeros(self._n))
+
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
         poses = self._Poses(context).copy()
         times = context.get_discrete_state(self._times_group).get_value().copy()
