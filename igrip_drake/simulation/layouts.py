@@ -17,7 +17,10 @@ Every layout is checked before it is used: bounding cylinders do not touch
 (`min_gap`), and the straight way from each hand's rest point to each object
 passes every other object at `path_clearance` or more, so that reaches stay
 physically plausible. A layout that fails is drawn again (same generator, so
-the same seed gives the same layout).
+the same seed gives the same layout). Every kind's draw can succeed for any
+objects of the study's sizes: a depth layout does not put an object too wide
+to stand between the hands' ways (`depth_near_max_radius`) nearest, since
+no draw could then pass (seed 100 of the cohort hit it).
 """
 
 import dataclasses
@@ -53,6 +56,12 @@ class LayoutParams:
       depth_ahead_deg: largest turn of the nearest and farthest objects off
         straight ahead (and of the others off their bearing).
       depth_side_deg: bearing of the other objects off straight ahead.
+      depth_near_max_radius: widest bounding cylinder that takes the
+        nearest place of a depth layout: standing straight ahead, it lies
+        between the hands' ways to the farthest object, which pass its axis
+        about 9 cm off (rest points 15 cm to the sides, the nearest 0.2 m
+        and the farthest 0.5 m out), so a wider one (the cracker box, 8.6
+        cm) would block them; it then swaps places with the next object.
       close_pair_spacing: [min, max] centre-to-centre distance of the pair.
       small_diameter: [min, max] width of a small object.
       small_height: [min, max] height of a small object (above its width, so
@@ -88,6 +97,7 @@ class LayoutParams:
     depth_jitter: float = 0.02
     depth_ahead_deg: float = 10.0
     depth_side_deg: float = 45.0
+    depth_near_max_radius: float = 0.07
     close_pair_spacing: list[float] = _Pair(0.12, 0.15)
     small_diameter: list[float] = _Pair(0.05, 0.07)
     small_height: list[float] = _Pair(0.08, 0.12)
@@ -144,6 +154,19 @@ def _DrawSpread(rng, n: int, params: LayoutParams, start) -> np.ndarray:
     return np.array(
         [_Polar(start, d, a) for d, a in zip(distances, angles, strict=True)]
     )
+
+
+def DepthOrder(radii: Sequence[float], params: LayoutParams) -> list[int]:
+    """The objects' ranks by distance in a depth layout: the given order,
+    except that an object wider than `depth_near_max_radius` in the nearest
+    place swaps with the first one narrow enough (every draw would fail
+    otherwise)."""
+    order = list(range(len(radii)))
+    if order and radii[0] > params.depth_near_max_radius:
+        narrow = [i for i in order if radii[i] <= params.depth_near_max_radius]
+        if narrow:
+            order[0], order[narrow[0]] = narrow[0], 0
+    return order
 
 
 def _DrawDepths(rng, n: int, params: LayoutParams, start) -> np.ndarray:
@@ -262,7 +285,9 @@ def DrawLayout(
     """(n, 2) base positions [x, y] of the objects of a `kind` layout.
 
     For "close_pair", the first two objects form the pair (the caller puts
-    the narrow ones first). The objects keep their order otherwise; the
+    the narrow ones first). For "depths", the objects stand from the
+    nearest to the farthest in their order, but for one too wide to stand
+    nearest (`DepthOrder`). The objects keep their order otherwise; the
     caller shuffles them if it wants.
 
     Raises:
@@ -273,10 +298,14 @@ def DrawLayout(
         raise ValueError(f"unknown layout {kind!r} (expected one of {LAYOUT_KINDS})")
     start = np.array(params.start, dtype=float)
     radii = [f.radius for f in footprints]
+    # rank[i]: the place (in the kind's drawing order) of object i.
+    rank = np.argsort(DepthOrder(radii, params)) if kind == "depths" else None
     problem = "none drawn"
     for _ in range(params.attempts):
         positions = _DRAW[kind](rng, len(footprints), params, start)
         if len(positions) == len(footprints):
+            if rank is not None:
+                positions = positions[rank]
             problem = LayoutProblem(positions, radii, rest_points, params)
             if not problem:
                 return positions

@@ -7,6 +7,7 @@ import pytest
 
 from igrip_drake.simulation.layouts import (
     LAYOUT_KINDS,
+    DepthOrder,
     DrawLayout,
     Footprint,
     LayoutParams,
@@ -95,3 +96,51 @@ def test_impossible_layouts_fail_clearly():
     crowded = LayoutParams(row_spacing=[0.05, 0.06], attempts=20)
     with pytest.raises(ValueError, match="no usable row layout of 4 objects"):
         DrawLayout("row", YCB, RESTS, crowded, np.random.default_rng(0))
+
+
+def _Check(kind: str, positions: np.ndarray, radii, params: LayoutParams) -> None:
+    """The constraints of a `kind` layout (beyond LayoutProblem's)."""
+    distances = np.linalg.norm(positions - START, axis=1)
+    if kind == "row":
+        spacing = np.diff(np.sort(positions[:, 0]))
+        assert np.all((0.15 - 1e-9 <= spacing) & (spacing <= 0.20 + 1e-9))
+    elif kind == "spread":
+        gaps = np.diff(np.sort(_Bearings(positions)))
+        assert np.all((20.0 - 1e-6 <= gaps) & (gaps <= 60.0 + 1e-6))
+    elif kind == "depths":
+        assert 0.2 - 1e-9 <= distances.min() and distances.max() <= 0.5 + 1e-9
+        assert np.min(np.diff(np.sort(distances))) > 0.05
+        assert radii[int(np.argmin(distances))] <= params.depth_near_max_radius
+    elif kind == "close_pair":
+        assert 0.12 - 1e-9 <= np.linalg.norm(positions[0] - positions[1]) <= 0.15
+    else:
+        steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+        np.testing.assert_allclose(steps, params.small_spacing)
+
+
+@pytest.mark.parametrize("kind", LAYOUT_KINDS)
+def test_every_seed_draws_a_layout(kind):
+    """200 seeds, the objects in a seeded order as the cohort shuffles them:
+    every draw succeeds and meets its constraints (a depth layout with the
+    cracker box nearest failed every draw before DepthOrder)."""
+    params = LayoutParams()
+    for seed in range(200):
+        rng = np.random.default_rng(seed)
+        if kind == "small_line":
+            footprints = SMALL
+        elif kind == "close_pair":
+            footprints = YCB
+        else:
+            footprints = [YCB[i] for i in rng.permutation(4)]
+        radii = [f.radius for f in footprints]
+        positions = DrawLayout(kind, footprints, RESTS, params, rng)
+        assert LayoutProblem(positions, radii, RESTS, params) == ""
+        _Check(kind, positions, radii, params)
+
+
+def test_depth_order_keeps_a_narrow_nearest():
+    params = LayoutParams()
+    radii = [f.radius for f in YCB]
+    assert DepthOrder(radii, params) == [0, 1, 2, 3]
+    assert DepthOrder(radii[::-1], params) == [1, 0, 2, 3]
+    assert DepthOrder([0.09, 0.08, 0.05, 0.03], params) == [2, 1, 0, 3]
