@@ -357,11 +357,14 @@ def SimulateTask(task: _Task) -> tuple[SimulatedSession, list[PlacedObject]]:
     return session, placed
 
 
-def _Inputs(task: _Task) -> ScenarioInputs:
+def _Inputs(task: _Task) -> tuple[ScenarioInputs, dict[str, np.ndarray] | None]:
+    """The task's inputs, and for a simulated one the true hand positions
+    (hand -> (N, 3) at the recording's times)."""
     if task.recording is not None:
-        return LoadScenarioInputs(task.scenario)  # also sets the recording's hands
+        # (LoadScenarioInputs also sets the recording's hands.)
+        return LoadScenarioInputs(task.scenario), None
     session, placed = SimulateTask(task)
-    return ScenarioInputs(session.recording, placed)
+    return ScenarioInputs(session.recording, placed), session.true_hands
 
 
 # --- Methods: how logged metrics become targets ------------------------------
@@ -453,6 +456,14 @@ class TrialScore:
     grip_paper_streak: bool
     grip_delay_streak: float
     grip_margin_streak: float
+    target_paper_speed: bool  # longest streak in the speed-derived window
+    target_delay_speed: float
+    target_margin_speed: float
+    grip_paper_speed: bool
+    grip_delay_speed: float
+    grip_margin_speed: float
+    onset_error: float  # speed-derived onset − t0 (s), NaN without one
+    end_error: float  # speed-derived end − tc (s)
     joint_paper: bool
     strict: bool
     joint_strict: bool
@@ -467,6 +478,7 @@ class TrialScore:
     log_loss: float = float("nan")
     brier: float = float("nan")
     cue_accuracy_tau: np.ndarray | None = None  # (4, len(TAUS)), i-GRIP rows
+    oracle_accuracy_tau: np.ndarray | None = None  # (2, len(TAUS)), simulated
 
 
 @dataclasses.dataclass
@@ -496,41 +508,42 @@ def _Nan(x: float | None) -> float:
     return float("nan") if x is None else float(x)
 
 
+def _RuleFields(prefix: str, rule: ev.PaperRule, suffix: str, has: bool) -> dict:
+    nan = float("nan")
+    return {
+        f"{prefix}_paper{suffix}": rule.success if has else False,
+        f"{prefix}_delay{suffix}": _Nan(rule.delay) if has else nan,
+        f"{prefix}_margin{suffix}": _Nan(rule.margin) if has else nan,
+    }
+
+
 def _PaperRuleFields(
     times: np.ndarray,
     right: np.ndarray,
     right_grip: np.ndarray,
     trial: Trial,
-    window: tuple[float, float],
+    window: tuple[float, float] | None,
 ) -> dict:
-    """The TrialScore fields of the paper rule, both variants."""
+    """The TrialScore fields of the paper rule, every variant: as written
+    and longest streak on the trial's [t0, tc], longest streak on the
+    speed-derived `window` (the authors'; [t0, tc] when there is none)."""
     t0, tc = trial.onset_time, trial.contact_time
-    paper = ev.PaperRuleAsWritten(times, right, t0, tc)
-    streak = ev.PaperRuleLongestStreak(times, right, *window)
-    grip_paper = ev.PaperRuleAsWritten(times, right_grip, t0, tc)
-    grip_streak = ev.PaperRuleLongestStreak(times, right_grip, *window)
-    joint = ev.PaperRuleAsWritten(times, right & right_grip, t0, tc)
     has_grip = bool(trial.grip)
-
-    def Grip(value, fallback):
-        return value if has_grip else fallback
-
-    nan = float("nan")
-    return dict(
-        target_paper=paper.success,
-        target_delay=_Nan(paper.delay),
-        target_margin=_Nan(paper.margin),
-        target_paper_streak=streak.success,
-        target_delay_streak=_Nan(streak.delay),
-        target_margin_streak=_Nan(streak.margin),
-        grip_paper=Grip(grip_paper.success, False),
-        grip_delay=Grip(_Nan(grip_paper.delay), nan),
-        grip_margin=Grip(_Nan(grip_paper.margin), nan),
-        grip_paper_streak=Grip(grip_streak.success, False),
-        grip_delay_streak=Grip(_Nan(grip_streak.delay), nan),
-        grip_margin_streak=Grip(_Nan(grip_streak.margin), nan),
-        joint_paper=Grip(joint.success, False),
-    )
+    speed = window or (t0, tc)
+    fields = {}
+    for suffix, rule, (start, end) in (
+        ("", ev.PaperRuleAsWritten, (t0, tc)),
+        ("_streak", ev.PaperRuleLongestStreak, (t0, tc)),
+        ("_speed", ev.PaperRuleLongestStreak, speed),
+    ):
+        fields |= _RuleFields("target", rule(times, right, start, end), suffix, True)
+        grip = rule(times, right_grip, start, end)
+        fields |= _RuleFields("grip", grip, suffix, has_grip)
+    joint = ev.PaperRuleAsWritten(times, right & right_grip, t0, tc)
+    fields["joint_paper"] = joint.success if has_grip else False
+    fields["onset_error"] = _Nan(None if window is None else window[0] - t0)
+    fields["end_error"] = _Nan(None if window is None else window[1] - tc)
+    return fields
 
 
 def ScoreReach(
@@ -544,17 +557,17 @@ def ScoreReach(
     grips: np.ndarray,
     regime: str = "",
     layout: str = "",
+    window: tuple[float, float] | None = None,
 ) -> TrialScore:
-    """All the per-reach metrics of one method."""
+    """All the per-reach metrics of one method; `window` is the authors'
+    speed-derived (onset, end) of the movement (MovementWindow)."""
     times = log.times
     truth = names.index(trial.target)
     t0, tc = trial.onset_time, trial.contact_time
     right = targets == truth
     grip_code = 1 + GRIPS.index(trial.grip) if trial.grip else -1
     right_grip = grips == grip_code
-    speeds = np.linalg.norm(log.outputs["estimated_hand_state"][:, 3:6], axis=1)
-    window = ev.SpeedOnsetEnd(times, speeds, t0 - 0.3, tc + 0.3, smoothing=5)
-    paper = _PaperRuleFields(times, right, right_grip, trial, window or (t0, tc))
+    paper = _PaperRuleFields(times, right, right_grip, trial, window)
     stats = ev.Commitments(times, targets, truth, t0, tc)
     stable = ev.StableDecisionTime(times, right, t0, tc)
     strict_grip = (
@@ -614,6 +627,48 @@ def CueAccuracy(log: HandLog, trial: Trial, names: list[str]) -> np.ndarray:
     return (best == truth) & (index > 0)
 
 
+ORACLE_NAMES = ("oracle: true displacement", "oracle: true extrapolation")
+"""The rows of OracleAccuracy."""
+
+
+def OracleAccuracy(
+    times: np.ndarray,
+    true_positions: np.ndarray,
+    trial: Trial,
+    objects: Sequence[PlacedObject],
+) -> np.ndarray:
+    """(2, len(TAUS)): whether an oracle that sees the simulator's true,
+    noise-free and latency-free hand positions picks the target at each τ:
+    the object whose direction from the true start is best aligned with
+    the true displacement since the true onset t0, and the object whose axis
+    is nearest to the straight line extrapolated from the start through the
+    current position (forward only). Horizontal plane (the path's lift says
+    nothing of the object); object axes at their poses' origins. What any
+    selector could know from the positions alone, before contact."""
+    xy = np.asarray(true_positions, dtype=float)[:, :2]
+    at = np.concatenate(
+        [[trial.onset_time], ev.TauTimes(trial.onset_time, trial.contact_time)]
+    )
+    p = np.column_stack([np.interp(at, times, xy[:, k]) for k in range(2)])
+    start, now = p[0], p[1:]
+    centres = np.array([np.asarray(o.X_WR)[:2, 3] for o in objects]) - start
+    d = now - start  # (τ, 2)
+    length = np.linalg.norm(d, axis=1)
+    u = d / np.maximum(length, 1e-9)[:, None]
+    along = u @ centres.T  # (τ, objects)
+    cosine = along / np.maximum(np.linalg.norm(centres, axis=1), 1e-9)
+    across = np.abs(u[:, 0:1] * centres[:, 1] - u[:, 1:2] * centres[:, 0])
+    off_line = np.where(along >= 0.0, across, np.linalg.norm(centres, axis=1))
+    truth = [o.name for o in objects].index(trial.target)
+    moved = length > 1e-6
+    return np.stack(
+        [
+            moved & (cosine.argmax(axis=1) == truth),
+            moved & (off_line.argmin(axis=1) == truth),
+        ]
+    )
+
+
 def _IdleWindows(recording: Recording, hands: Sequence[str]):
     """(hand, kind, start, end) of every idle window: idle segments, and the
     other hand during each reach."""
@@ -626,9 +681,16 @@ def _IdleWindows(recording: Recording, hands: Sequence[str]):
                     yield hand, "other_hand_rest", trial.start_time, trial.end_time
 
 
-def _ScoreReaches(task: _Task, recording: Recording, result: RunResult, targets: dict):
+def _ScoreReaches(
+    task: _Task,
+    recording: Recording,
+    result: RunResult,
+    targets: dict,
+    true_hands: dict[str, np.ndarray] | None = None,
+):
     """Every method's score of every reach; and i-GRIP's (confidence, hit)
-    pairs for the calibration."""
+    pairs for the calibration. With the true hand positions (simulated
+    tasks), i-GRIP's rows also get the oracle's accuracy."""
     names = result.object_names
     reaches, confidence, hits = [], [], []
     for index, trial in enumerate(recording.trials):
@@ -636,6 +698,10 @@ def _ScoreReaches(task: _Task, recording: Recording, result: RunResult, targets:
         if trial.target is None or log is None:
             continue
         participant = trial.participant or task.participant
+        # The authors' movement window, from the measured positions.
+        movement = ev.MovementWindow(
+            recording.times, recording.hands[trial.hand], trial
+        )
         for method in METHODS:
             chosen = targets[(trial.hand, method)]
             score = ScoreReach(
@@ -649,9 +715,17 @@ def _ScoreReaches(task: _Task, recording: Recording, result: RunResult, targets:
                 _GripCodes(log, chosen),
                 task.regime,
                 task.layout,
+                movement,
             )
             if method == "igrip":
                 score.cue_accuracy_tau = CueAccuracy(log, trial, names)
+                if true_hands is not None:
+                    score.oracle_accuracy_tau = OracleAccuracy(
+                        recording.times,
+                        true_hands[trial.hand],
+                        trial,
+                        result.inputs.objects,
+                    )
                 window = (log.times >= trial.onset_time) & (
                     log.times <= trial.contact_time
                 )
@@ -692,7 +766,7 @@ def _ScoreIdle(
 def RunTask(task: _Task) -> TaskResult:
     """Runs one task through the estimator and scores every method."""
     start = time.perf_counter()
-    inputs = _Inputs(task)
+    inputs, true_hands = _Inputs(task)
     result = RunScenario(task.scenario, inputs=inputs)
     params = task.scenario.estimator.target_selector
     period = task.scenario.estimator.update_period
@@ -702,7 +776,9 @@ def RunTask(task: _Task) -> TaskResult:
         for method in METHODS
     }
     recording = inputs.recording
-    reaches, confidence, hits = _ScoreReaches(task, recording, result, targets)
+    reaches, confidence, hits = _ScoreReaches(
+        task, recording, result, targets, true_hands
+    )
     idle = _ScoreIdle(task, recording, result, targets)
     calibration = (
         np.concatenate(confidence) if confidence else np.zeros(0),

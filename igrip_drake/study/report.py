@@ -12,7 +12,13 @@ from igrip_drake.estimator.wires import METRIC_NAMES
 from igrip_drake.simulation.layouts import LAYOUT_KINDS
 from igrip_drake.simulation.simulator import SPEED_REGIMES
 from igrip_drake.study import scoring as ev
-from igrip_drake.study.cohort import METHODS, IdleScore, StudyResult, TrialScore
+from igrip_drake.study.cohort import (
+    METHODS,
+    ORACLE_NAMES,
+    IdleScore,
+    StudyResult,
+    TrialScore,
+)
 
 PAPER = {
     "target_success_paper": 0.899,
@@ -45,10 +51,13 @@ GROUPS = ("regime", "layout")
 the speed regime (slow, ordinary, fast movers) and the table layout."""
 
 PAPER_VARIANT = (
-    "longest streak: onset at 10 % of peak speed, end at 10 % above the"
-    " post-peak minimum, success when right on more than 70 % of the frames"
-    " from the start of the longest correct streak to the end; delay = that"
-    " start − onset, margin = end − that start"
+    "longest streak, from the trial's movement onset t0 to contact tc (the"
+    " ground truth: the simulator's or the recording's labels): success when"
+    " right on more than 70 % of the frames from the start of the longest"
+    " correct streak to tc; delay = that start − t0, margin = tc − that start."
+    ' The authors\' own window (keys "_speed": onset at 10 % of peak speed,'
+    " end at 10 % above the post-peak minimum, on the measured positions'"
+    " speed, smoothed, above the resting noise floor) is reported beside it"
 )
 """The variant behind the un-suffixed paper-rule keys. The rule as the
 paper's text states it (70 % of all frames from onset to contact, keys
@@ -65,6 +74,11 @@ _GROUP_KEYS = (
     "strict_success",
     "joint_success_strict",
     "accuracy_tau_area",
+    "oracle_accuracy_tau",
+    "target_success_paper_speed",
+    "mean_delay_target_speed_s",
+    "mean_delay_grip_speed_s",
+    "speed_onset_error_median_s",
     "idle_minutes",
     "false_activations_per_min",
     "manipulation_minutes",
@@ -111,7 +125,40 @@ def _PaperRule(reaches: Sequence[TrialScore]) -> dict:
         "mean_margin_target_written_s": _Mean(r.target_margin for r in ok),
         "mean_margin_grip_written_s": _Mean(r.grip_margin for r in ok_grip),
         "joint_success_paper": _Mean(r.joint_paper for r in with_grip),
+        **_SpeedWindowRule(reaches),
     }
+
+
+def _SpeedWindowRule(reaches: Sequence[TrialScore]) -> dict:
+    """The longest-streak rule in the authors' speed-derived window, and how
+    far that window sits from the trial's [t0, tc]."""
+    with_grip = [r for r in reaches if r.grip]
+    ok = [r for r in reaches if r.target_paper_speed]
+    ok_grip = [r for r in with_grip if r.grip_paper_speed]
+    onset = np.array([r.onset_error for r in reaches], dtype=float)
+    end = np.array([r.end_error for r in reaches], dtype=float)
+    onset, end = onset[np.isfinite(onset)], end[np.isfinite(end)]
+    return {
+        "target_success_paper_speed": _Mean(r.target_paper_speed for r in reaches),
+        "grip_success_paper_speed": _Mean(r.grip_paper_speed for r in with_grip),
+        "mean_delay_target_speed_s": _Mean(r.target_delay_speed for r in ok),
+        "mean_delay_grip_speed_s": _Mean(r.grip_delay_speed for r in ok_grip),
+        "mean_margin_target_speed_s": _Mean(r.target_margin_speed for r in ok),
+        "mean_margin_grip_speed_s": _Mean(r.grip_margin_speed for r in ok_grip),
+        "speed_onset_error_median_s": _Median(onset),
+        "speed_onset_error_iqr_s": _Iqr(onset),
+        "speed_end_error_median_s": _Median(end),
+    }
+
+
+def _Median(values: np.ndarray) -> float:
+    return float(np.median(values)) if len(values) else float("nan")
+
+
+def _Iqr(values: np.ndarray) -> list[float]:
+    if not len(values):
+        return [float("nan"), float("nan")]
+    return [float(x) for x in np.percentile(values, [25, 75])]
 
 
 def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
@@ -122,6 +169,8 @@ def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
         [r.accuracy_before_contact for r in reaches], len(ev.BEFORE_CONTACT)
     )
     cues = [r.cue_accuracy_tau for r in reaches if r.cue_accuracy_tau is not None]
+    oracle = [r.oracle_accuracy_tau for r in reaches]
+    oracle = [o for o in oracle if o is not None]
     minutes, activations, rate = _Rate(idle)
     m_minutes, m_activations, m_rate = _Rate(
         [i for i in idle if i.kind == "manipulation"]
@@ -137,6 +186,8 @@ def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
         "accuracy_tau_area": ev.AreaUnderTau(tau) if reaches else float("nan"),
         "accuracy_before_contact": before.tolist(),
         "cue_accuracy_tau": np.mean(cues, axis=0).tolist() if cues else [],
+        # Simulated cohorts: what the true positions alone tell (cohort.OracleAccuracy).
+        "oracle_accuracy_tau": np.mean(oracle, axis=0).tolist() if oracle else [],
         "stable_decision_time_s": _Mean(r.stable_time for r in reaches),
         "stable_decision_lead_s": _Mean(r.lead_time for r in reaches),
         "first_commitment_accuracy": _Mean(r.first_commitment_right for r in committed),
@@ -295,6 +346,18 @@ _HEADLINE = (
     ("mean grip delay (successes)", "mean_delay_grip_s", _Sec),
     ("mean target margin", "mean_margin_target_s", _Sec),
     ("mean grip margin", "mean_margin_grip_s", _Sec),
+    (
+        "target success, paper rule (longest streak, speed window)",
+        "target_success_paper_speed",
+        _Pct,
+    ),
+    ("mean target delay (speed window)", "mean_delay_target_speed_s", _Sec),
+    ("mean grip delay (speed window)", "mean_delay_grip_speed_s", _Sec),
+    (
+        "speed-window onset − t0 (median)",
+        "speed_onset_error_median_s",
+        _Sec,
+    ),
     ("target success, paper rule (as written)", "target_success_paper_written", _Pct),
     ("grip success, paper rule (as written)", "grip_success_paper_written", _Pct),
     ("**strict success**", "strict_success", _Pct),
@@ -323,7 +386,11 @@ def _HeadlineTable(summary: dict) -> list[str]:
     manipulation = g["manipulation_minutes"]
     lines += [
         "",
-        f"Paper rule, *longest streak* (the authors' evaluation code): {PAPER_VARIANT}."
+        f"Paper rule, *longest streak* (the authors' evaluation code), the"
+        f" headline: {PAPER_VARIANT}; its delays count from the true onset t0."
+        " *Speed window*: the same rule in the authors' window; its onset sits"
+        " after t0 by design (10 % of a minimum-jerk peak is reached after"
+        " 8.6 % of the movement), so its delays are shorter."
         " *As written* (the paper's text): right on more than 70 % of the frames"
         " from movement onset t0 to contact tc; delay = when the output became"
         " right for good − t0. Strict rule: the first commitment is right, made"
@@ -449,7 +516,7 @@ def _TauTables(summary: dict) -> list[str]:
             _Row([name, *(_Pct(a) for a in row)])
             for name, row in zip(METRIC_NAMES, g["cue_accuracy_tau"], strict=False)
         ],
-        "",
+        *_OracleRows(summary, taus),
         "Accuracy before contact: "
         + ", ".join(
             f"{int(1000 * dt)} ms: {_Pct(a)}"
@@ -466,6 +533,36 @@ def _TauTables(summary: dict) -> list[str]:
         "",
     ]
     return lines
+
+
+def _OracleRows(summary: dict, taus: list[str]) -> list[str]:
+    """The oracle rows (simulated cohorts), then the oracle by speed regime
+    and layout; nothing for recordings."""
+    g = summary["methods"]["igrip"]
+    if not g["oracle_accuracy_tau"]:
+        return [""]
+    lines = [
+        *[
+            _Row([f"**{name}**", *(_Pct(a) for a in row)])
+            for name, row in zip(ORACLE_NAMES, g["oracle_accuracy_tau"], strict=True)
+        ],
+        "",
+        "The oracle rows are the information limit: the object best aligned"
+        " with the simulator's true hand displacement since the true onset t0,"
+        " and the object nearest to the true straight-line extrapolation, from"
+        " noise-free, latency-free positions. No selector can know more from"
+        " the positions; a selector behind them loses to noise, latency or"
+        " caution, one ahead of them uses what the layout tells (e.g. which"
+        " object the path can still reach). By speed regime and layout:",
+        "",
+        *_Header(["oracle, group", *taus]),
+    ]
+    for factor, value, title in _GroupColumns(summary):
+        rows = summary["groups"][factor][value]["methods"]["igrip"]
+        for name, row in zip(ORACLE_NAMES, rows["oracle_accuracy_tau"], strict=True):
+            short = name.removeprefix("oracle: true ")
+            lines.append(_Row([f"{short}, {title}", *(_Pct(a) for a in row)]))
+    return [*lines, ""]
 
 
 def _BreakdownTable(summary: dict) -> list[str]:
@@ -572,7 +669,13 @@ def WriteTrialsCsv(study: StudyResult, path: Path) -> None:
         scalar = [
             n
             for n in fields
-            if n not in ("accuracy_tau", "accuracy_before_contact", "cue_accuracy_tau")
+            if n
+            not in (
+                "accuracy_tau",
+                "accuracy_before_contact",
+                "cue_accuracy_tau",
+                "oracle_accuracy_tau",
+            )
         ]
         writer.writerow(
             scalar

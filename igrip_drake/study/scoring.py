@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import numpy as np
 
@@ -169,33 +170,146 @@ def PaperRuleAsWritten(
     return PaperRule(success, float(t[start]), onset, end)
 
 
+REST_WINDOW = 0.3
+"""The first seconds of a trial's segment, taken as the rest before its
+movement (the simulator rests 0.34 s or more before every onset)."""
+
+ONSET_FRACTION = 0.1
+"""The authors' movement onset: where the speed rose through 10 % of its
+peak; their end: where it fell back to within 10 % above the post-peak
+minimum."""
+
+SPEED_WINDOW = 0.15
+"""Width (s) of the local linear fit that turns positions into a speed
+profile: about the smoothing of the 6 Hz low-pass usual for reaching
+kinematics (a reach's speed has almost no power above 5 Hz); five frames of
+a 30 fps tracker."""
+
+MEDIAN_FRAMES = 5
+"""Frames of the running median that removes a tracker's outliers (single
+wild frames) from positions before their speed is taken."""
+
+NOISE_K = 1.0
+"""The resting noise floor is median + NOISE_K × 1.4826 MAD of the speed at
+rest. Tuned on the dev cohort (seed 101): with it, the detected onset sits
+where 10 % of the peak falls on a minimum-jerk profile (8.6 % of the
+movement's duration after its start); k = 3 put slow reaches' onsets 0.2 s
+later."""
+
+
+def MedianFiltered(positions: np.ndarray, frames: int = MEDIAN_FRAMES) -> np.ndarray:
+    """(T, 3) positions through a centred running median of `frames` frames
+    (NaN frames ignored; edges padded)."""
+    p = np.asarray(positions, dtype=float)
+    if frames <= 1 or len(p) == 0:
+        return p
+    half = frames // 2
+    padded = np.pad(p, ((half, half), (0, 0)), mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, frames, axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN windows
+        return np.nanmedian(windows, axis=-1)
+
+
+def MovementWindow(
+    times: np.ndarray, positions: np.ndarray, trial: Trial, after: float = 0.3
+) -> tuple[float, float] | None:
+    """The authors' (onset, end) of a reach from the hand's measured
+    positions: outliers removed (MedianFiltered), speed by SmoothedSpeed,
+    onset and end by SpeedOnsetEnd within [trial start, contact + `after`],
+    the rest before the movement being the trial's first REST_WINDOW
+    seconds (the labelled onset is not used)."""
+    window = (times >= trial.start_time) & (times <= trial.contact_time + after)
+    t = times[window]
+    speeds = SmoothedSpeed(t, MedianFiltered(positions[window]))
+    return SpeedOnsetEnd(
+        t,
+        speeds,
+        trial.start_time,
+        trial.contact_time + after,
+        rest_until=trial.start_time + REST_WINDOW,
+    )
+
+
+def SmoothedSpeed(
+    times: np.ndarray, positions: np.ndarray, window: float = SPEED_WINDOW
+) -> np.ndarray:
+    """(T,) speed (m/s) of (T, 3) positions at `times`: the slope of a
+    least-squares line through the frames within ±window/2 of each, per
+    coordinate (NaN frames, a lost hand, are left out; NaN where fewer than
+    three frames remain). Uneven frame times are fine."""
+    t = np.asarray(times, dtype=float)
+    p = np.asarray(positions, dtype=float)
+    if len(t) == 0:
+        return np.zeros(0)
+    valid = np.all(np.isfinite(p), axis=1)
+    w = valid.astype(float)
+    tc = np.where(valid, t - t[0], 0.0)
+    pc = np.where(valid[:, None], p, 0.0)
+
+    def Sums(x):  # window sums by cumulative sums
+        c = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x, axis=0)])
+        lo = np.searchsorted(t, t - 0.5 * window, "left")
+        hi = np.searchsorted(t, t + 0.5 * window, "right")
+        return c[hi] - c[lo]
+
+    n, st, stt = Sums(w), Sums(tc), Sums(tc * tc)
+    sx, stx = Sums(pc), Sums(tc[:, None] * pc)
+    denominator = n * stt - st * st
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = (n[:, None] * stx - st[:, None] * sx) / denominator[:, None]
+    speed = np.linalg.norm(slope, axis=1)
+    return np.where((n >= 3) & (denominator > 1e-12), speed, np.nan)
+
+
+def NoiseFloor(speeds: np.ndarray, k: float = NOISE_K) -> float:
+    """median + k × 1.4826 MAD of a resting speed profile (0 without
+    samples): the speed a tracker's noise alone reaches."""
+    v = np.asarray(speeds, dtype=float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return 0.0
+    median = float(np.median(v))
+    return median + k * 1.4826 * float(np.median(np.abs(v - median)))
+
+
 def SpeedOnsetEnd(
     times: np.ndarray,
     speeds: np.ndarray,
     start: float,
     stop: float,
-    smoothing: int = 1,
+    rest_until: float | None = None,
+    noise_k: float = NOISE_K,
 ) -> tuple[float, float] | None:
     """Movement onset and end as the authors' later code found them, from
     the speed profile within [start, stop]: onset where the speed last rose
-    through 10 % of its peak before the peak, end when it first falls back
-    to within 10 % above its post-peak minimum. `smoothing` frames of
-    centred moving average first (a tracker's noise would otherwise cross
-    10 % of the peak at rest). None without a usable profile."""
+    through ONSET_FRACTION of its peak before the peak, end when it first
+    falls back to within 10 % above its post-peak minimum.
+
+    A tracker is noisier than the motion capture they had: at rest its
+    speed alone can exceed 10 % of a slow reach's peak, so a crossing of
+    10 % would be found in the noise, before the movement. With
+    `rest_until`, the frames in [start, rest_until] are the rest before the
+    movement; both thresholds are then at least its noise floor
+    (NoiseFloor). Give a smoothed profile (SmoothedSpeed). None without a
+    usable profile."""
     window = (times >= start) & (times <= stop)
     t, v = times[window], np.asarray(speeds, dtype=float)[window]
+    finite = np.isfinite(v)
+    t, v = t[finite], v[finite]
     if len(t) < 3:
         return None
-    if smoothing > 1:
-        v = np.convolve(v, np.ones(smoothing) / smoothing, mode="same")
     peak = int(np.argmax(v))
     if v[peak] <= 0:
         return None
-    below = np.flatnonzero(v[: peak + 1] < 0.1 * v[peak])
+    rest = v[t <= rest_until] if rest_until is not None else v[:0]
+    floor = NoiseFloor(rest, noise_k)
+    rise = max(ONSET_FRACTION * v[peak], floor)
+    below = np.flatnonzero(v[: peak + 1] < rise)
     onset_index = int(below[-1] + 1) if len(below) else 0
     after = v[peak:]
-    floor = float(after.min())
-    end_index = peak + int(np.argmax(after <= 1.1 * floor + 1e-12))
+    fall = (1.0 + ONSET_FRACTION) * float(after.min()) + 1e-12
+    end_index = peak + int(np.argmax(after <= fall))
     return float(t[onset_index]), float(t[end_index])
 
 
@@ -203,7 +317,8 @@ def PaperRuleLongestStreak(
     times: np.ndarray, correct: np.ndarray, onset: float, end: float
 ) -> PaperRule:
     """Variant "longest streak" (the authors' later evaluation code): within
-    [onset, end] (from SpeedOnsetEnd), the 70 % is counted from the start of
+    [onset, end] (the trial's t0 and tc, or the authors' speed-derived
+    window, MovementWindow), the 70 % is counted from the start of
     the longest correct streak to the end; identification is that start."""
     window = (times >= onset) & (times <= end)
     t, ok = times[window], correct[window].astype(bool)

@@ -131,7 +131,7 @@ def small_task_log(request):
         task.scenario,
         estimator=dataclasses.replace(estimator, target_selector=selector),
     )
-    inputs = cohort._Inputs(task)
+    inputs, _ = cohort._Inputs(task)
     return task, RunScenario(task.scenario, inputs=inputs)
 
 

@@ -3,6 +3,7 @@
 import dataclasses
 
 import numpy as np
+import pytest
 
 from igrip_drake.study import report
 from igrip_drake.study import scoring as ev
@@ -34,6 +35,14 @@ def _Reach(participant, regime, layout, method, strict, target="a") -> TrialScor
         grip_paper_streak=True,
         grip_delay_streak=0.35,
         grip_margin_streak=0.5,
+        target_paper_speed=True,
+        target_delay_speed=0.2,
+        target_margin_speed=0.7,
+        grip_paper_speed=True,
+        grip_delay_speed=0.25,
+        grip_margin_speed=0.6,
+        onset_error=0.1 if regime == "slow" else 0.05,
+        end_error=0.0,
         joint_paper=True,
         strict=strict,
         joint_strict=strict,
@@ -45,6 +54,10 @@ def _Reach(participant, regime, layout, method, strict, target="a") -> TrialScor
         wrong_commitment=False,
         accuracy_tau=np.array([float(strict)] * len(ev.TAUS)),
         accuracy_before_contact=np.ones(len(ev.BEFORE_CONTACT)),
+        cue_accuracy_tau=np.zeros((4, len(ev.TAUS)), dtype=bool),
+        oracle_accuracy_tau=np.stack(
+            [np.ones(len(ev.TAUS), bool), np.arange(len(ev.TAUS)) >= 5]
+        ),
     )
 
 
@@ -111,16 +124,38 @@ def test_markdown_tables():
     assert f"| {report.PAPER['mean_margin_grip_s']:.2f} s |" in text
     # The group rows of the accuracy-versus-τ table.
     assert "| slow | 50.0 % |" in text and "| fast | 100.0 % |" in text
+    # The oracle (the information limit), overall and per group.
+    oracle = "| **oracle: true extrapolation** |" + " 0.0 % |" * 5 + " 100.0 % |" * 5
+    assert oracle in text
+    assert "| displacement, small_line |" + " 100.0 % |" * 10 in text
+    assert "information limit" in text
+    # Both paper-rule windows, and which one the headline uses.
+    assert "| mean target delay (successes) | 0.30 s |" in text
+    assert "| mean target delay (speed window) | 0.20 s |" in text
+    assert "| speed-window onset − t0 (median) | 0.08 s |" in text
+    assert "the headline" in text
+
+
+def test_speed_window_figures_in_the_json():
+    headline = report.HeadlineJson(report.StudySummary(_Study()))
+    assert headline["mean_delay_target_s"] == 0.3
+    assert headline["mean_delay_target_speed_s"] == 0.2
+    assert headline["speed_onset_error_median_s"] == pytest.approx(0.075)
+    assert headline["by_regime"]["slow"]["igrip"]["speed_onset_error_median_s"] == 0.1
+    assert headline["oracle_accuracy_tau"][0] == [1.0] * len(ev.TAUS)
+    assert "movement onset t0" in headline["paper_variant"]
 
 
 def test_recordings_have_no_groups():
     study = _Study()
     study.reaches = [
-        dataclasses.replace(r, regime="", layout="") for r in study.reaches
+        dataclasses.replace(r, regime="", layout="", oracle_accuracy_tau=None)
+        for r in study.reaches
     ]
     study.idle = [dataclasses.replace(i, regime="", layout="") for i in study.idle]
     summary = report.StudySummary(study)
     assert summary["groups"] == {"regime": {}, "layout": {}}
     text = report.Markdown(summary)
     assert "by speed regime" not in text
+    assert "oracle" not in text  # recordings have no hidden truth
     assert report.HeadlineJson(summary)["by_regime"] == {}

@@ -53,6 +53,60 @@ def test_speed_onset_and_end():
     noisy = speeds.copy()
     noisy[0] = 0.3
     assert_allclose(ev.SpeedOnsetEnd(T, noisy, 0.0, 2.0)[0], 0.2)
+    # Resting noise above 10 % of the peak: with the rest given, the onset
+    # is where the speed rises above that noise floor.
+    floored = speeds.copy()
+    floored[:2] = [0.15, 0.12]
+    assert_allclose(ev.SpeedOnsetEnd(T, floored, 0.0, 2.0)[0], 0.0)
+    assert_allclose(ev.SpeedOnsetEnd(T, floored, 0.0, 2.0, rest_until=0.1)[0], 0.2)
+
+
+def test_smoothed_speed_and_noise_floor():
+    t = np.cumsum(np.full(40, 1 / 30)) + 0.003 * np.sin(np.arange(40))  # jitter
+    p = np.outer(t, [0.3, -0.4, 0.0])  # 0.5 m/s
+    p[10] = np.nan  # a lost frame
+    speed = ev.SmoothedSpeed(t, p)
+    assert_allclose(speed, 0.5, rtol=1e-9)
+    assert np.isnan(ev.SmoothedSpeed(t[:2], p[:2])).all()  # too few frames
+    rest = np.array([1.0, 2.0, 3.0, 4.0, 100.0])
+    assert ev.NoiseFloor(rest, 0.0) == 3.0
+    assert_allclose(ev.NoiseFloor(rest, 1.0), 3.0 + 1.4826)
+    assert ev.NoiseFloor(np.zeros(0)) == 0.0
+    outlier = np.zeros((9, 3))
+    outlier[4] = 1.0
+    assert_allclose(ev.MedianFiltered(outlier), 0.0)
+
+
+def _MinimumJerk(s: np.ndarray) -> np.ndarray:
+    s = np.clip(s, 0.0, 1.0)
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
+def test_movement_onset_on_a_noisy_slow_reach():
+    """A tracker's noisy rest (3 mm per frame at 30 fps, and outliers) then
+    a slow minimum-jerk reach (0.25 m in 1.4 s, peak 0.33 m/s): the old
+    detector (10 % of the peak of the frame-to-frame speed, 5-frame average)
+    finds the onset in the rest noise; MovementWindow finds it where 10 % of
+    the peak falls (8.6 % of the duration after the true onset)."""
+    from igrip_drake.inputs.recording import Trial
+
+    rng = np.random.default_rng(3)
+    times = np.arange(0.0, 3.5, 1 / 30)
+    t0, duration = 0.8, 1.4
+    x = 0.25 * _MinimumJerk((times - t0) / duration)
+    positions = np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+    positions += 0.003 * rng.standard_normal(positions.shape)
+    positions[[5, 40, 70]] += 0.05  # outliers
+    trial = Trial("right", "a", "pinch", True, 0.0, t0, t0 + duration, 3.5)
+    old_speed = np.concatenate(
+        [[0.0], np.linalg.norm(np.diff(positions, axis=0), axis=1) * 30]
+    )
+    old_speed = np.convolve(old_speed, np.ones(5) / 5, mode="same")
+    old = ev.SpeedOnsetEnd(times, old_speed, t0 - 0.3, t0 + duration + 0.3)
+    assert old[0] - t0 < -0.25  # the old detector: in the rest's noise
+    onset, end = ev.MovementWindow(times, positions, trial)
+    assert 0.03 <= onset - t0 <= 0.2
+    assert abs(end - (t0 + duration)) < 0.25
 
 
 def test_commitments_strict_rule():
