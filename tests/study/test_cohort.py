@@ -1,5 +1,6 @@
 import dataclasses
 import json
+import types
 from collections import Counter
 
 import numpy as np
@@ -9,8 +10,10 @@ from igrip_drake.app.runner import RunScenario
 from igrip_drake.app.scenario import PrepareObject, Scenario
 from igrip_drake.cli import main
 from igrip_drake.estimator.confidence import SELECTOR_METHODS, ReplaySelector
+from igrip_drake.inputs.recording import Trial
 from igrip_drake.simulation.layouts import LAYOUT_KINDS
 from igrip_drake.study import cohort
+from igrip_drake.study import scoring as ev
 
 
 def test_participant_trials_are_balanced_and_seeded():
@@ -207,6 +210,38 @@ def test_small_cohort_end_to_end(tmp_path, capsys):
     assert len(rows) == 1 + 16 * len(cohort.METHODS)
     assert "strict success" in (out / "report.md").read_text()
     assert "i-GRIP on 16 reaches" in capsys.readouterr().out
+    # The oracle (simulated truth) and the authors' speed window.
+    oracle = np.array(summary["oracle_accuracy_tau"])
+    assert oracle.shape == (2, len(ev.TAUS))
+    assert np.all((0.0 <= oracle) & (oracle <= 1.0)) and oracle[0, -1] > 0.5
+    assert abs(summary["speed_onset_error_median_s"]) < 0.25
+    assert "information limit" in (out / "report.md").read_text()
+
+
+def _Object(name: str, x: float, y: float):
+    """What OracleAccuracy reads of a placed object: its name and X_WR."""
+    X_WR = np.eye(4)
+    X_WR[:2, 3] = [x, y]
+    return types.SimpleNamespace(name=name, X_WR=X_WR)
+
+
+def test_oracle_accuracy_from_the_true_path():
+    """A straight reach from (0, 0) to b = (0.1, 0.3), on a bowed path that
+    first heads toward a = (-0.1, 0.3): the displacement oracle is wrong
+    early, right late; c behind the start is never chosen."""
+    objects = [_Object("a", -0.1, 0.3), _Object("b", 0.1, 0.3), _Object("c", 0, -0.3)]
+    times = np.linspace(0.0, 2.0, 61)
+    s = np.clip(times - 0.5, 0.0, 1.0)  # onset 0.5, contact 1.5
+    bow = -0.5 * np.sin(np.pi * s) * 0.1  # toward -x mid-way
+    path = np.column_stack([0.1 * s + bow, 0.3 * s, 0.05 * np.sin(np.pi * s)])
+    trial = Trial("right", "b", "pinch", True, 0.0, 0.5, 1.5, 2.0)
+    right = cohort.OracleAccuracy(times, path, trial, objects)
+    assert right.shape == (2, len(ev.TAUS))
+    assert not right[0, 0] and right[0, -1] and right[1, -1]
+    trial_a = dataclasses.replace(trial, target="a")
+    assert cohort.OracleAccuracy(times, path, trial_a, objects)[0, 0]
+    still = np.zeros_like(path)  # no displacement: no pick
+    assert not cohort.OracleAccuracy(times, still, trial, objects).any()
 
 
 def test_evaluate_bad_recordings_folder(tmp_path, capsys):
