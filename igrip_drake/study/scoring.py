@@ -191,10 +191,11 @@ wild frames) from positions before their speed is taken."""
 
 NOISE_K = 1.0
 """The resting noise floor is median + NOISE_K × 1.4826 MAD of the speed at
-rest. Tuned on the dev cohort (seed 101): with it, the detected onset sits
-where 10 % of the peak falls on a minimum-jerk profile (8.6 % of the
-movement's duration after its start); k = 3 put slow reaches' onsets 0.2 s
-later."""
+rest. Chosen on the development cohort (seed 101, 96 reaches): with it,
+the detected onset sits about where 10 % of the peak falls on the
+noise-free positions (for a minimum-jerk profile, 8.6 % of the movement
+after its start); k = 3 put slow reaches' onsets 0.05 s later still, k = 0
+left some in the rest's noise."""
 
 
 def MedianFiltered(positions: np.ndarray, frames: int = MEDIAN_FRAMES) -> np.ndarray:
@@ -290,9 +291,10 @@ def SpeedOnsetEnd(
     speed alone can exceed 10 % of a slow reach's peak, so a crossing of
     10 % would be found in the noise, before the movement. With
     `rest_until`, the frames in [start, rest_until] are the rest before the
-    movement; both thresholds are then at least its noise floor
-    (NoiseFloor). Give a smoothed profile (SmoothedSpeed). None without a
-    usable profile."""
+    movement, and the onset's threshold is at least their noise floor
+    (NoiseFloor). (The end's needs none: the post-peak minimum is the
+    noise's own, the hand holding still at contact.) Give a smoothed
+    profile (SmoothedSpeed). None without a usable profile."""
     window = (times >= start) & (times <= stop)
     t, v = times[window], np.asarray(speeds, dtype=float)[window]
     finite = np.isfinite(v)
