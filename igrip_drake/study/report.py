@@ -387,10 +387,9 @@ def _HeadlineTable(summary: dict) -> list[str]:
     lines += [
         "",
         f"Paper rule, *longest streak* (the authors' evaluation code), the"
-        f" headline: {PAPER_VARIANT}; its delays count from the true onset t0."
-        " *Speed window*: the same rule in the authors' window; its onset sits"
-        " after t0 by design (10 % of a minimum-jerk peak is reached after"
-        " 8.6 % of the movement), so its delays are shorter."
+        f" headline: {PAPER_VARIANT}. The speed window's onset sits after t0 by"
+        " design (10 % of a minimum-jerk peak comes 8.6 % of the movement after"
+        " its start), so its delays are shorter."
         " *As written* (the paper's text): right on more than 70 % of the frames"
         " from movement onset t0 to contact tc; delay = when the output became"
         " right for good − t0. Strict rule: the first commitment is right, made"
