@@ -14,6 +14,7 @@ import os
 import signal
 import time
 from collections.abc import Callable
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +65,9 @@ class LiveOptions:
     Attributes:
       channel: the input channel.
       duration: stop after this long (s); 0 runs until SIGINT.
-      stall: no message for this long (s) is reported as a stall.
+      stall: no message for this long (s, the live clock: a loop slowed
+        down by the machine does not see its own slowness as a stall) is
+        reported as a stall.
       source: LcmPoseSourceParams.
     """
 
@@ -89,6 +92,8 @@ class LiveResult:
       cpu: per tick, the CPU time of the same (s, the loop's thread): what
         it costs, whatever else the machine runs.
       problems: kind -> (count, first description), from LcmPoseSource.
+      clock_origin_ms: Unix time (ms) of the live clock's 0 (the intent
+        messages' timestamps are on it).
     """
 
     run: RunResult
@@ -97,6 +102,7 @@ class LiveResult:
     compute: np.ndarray
     cpu: np.ndarray
     problems: dict[str, tuple[int, str]]
+    clock_origin_ms: int = 0
 
 
 class _LiveMonitor(LeafSystem):
@@ -118,7 +124,7 @@ class _LiveMonitor(LeafSystem):
         self.latencies: list[float] = []
         self.compute: list[float] = []
         self.cpu: list[float] = []
-        self.last_delivery_wall = -math.inf
+        self.last_delivery_time = -math.inf  # s, the diagram's clock
         self._unused: list[float] = []  # receive walls, not yet published
         self.DeclarePeriodicPublishEvent(poll, poll / 2, self._Poll)
         self.DeclarePeriodicPublishEvent(period, 0.0, self._TickStart)
@@ -131,7 +137,7 @@ class _LiveMonitor(LeafSystem):
         if new > 0:
             self.frames += [dataclasses.replace(f) for f in delivered[-new:]]
             self._unused += [f.wall_received for f in delivered[-new:]]
-            self.last_delivery_wall = time.perf_counter()
+            self.last_delivery_time = context.get_time()
 
     def _TickStart(self, context: Context) -> None:
         # Before the tick's updates: wall and this thread's CPU time.
@@ -162,6 +168,7 @@ class _LiveDiagram:
     source: LcmPoseSource
     monitor: _LiveMonitor
     loggers: dict
+    end_time: float = math.inf  # s, the live clock: a player's end
 
 
 def _BuildLiveDiagram(
@@ -206,11 +213,12 @@ def _BuildLiveDiagram(
         "live_monitor", _LiveMonitor(options.source.poll_period, period)
     )
     builder.Connect(source.get_delivered_frames_output_port(), monitor.get_input_port())
-    if add_systems is not None:
-        add_systems(builder, origin_ms, start)
+    end_time = add_systems(builder, origin_ms, start) if add_systems else None
     diagram = builder.Build()
     diagram.set_name("igrip_live")
-    return _LiveDiagram(diagram, source, monitor, loggers)
+    return _LiveDiagram(
+        diagram, source, monitor, loggers, math.inf if end_time is None else end_time
+    )
 
 
 def _AddIntentPublishers(builder, hands, names, lcm, period, origin_ms) -> None:
@@ -245,21 +253,24 @@ def RunLive(
     *,
     meshcat: Meshcat | None = None,
     say: Callable[[str], None] = print,
-    add_systems: Callable[[DiagramBuilder, int, float], None] | None = None,
+    add_systems: Callable[[DiagramBuilder, int, float], float | None] | None = None,
 ) -> LiveResult:
-    """Runs the live loop at real time until SIGINT (or `options.duration`,
+    """Runs the live loop at real time until SIGINT (or `options.duration`),
     reporting each kind of problem once through `say`. `add_systems`
     (builder, clock origin (Unix ms), start time (s)) may add systems to the
-    diagram, e.g. a RecordingPublisher on an in-process ``memq://`` LCM.
+    diagram, e.g. a RecordingPublisher on an in-process ``memq://`` LCM
+    (PlayLive), and return when the loop ends (s, the live clock) or None.
 
     The diagram's clock is this machine's Unix time less a whole second
     taken at the start, so that timestamps on this machine's clock (ms, as
-    `igrip publish` writes them) give true latencies.
+    `igrip publish` writes them) give true latencies. With `add_systems`,
+    the clock starts at the start time given to it, however long the
+    diagram took to build, so that what it added sees the same times
+    whatever the machine's load.
     """
     options = options or LiveOptions()
     objects = PlaceObjects(scenario)
-    start = time.time()
-    origin_ms = 1000 * math.floor(start)
+    origin_ms = 1000 * math.floor(time.time())
     t_start = time.time() - origin_ms / 1000.0 + 0.05  # once built
     live = _BuildLiveDiagram(
         scenario, objects, lcm, options, origin_ms, meshcat, add_systems, t_start
@@ -267,7 +278,8 @@ def RunLive(
     simulator = Simulator(live.diagram)
     simulator.set_target_realtime_rate(1.0)
     context = simulator.get_mutable_context()
-    context.SetTime(max(t_start, time.time() - origin_ms / 1000.0))
+    now = time.time() - origin_ms / 1000.0
+    context.SetTime(t_start if add_systems else max(t_start, now))
     simulator.Initialize()
     simulator.AdvanceTo(context.get_time() + 0.2)  # the renderer's set-up
     t0, wall0 = context.get_time(), time.perf_counter()
@@ -277,6 +289,7 @@ def RunLive(
         f" {', '.join(scenario.hands)}; Ctrl-C ends it"
     )
     end = t0 + options.duration if options.duration > 0 else math.inf
+    end = min(end, live.end_time)
     watch = _Watch(live, options, say)
     try:
         t = t0
@@ -289,7 +302,9 @@ def RunLive(
     wall = time.perf_counter() - wall0
     source_context = live.source.GetMyContextFromRoot(simulator.get_context())
     problems = live.source.Problems(source_context)
-    return _Result(scenario, objects, live, simulator, t - t0, wall, problems)
+    return _Result(
+        scenario, objects, live, simulator, t - t0, wall, problems, origin_ms
+    )
 
 
 class _StopOnSigint:
@@ -323,10 +338,10 @@ class _Watch:
             if kind not in self._reported:
                 self._reported.add(kind)
                 self._say(f"igrip: live: {first} (reported once; counted)")
-        last = self._live.monitor.last_delivery_wall
+        last = self._live.monitor.last_delivery_time
         if not math.isfinite(last):
             return
-        silent = time.perf_counter() - last
+        silent = context.get_time() - last
         if self._stalled_since is None and silent > self._options.stall:
             self._stalled_since = last
             self._say(
@@ -340,7 +355,7 @@ class _Watch:
             self._stalled_since = None
 
 
-def _Result(scenario, objects, live, simulator, simulated, wall, problems):
+def _Result(scenario, objects, live, simulator, simulated, wall, problems, origin_ms):
     context = simulator.get_context()
     hands = {}
     for hand, by_name in live.loggers.items():
@@ -348,7 +363,7 @@ def _Result(scenario, objects, live, simulator, simulated, wall, problems):
         times = found[LOGGED_OUTPUTS[0]].sample_times()
         hands[hand] = HandLog(times, {n: log.data().T for n, log in found.items()})
     names = [o.model.name for o in objects]
-    recording = LiveRecording(live.monitor.frames, scenario.hands, names)
+    recording = LiveRecording(live.monitor.frames, scenario.hands, names, origin_ms)
     run = RunResult(
         scenario, ScenarioInputs(recording, objects), hands, simulated, wall
     )
@@ -359,12 +374,14 @@ def _Result(scenario, objects, live, simulator, simulated, wall, problems):
         np.array(live.monitor.compute),
         np.array(live.monitor.cpu),
         problems,
+        origin_ms,
     )
 
 
-def LiveRecording(frames, hands, object_names) -> Recording:
+def LiveRecording(frames, hands, object_names, clock_origin_ms=0) -> Recording:
     """The delivered frames as a Recording (capture and delivery times on
-    the live clock): `igrip run --recording` of it replays the live run."""
+    the live clock, whose 0 is Unix time `clock_origin_ms`, kept in its
+    metadata): `igrip run --recording` of it replays the live run."""
     n, m = len(frames), len(object_names)
     hand_p = {h: np.full((n, 3), np.nan) for h in hands}
     positions = np.full((n, m, 3), np.nan)
@@ -388,7 +405,7 @@ def LiveRecording(frames, hands, object_names) -> Recording:
         object_positions=positions,
         object_quaternions=quaternions,
         object_detected=detected,
-        metadata={"source": "igrip live"},
+        metadata={"source": "igrip live", "clock_origin_ms": int(clock_origin_ms)},
     )
 
 
@@ -419,11 +436,17 @@ class RecordingPublisher(LeafSystem):
     """Plays a recording onto the poses channel, as a camera pipeline would.
 
     Frame i is published (one `lcmt_viewer_draw`, DrawMessage) at the first
-    `period` event at or after ``shift + received_i / rate`` (diagram time),
-    stamped with its capture time ``shift + t_i / rate`` on the clock that
-    `clock_origin_ms` anchors (ms). The events are pure functions of time
-    (no state). It publishes through `lcm` itself (LcmPublisherSystem
-    publishes one message per event; this one publishes the frames due).
+    `period` event at or after ``shift + received_i / rate`` (diagram time)
+    and after the previous frame's event: one frame per event at most. It
+    is stamped with its capture time ``shift + t_i / rate`` on the clock
+    that `clock_origin_ms` anchors (ms). The events are pure functions of
+    time (no state). It publishes through `lcm` itself (LcmPublisherSystem
+    publishes one message per event and cannot skip events).
+
+    With the default `period`, LcmPoseSource's poll period, the events fall
+    between its polls (which are offset by half a period): in one diagram
+    on ``memq://`` (PlayLive), each poll takes in the one frame published
+    just before it, so no frame can be lost whatever the machine's load.
     """
 
     def __init__(
@@ -435,18 +458,19 @@ class RecordingPublisher(LeafSystem):
         shift: float = 0.0,
         realtime_rate: float = 1.0,
         clock_origin_ms: int = 0,
-        period: float = 0.001,
+        period: float = LcmPoseSourceParams().poll_period,
     ):
         super().__init__()
         if not realtime_rate > 0:
             raise ValueError("realtime_rate must be positive")
         self._recording, self._lcm, self._channel = recording, lcm, channel
         due = shift + recording.received_times / realtime_rate
-        self._event = np.ceil(due / period - 1e-6).astype(int)
+        events = np.ceil(due / period - 1e-6).astype(int)
+        self._event = _Spread(events)
         capture = shift + recording.times / realtime_rate
         self._stamps = int(clock_origin_ms) + np.round(1000.0 * capture).astype(int)
         self._period = period
-        self.end_time = float(due[-1]) if len(due) else shift
+        self.end_time = float(self._event[-1] * period) if len(due) else shift
         self.DeclarePeriodicPublishEvent(period, 0.0, self._Publish)
 
     def _Publish(self, context: Context) -> None:
@@ -457,14 +481,85 @@ class RecordingPublisher(LeafSystem):
             self._lcm.Publish(self._channel, message.encode())
 
 
+def _Spread(events: np.ndarray) -> np.ndarray:
+    """Non-decreasing event indices made increasing: each moved to at least
+    one after the previous one."""
+    spread = events.copy()
+    for i in range(1, len(spread)):
+        spread[i] = max(spread[i], spread[i - 1] + 1)
+    return spread
+
+
 def AlignedShift(now: float, recording: Recording, realtime_rate: float = 1.0):
     """The first shift (s) that puts a recording's start after `now` + 0.5 s
-    on a whole number of default estimator ticks (1/30 s): live then sees
-    each frame at the tick phase `igrip run` sees it at (with a clock whose
-    whole seconds are ticks, as `igrip live`'s)."""
-    period = EstimatorParams().update_period
+    on a whole number of default estimator ticks (1/30 s) that is also a
+    whole number of LcmPoseSource's poll periods (so every 0.1 s): live then
+    sees each frame at the tick and poll phases it has in `igrip run`, and
+    the same ones every time (with a clock whose whole seconds are ticks,
+    as `igrip live`'s)."""
+    grid = _TickAndPollGrid()
     first = now + 0.5 - recording.received_times[0] / realtime_rate
-    return math.ceil(first / period) * period
+    return math.ceil(first / grid) * grid
+
+
+def _TickAndPollGrid() -> float:
+    """The least common multiple (s) of the default estimator tick and the
+    default poll period: 0.1 s for 1/30 s and 2 ms."""
+    tick = Fraction(EstimatorParams().update_period).limit_denominator(10**4)
+    poll = Fraction(LcmPoseSourceParams().poll_period).limit_denominator(10**4)
+    numerator = math.lcm(tick.numerator, poll.numerator)
+    return numerator / math.gcd(tick.denominator, poll.denominator)
+
+
+def PlayLive(
+    scenario: Scenario,
+    recording: Recording,
+    lcm: DrakeLcm,
+    options: LiveOptions | None = None,
+    *,
+    meshcat: Meshcat | None = None,
+    say: Callable[[str], None] = print,
+    add_systems: Callable[[DiagramBuilder, int, float], None] | None = None,
+) -> LiveResult:
+    """`igrip live --play`: the live loop with `recording` played onto its
+    channel from within its own diagram (a RecordingPublisher), at real
+    time, until the recording's end plus one tick (as `igrip run
+    --recording` stops; or `options.duration`, or SIGINT).
+
+    The player and the loop step in lockstep: frame i is published at its
+    event, handled by LcmInterfaceSystem and LcmSubscriberSystem and taken
+    in by LcmPoseSource's next poll before the simulator reaches frame
+    i + 1's event, all on the diagram's clock. So, on ``memq://``, nothing
+    depends on the machine's load: a loaded machine runs slower than real
+    time, never differently; every frame comes in, at the same tick as in
+    `igrip run --recording`, within one (the poll after its received time).
+    `add_systems` may add systems besides the player, as RunLive's (e.g.
+    a device controller's LcmSubscriberSystem on the intents).
+    """
+    options = options or LiveOptions()
+    period = scenario.estimator.update_period
+
+    def add_player(builder: DiagramBuilder, origin_ms: int, start: float) -> float:
+        if add_systems is not None:
+            add_systems(builder, origin_ms, start)
+        shift = AlignedShift(start, recording)
+        player = builder.AddNamedSystem(
+            "recording_publisher",
+            RecordingPublisher(
+                recording,
+                lcm,
+                options.channel,
+                shift=shift,
+                clock_origin_ms=origin_ms,
+                period=options.source.poll_period,
+            ),
+        )
+        run_end = shift + float(recording.received_times[-1]) + period
+        return max(run_end, player.end_time + 2 * options.source.poll_period)
+
+    return RunLive(
+        scenario, lcm, options, meshcat=meshcat, say=say, add_systems=add_player
+    )
 
 
 def PublishRecording(
@@ -545,8 +640,9 @@ def AddLiveCommands(commands) -> None:
     live.add_argument(
         "--play",
         metavar="RECORDING",
-        help="also play this recording onto --channel from within the loop"
-        " (a self-contained trial, e.g. with --lcm_url memq://); stops after it",
+        help="also play this recording onto --channel from within the loop's own"
+        " diagram, in lockstep with it (with --lcm_url memq://, every frame comes"
+        " in whatever the machine's load: a self-contained trial); stops after it",
     )
     live.set_defaults(handler=_Live)
     publish = commands.add_parser(
@@ -597,29 +693,17 @@ def _Live(args) -> int:
         scenario_name=args.scenario_name or (None if args.scenario_file else "default"),
     )
     scenario.hands = scenario.hands or list(HANDS)
+    played = ReadRecording(args.play) if args.play else None
     lcm = _Lcm(args.lcm_url)
     options = LiveOptions(channel=args.channel, duration=args.duration)
-    add_systems = None
-    if args.play:
-        played = ReadRecording(args.play)
-        length = float(played.received_times[-1] - played.received_times[0])
-        options.duration = length + 1.5
-
-        def add_systems(builder, origin_ms, start):
-            shift = AlignedShift(start, played)
-            builder.AddSystem(
-                RecordingPublisher(
-                    played, lcm, args.channel, shift=shift, clock_origin_ms=origin_ms
-                )
-            )
-
     meshcat = StartMeshcat() if args.meshcat else None
     if meshcat is not None:
         print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
     say = lambda line: print(line, flush=True)  # noqa: E731
-    result = RunLive(
-        scenario, lcm, options, meshcat=meshcat, say=say, add_systems=add_systems
-    )
+    if played is None:
+        result = RunLive(scenario, lcm, options, meshcat=meshcat, say=say)
+    else:
+        result = PlayLive(scenario, played, lcm, options, meshcat=meshcat, say=say)
     _PrintSummary(result, args.report_latency)
     if args.log_file:
         WriteLog(result.run, Path(args.log_file))

@@ -1,6 +1,9 @@
-"""igrip live / igrip publish: the live loop on Drake's LCM reproduces `igrip
-run --recording`'s decisions, in-process (memq://) and across two processes
-on the loopback multicast URL; what it writes replays exactly."""
+"""igrip live / igrip publish: in one process (memq://, the player in the
+loop's diagram, in lockstep) the live loop reproduces `igrip run
+--recording`'s decisions whatever the machine's load; across two processes
+on the loopback multicast URL, where a loaded machine may lose frames, it
+decides as `igrip run` on the frames it got, and says what it lost; what it
+writes replays exactly."""
 
 import csv
 import os
@@ -12,9 +15,17 @@ import time
 import numpy as np
 import pytest
 from drake import lcmt_drake_signal, lcmt_viewer_draw
+from pydrake.common.value import AbstractValue
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.lcm import LcmSubscriberSystem
 
+from igrip_drake.app.live import PUBLISH_OFFSET, IntentChannel, PlayLive
+from igrip_drake.app.runner import WriteLog
+from igrip_drake.app.scenario import DEFAULT_SCENARIO_FILE, LoadScenario
 from igrip_drake.cli import main
-from igrip_drake.inputs.recording import ReadRecording
+from igrip_drake.estimator.wires import GRIPS
+from igrip_drake.inputs.recording import HANDS, ReadRecording, WriteRecording
 
 UDPM = "udpm://239.255.76.67:7667?ttl=0"
 PERIOD = 1 / 30
@@ -34,6 +45,30 @@ def Decisions(log_csv, shift=0.0) -> dict[str, list[tuple[float, str, str]]]:
                     (float(row["time"]) - shift, *decision)
                 )
     return changes
+
+
+def TickDecisions(log_csv) -> dict[tuple[str, int], tuple[str, str]]:
+    """(hand, tick number) -> (target, grip), every row of a log."""
+    with open(log_csv) as f:
+        return {
+            (r["hand"], round(float(r["time"]) / PERIOD)): (r["target"], r["grip"])
+            for r in csv.DictReader(f)
+        }
+
+
+def IntentTick(message: lcmt_drake_signal, origin_ms: int) -> int:
+    """The log row (tick number) that holds an intent message's decision.
+    A logger logs at a tick before the tick's update (Drake publishes, and
+    so logs, before it updates at the same time): the message of tick k,
+    published just after its update, is in row k + 1."""
+    return round((message.timestamp - origin_ms) / 1000 / PERIOD) + 1
+
+
+def IntentDecision(message: lcmt_drake_signal, names) -> tuple[str, str]:
+    """(target, grip) as a log writes them, from an intent message."""
+    values = dict(zip(message.coord, message.val, strict=True))
+    target, grip = int(values["target_index"]), int(values["grip"])
+    return (names[target] if target >= 0 else "", GRIPS[grip - 1] if grip else "")
 
 
 def AssertSameDecisions(live, run, tolerance):
@@ -75,32 +110,53 @@ def Shift(live_recording, recording) -> float:
     return first(live_recording) - first(recording)
 
 
-def test_live_in_process_reproduces_run(reaches, capsys):
-    folder, recording, run_log = reaches
-    live_log, written = folder / "live.csv", folder / "live.jsonl"
-    status = main(
-        [
-            "live",
-            "--lcm_url",
-            "memq://",
-            "--play",
-            str(recording),
-            "--scenario_name",
-            "mustard_pinch",
-            "--log_file",
-            str(live_log),
-            "--write_recording",
-            str(written),
-            "--report_latency",
-        ]
+def test_live_in_process_reproduces_run(reaches):
+    """`igrip live --play` on memq:// (PlayLive): every frame comes in, the
+    decisions are `igrip run --recording`'s (same targets and grips, at the
+    same ticks within one), and so are the intent messages it publishes on
+    LCM, received here; what came in replays exactly. Nothing here depends
+    on the machine's load: the player and the loop step in lockstep on the
+    diagram's clock."""
+    folder, recording_path, run_log = reaches
+    recording = ReadRecording(recording_path)
+    scenario = LoadScenario(
+        filename=DEFAULT_SCENARIO_FILE, scenario_name="mustard_pinch"
     )
-    assert status == 0
-    out = capsys.readouterr().out
-    assert "99 frames in" in out, out
-    assert "latency (message receive → intent publish)" in out
-    live = Decisions(live_log, Shift(written, recording))
+    scenario.hands = scenario.hands or list(HANDS)
+    lcm = DrakeLcm("memq://")
+    recorders = {}
+
+    def add_systems(builder, origin_ms, start):  # a device controller
+        for hand in scenario.hands:
+            subscriber = builder.AddSystem(
+                LcmSubscriberSystem.Make(IntentChannel(hand), lcmt_drake_signal, lcm)
+            )
+            recorders[hand] = builder.AddSystem(IntentRecorder(PERIOD))
+            builder.Connect(
+                subscriber.get_output_port(), recorders[hand].get_input_port()
+            )
+
+    result = PlayLive(
+        scenario, recording, lcm, say=lambda line: None, add_systems=add_systems
+    )
+    assert len(result.frames) == recording.num_frames
+    assert result.problems == {}  # nothing missing, superseded, late, ...
+    live_log, written = folder / "live.csv", folder / "live.jsonl"
+    WriteLog(result.run, live_log)
+    WriteRecording(result.run.inputs.recording, written)
+    live = Decisions(live_log, Shift(written, recording_path))
     AssertSameDecisions(live, Decisions(run_log), PERIOD + 0.002)
     assert any(target for _, target, _ in live["right"])
+    # The intent messages: one per hand and tick, saying what the log says.
+    ticks = TickDecisions(live_log)
+    names = result.run.object_names
+    for hand, recorder in recorders.items():
+        messages = [m for m in recorder.messages if m.timestamp > 0]
+        assert set(np.diff([m.timestamp for m in messages])) <= {33, 34}
+        assert len(messages) == len(result.compute)  # one per tick
+        for m in messages[:-1]:  # the last tick has no row after it
+            tick = (hand, IntentTick(m, result.clock_origin_ms))
+            assert IntentDecision(m, names) == ticks[tick], tick
     # What came in replays exactly: the same decisions at the same ticks.
     replay_log = folder / "replay.csv"
     assert (
@@ -109,18 +165,33 @@ def test_live_in_process_reproduces_run(reaches, capsys):
     AssertSameDecisions(Decisions(live_log), Decisions(replay_log), 1e-6)
 
 
-def _MulticastWorks() -> bool:
-    from pydrake.lcm import DrakeLcm
+class IntentRecorder(LeafSystem):
+    """Keeps the intent message an LcmSubscriberSystem holds, just after
+    each tick's messages were published (at PUBLISH_OFFSET) and received."""
 
+    def __init__(self, period):
+        super().__init__()
+        self.DeclareAbstractInputPort(
+            "message", AbstractValue.Make(lcmt_drake_signal())
+        )
+        self.messages = []
+        self.DeclarePeriodicPublishEvent(period, 2 * PUBLISH_OFFSET, self._Take)
+
+    def _Take(self, context) -> None:
+        message = self.get_input_port().Eval(context)
+        self.messages.append(lcmt_drake_signal.decode(message.encode()))
+
+
+def _MulticastWorks() -> bool:
     try:
         a, b = DrakeLcm(UDPM), DrakeLcm(UDPM)
     except RuntimeError:
         return False
     got = []
     b.Subscribe("IGRIP_PROBE", got.append)
-    a.Publish("IGRIP_PROBE", b"probe")
     deadline = time.monotonic() + 2.0
     while not got and time.monotonic() < deadline:
+        a.Publish("IGRIP_PROBE", b"probe")
         b.HandleSubscriptions(50)
     return bool(got)
 
@@ -133,109 +204,182 @@ def _Line(text: str, word: str) -> str:
     return next(line for line in text.splitlines() if word in line)
 
 
-def _Junk(lcm) -> None:
+def _Count(text: str, kind: str) -> int:
+    """The count of one kind of problem in igrip live's summary (0 if
+    none): "igrip: live: N × kind: first: ..."."""
+    for line in text.splitlines():
+        if f" × {kind}: " in line:
+            return int(line.split(" × ")[0].split()[-1])
+    return 0
+
+
+class _Intents:
+    """The live loop's intent messages, received in this process."""
+
+    def __init__(self, lcm: DrakeLcm, hand: str):
+        self.lcm, self.messages = lcm, []
+        lcm.Subscribe(IntentChannel(hand), self._Take)
+
+    def _Take(self, data: bytes) -> None:
+        self.messages.append(lcmt_drake_signal.decode(data))
+
+    def WaitPast(self, stamp_ms: int, timeout: float = 30.0) -> None:
+        """Until the loop has published a tick `stamp_ms` + 100 ms or later:
+        it has then handled every message sent before `stamp_ms` (it runs
+        at most at real time)."""
+        deadline = time.monotonic() + timeout
+        while not self.messages or self.messages[-1].timestamp < stamp_ms + 100:
+            assert time.monotonic() < deadline, "igrip live does not keep up"
+            self.lcm.HandleSubscriptions(10)
+
+
+def _Junk(lcm, intents: _Intents) -> None:
     """A message that does not decode and one with an unknown link, each
-    twice: each kind must be reported once."""
+    twice: each kind must be reported once. Each is sent once the loop
+    has handled the previous one (Drake's LCM subscription drops a
+    datagram that comes while another waits); their timestamps are a
+    frame apart, so that they read as a stream of their own."""
     m = lcmt_viewer_draw()
-    m.timestamp = round(1000 * time.time())  # on this machine's clock
+    m.timestamp = round(1000 * time.time()) - 1000  # on this machine's clock
     m.num_links, m.link_name = 1, ["teapot"]
     m.robot_num, m.position, m.quaternion = [0], [[0.0, 0.0, 0.0]], [[1.0, 0, 0, 0]]
-    for _ in range(2):
-        lcm.Publish("IGRIP_POSES", b"junk, not lcm")
-        time.sleep(0.05)
-        lcm.Publish("IGRIP_POSES", m.encode())
-        time.sleep(0.05)
-        m.timestamp += 1
+    for data in [b"junk, not lcm", m.encode(), b"junk again", None]:
+        if data is None:
+            m.timestamp += 33
+            data = m.encode()
+        lcm.Publish("IGRIP_POSES", data)
+        intents.WaitPast(round(1000 * time.time()))
+
+
+def _Matched(written, recording):
+    """The recording frame of each frame that came in (the junk's aside),
+    matched by capture time: the live clock less the recording's is the
+    most common difference between their capture times (to the ms the
+    messages carry). Returns indices into `recording`, and into `written`."""
+    d = written.times[:, None] - recording.times[None, :]
+    shifts, counts = np.unique(np.round(1000 * d), return_counts=True)
+    near = np.abs(d - shifts[np.argmax(counts)] / 1000) < 0.0015
+    used = np.flatnonzero(near.any(axis=1))
+    return np.argmax(near[used], axis=1), used
+
+
+def _AssertSameFrames(written, recording, seen, used) -> None:
+    """The frames that came in hold the recording's data, in order."""
+    assert np.all(np.diff(seen) > 0)
+    for hand in written.hands:
+        np.testing.assert_allclose(
+            written.hands[hand][used], recording.hands[hand][seen], atol=1e-9
+        )
+    np.testing.assert_array_equal(
+        written.object_detected[used], recording.object_detected[seen]
+    )
+    detected = recording.object_detected[seen]
+    np.testing.assert_allclose(
+        written.object_positions[used][detected],
+        recording.object_positions[seen][detected],
+        atol=1e-9,
+    )
+
+
+def _RunLiveAndPublish(recording, scenario, live_log, written):
+    """`igrip live` in one process, the junk from this one, then `igrip
+    publish` in another; Ctrl-C once live has handled everything. Returns
+    live's output and the intent messages received here."""
+    env = {**os.environ, "PYTHONWARNINGS": "error"}
+    pipes = dict(stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    files = ["--log_file", str(live_log), "--write_recording", str(written)]
+    live = subprocess.Popen(
+        _Igrip("live", "--lcm_url", UDPM, "--scenario_file", str(scenario), *files),
+        **pipes,
+    )
+    publish = None
+    try:
+        assert "igrip: live on IGRIP_POSES" in live.stdout.readline()
+        lcm = DrakeLcm(UDPM)
+        intents = _Intents(lcm, "right")
+        _Junk(lcm, intents)
+        publish = subprocess.Popen(
+            _Igrip("publish", "--recording", str(recording), "--lcm_url", UDPM),
+            **pipes,
+        )
+        deadline = time.monotonic() + 60
+        while publish.poll() is None and time.monotonic() < deadline:
+            lcm.HandleSubscriptions(10)  # the intents, while it publishes
+        _, err = publish.communicate(timeout=5)
+        assert publish.returncode == 0, err
+        intents.WaitPast(round(1000 * time.time()))
+        live.send_signal(signal.SIGINT)
+        out, err = live.communicate(timeout=60)
+    finally:
+        for process in (publish, live):
+            if process is not None and process.poll() is None:
+                process.kill()
+                process.communicate()
+    assert live.returncode == 0, err
+    return out, intents.messages
 
 
 def test_publish_and_live_across_processes(reaches, tmp_path):
-    """`igrip publish` in one process, `igrip live` in another, on the
-    loopback multicast URL; Ctrl-C ends live cleanly (exit 0, log and
-    recording written). Skipped only if multicast does not work here."""
+    """`igrip publish` in one process, `igrip live` in another, at real
+    time on the loopback multicast URL. There a frame can be lost for good
+    reason: Drake's LCM subscription drops a datagram that comes while the
+    previous one waits, i.e. when the loop falls behind on a loaded machine.
+    So this checks what must hold whatever the load: the frames that came
+    in are the recording's; the loop reports frames lost, and none that were
+    not; its decisions are `igrip run`'s on the frames it got (the recording
+    it wrote); its intent messages, received here, say the same; the junk
+    is reported once per kind; Ctrl-C ends it cleanly (exit 0, log and
+    recording written). (`igrip run --recording R`'s own decisions are the
+    in-process test's, in lockstep.) Skipped only if multicast does not
+    work here."""
     if not _MulticastWorks():
         pytest.skip(
             f"LCM multicast ({UDPM}) does not reach this host's loopback"
             " (e.g. `ip route add 224.0.0.0/4 dev lo` enables it)"
         )
-    from pydrake.lcm import DrakeLcm
-
-    folder, recording, _ = reaches
-    # The right hand only: half the work per tick, for a loaded machine.
-    scenario = tmp_path / "right.yaml"
+    _, recording_path, _ = reaches
+    recording = ReadRecording(recording_path)
+    scenario = tmp_path / "right.yaml"  # half the work per tick
     scenario.write_text(
-        f"hands: [right]\nsource: !Recorded {{file: {recording}}}\nobjects:\n"
-        + "".join(f"- {{name: {n}}}\n" for n in ReadRecording(recording).object_names)
+        f"hands: [right]\nsource: !Recorded {{file: {recording_path}}}\nobjects:\n"
+        + "".join(f"- {{name: {n}}}\n" for n in recording.object_names)
     )
-    run_log = tmp_path / "run.csv"
-    run = ["run", "--recording", str(recording), "--scenario_file", str(scenario)]
-    assert main([*run, "--log_file", str(run_log), "--quiet"]) == 0
-    live_log, written = tmp_path / "live.csv", tmp_path / "live.jsonl"
-    env = {**os.environ, "PYTHONWARNINGS": "error"}
-    live = subprocess.Popen(
-        _Igrip(
-            "live",
-            "--lcm_url",
-            UDPM,
-            "--scenario_file",
-            str(scenario),
-            "--log_file",
-            str(live_log),
-            "--write_recording",
-            str(written),
-        ),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
-    try:
-        assert "igrip: live on IGRIP_POSES" in live.stdout.readline()
-        lcm = DrakeLcm(UDPM)
-        intents = []
-        lcm.Subscribe("IGRIP_INTENT_RIGHT", intents.append)
-        _Junk(lcm)
-        publish = subprocess.run(
-            _Igrip("publish", "--recording", str(recording), "--lcm_url", UDPM),
-            capture_output=True,
-            text=True,
-            env=env,
-            timeout=60,
-        )
-        assert publish.returncode == 0, publish.stderr
-        lcm.HandleSubscriptions(200)
-        live.send_signal(signal.SIGINT)
-        out, err = live.communicate(timeout=60)
-    finally:
-        if live.poll() is None:
-            live.kill()
-    assert live.returncode == 0, err
+    live_log, written_path = tmp_path / "live.csv", tmp_path / "live.jsonl"
+    out, intents = _RunLiveAndPublish(recording_path, scenario, live_log, written_path)
     assert out.count("does not decode") == 2  # reported once, then summed up
     assert "2 × malformed" in out and "2 × unknown_link:teapot" in out
     assert out.count("link 'teapot' is neither") == 2
-    frames_in = int(_Line(out, "frames in").split()[2])
-    if "superseded" in out or frames_in < 101:
-        # LcmSubscriberSystem holds the newest message only, and the kernel
-        # drops datagrams once the socket's buffer is full: a loop that falls
-        # behind real time loses frames (and says so, or shows a gap). The
-        # comparison with `igrip run` is then meaningless; the in-process
-        # test still makes it.
-        pytest.skip(
-            "igrip live fell behind real time on this machine (load average"
-            f" {os.getloadavg()[0]:.1f}): {frames_in} of 101 frames taken in"
-        )
-    AssertSameDecisions(
-        Decisions(live_log, Shift(written, recording)),
-        Decisions(run_log),
-        PERIOD + 0.005,
-    )
-    signal_message = lcmt_drake_signal.decode(intents[-1])
-    assert signal_message.coord[:4] == [
+    written = ReadRecording(written_path)
+    seen, used = _Matched(written, recording)
+    assert len(used) == written.num_frames - 2  # all but the two teapots
+    _AssertSameFrames(written, recording, seen, used)
+    lost = recording.num_frames - len(seen)
+    interior = int(np.sum(np.diff(seen[5:]) - 1)) if len(seen) > 5 else 0
+    reported = _Count(out, "missing")
+    assert reported <= lost, out  # never more than were lost
+    if interior:  # lost after the stream's rate is known: said
+        assert reported or _Count(out, "gap") > 1, out
+    print(f"{len(seen)} of {recording.num_frames} frames in; {reported} reported lost")
+    # The decisions: `igrip run` on the same frames, at the same ticks.
+    replay_log = tmp_path / "replay.csv"
+    replay = ["run", "--recording", str(written_path), "--scenario_file", str(scenario)]
+    assert main([*replay, "--log_file", str(replay_log), "--quiet"]) == 0
+    AssertSameDecisions(Decisions(live_log), Decisions(replay_log), 1e-6)
+    # The intent messages received here say what live's log says.
+    ticks, names = TickDecisions(live_log), recording.object_names
+    origin_ms = written.metadata.get("clock_origin_ms")
+    assert intents and intents[-1].coord[:4] == [
         "target_index",
         "target_confidence",
         "grip",
         "target_distance",
     ]
-    assert signal_message.dim == 4 + 4 + 1
+    assert intents[-1].dim == 4 + len(names) + 1
+    decided = [IntentDecision(m, names) for m in intents]
+    assert any(target for target, _ in decided)
+    for m, decision in zip(intents, decided, strict=True):
+        tick = ("right", IntentTick(m, origin_ms))
+        assert tick not in ticks or decision == ticks[tick], tick
 
 
 def test_sigint_ends_live_cleanly(reaches, tmp_path, capsys):
@@ -276,6 +420,6 @@ def test_sigint_ends_live_cleanly(reaches, tmp_path, capsys):
         timer.join(timeout=30)
     assert status == 0
     frames = ReadRecording(written).num_frames
-    assert 0 < frames < 99  # stopped mid-stream
+    assert 0 < frames < ReadRecording(recording).num_frames  # stopped mid-stream
     assert f"{frames} frames in" in capsys.readouterr().out
     assert log.stat().st_size > 0

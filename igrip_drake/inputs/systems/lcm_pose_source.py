@@ -33,26 +33,42 @@ PROBLEM_KINDS = (
     "unknown_link:<name>",
     "out_of_order",
     "gap",
+    "missing",
     "clock",
     "superseded",
 )
 """What LcmPoseSource notes (each kind once, with a count): a message that
 does not decode or holds non-finite values or a zero quaternion; a link that
 is neither a hand nor a scenario object (per name); a timestamp not after
-the previous one; a gap between timestamps; timestamps not on this
-machine's clock; messages that LcmSubscriberSystem (which holds the newest
-only) replaced before a poll took them in."""
+the previous one; a gap between timestamps; frames missing by the stream's
+own rate (counted per frame: Drake's LCM subscription drops a datagram that
+comes while the previous one is not yet handled, and LcmSubscriberSystem
+keeps the newest of those handled together); timestamps not on this
+machine's clock; messages that LcmSubscriberSystem replaced before a poll
+took them in (counted per message)."""
+
+
+RATE_WINDOW = 15
+RATE_MIN = 5
+"""The stream's usual interval is the median of the latest RATE_WINDOW
+intervals between timestamps that were neither a gap nor missing frames;
+frames are judged missing once RATE_MIN such intervals are known."""
 
 
 class RawSerializer(SerializerInterface):
     """Keeps each LCM message as the bytes that came, with the wall time
-    (time.perf_counter, s) it came at, for LcmSubscriberSystem: decoding (and
-    rejecting what does not decode) is left to the consumer, so that a
-    malformed message cannot raise inside LCM's handler."""
+    (time.perf_counter, s) it was taken at, for LcmSubscriberSystem:
+    decoding (and rejecting what does not decode) is left to the consumer,
+    so that a malformed message cannot raise inside LCM's handler.
+
+    LcmSubscriberSystem keeps the newest message it was handed and
+    deserializes it at its next update: each RawMessage is numbered by
+    those updates, so that a consumer that polls sees how many it missed.
+    """
 
     def __init__(self):
         SerializerInterface.__init__(self)
-        self._count = 0  # messages received: numbers them
+        self._count = 0  # messages deserialized: numbers them
 
     def CreateDefaultValue(self):
         return AbstractValue.Make(RawMessage())
@@ -75,6 +91,9 @@ class RawMessage:
     wall: float = math.nan
     number: int = 0
 
+    def __deepcopy__(self, memo) -> RawMessage:
+        return self  # immutable: Drake's copies of the value can share it
+
 
 @dataclasses.dataclass
 class LiveFrame:
@@ -95,10 +114,10 @@ class LiveFrame:
 class _Held:
     """LcmPoseSource's abstract state (replaced, never mutated, on update)."""
 
-    last_message: bytes = b""
     last_number: int = 0
     offset_ms: int | None = None  # sender ms - 1000 * diagram time
     last_stamp_ms: int | None = None
+    intervals: tuple[int, ...] = ()  # the latest between timestamps (ms)
     pending: tuple[LiveFrame, ...] = ()  # received, not yet due (t > now)
     rows: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
     observations: np.ndarray | None = None
@@ -117,6 +136,9 @@ class LcmPoseSourceParams:
         that they never coincide with an estimator tick of 1/30 s.
       gap: a timestamp this much after the previous one (s) is noted as a
         gap (lost messages).
+      missing_ratio: a timestamp more than this many times the stream's
+        usual interval (the median of the latest ones) after the previous
+        one counts round(interval / usual) - 1 frames as missing.
       clock_tolerance: timestamps within this of the diagram's clock (s)
         are taken as on this machine's clock; others relative to the first
         message (as if it came without latency).
@@ -124,6 +146,7 @@ class LcmPoseSourceParams:
 
     poll_period: float = 0.002
     gap: float = 0.2
+    missing_ratio: float = 1.5
     clock_tolerance: float = 10.0
 
 
@@ -249,16 +272,17 @@ class LcmPoseSource(LeafSystem):
         held = dataclasses.replace(self._State(context), delivered=())
         held.problems = dict(held.problems)
         raw = self._message.Eval(context)
-        if raw.number > held.last_number + 1 and held.last_number > 0:
+        lost = raw.number - held.last_number - 1
+        if lost > 0:
             self._Note(
                 held,
                 "superseded",
-                f"{raw.number - held.last_number - 1} message(s) replaced by newer"
-                " ones before the loop took them in (it fell behind real time)",
+                f"{lost} message(s) replaced by newer ones before the loop took"
+                " them in (it fell behind real time)",
+                lost,
             )
-        held.last_number = max(held.last_number, raw.number)
-        if raw.data and raw.data != held.last_message:
-            held.last_message = raw.data
+        if raw.number > held.last_number:
+            held.last_number = raw.number
             frame = self._Decode(raw.data, now, held)
             if frame is not None:
                 frame.wall_received = raw.wall
@@ -284,9 +308,9 @@ class LcmPoseSource(LeafSystem):
             held.observations[j] = [*pose, frame.t, 1.0]
 
     @staticmethod
-    def _Note(held: _Held, kind: str, what: str) -> None:
-        count, first = held.problems.get(kind, (0, what))
-        held.problems[kind] = (count + 1, first)
+    def _Note(held: _Held, kind: str, what: str, count: int = 1) -> None:
+        previous, first = held.problems.get(kind, (0, what))
+        held.problems[kind] = (previous + count, first)
 
     def _Decode(self, message: bytes, now: float, held: _Held) -> LiveFrame | None:
         """The frame of one message, or None (noted) if it is unusable."""
@@ -301,22 +325,8 @@ class LcmPoseSource(LeafSystem):
         except (ValueError, TypeError, IndexError, KeyError) as e:
             self._Note(held, "malformed", f"message does not decode ({e})")
             return None
-        if held.last_stamp_ms is not None:
-            if stamp_ms <= held.last_stamp_ms:
-                self._Note(
-                    held,
-                    "out_of_order",
-                    f"timestamp {stamp_ms} ms not after {held.last_stamp_ms} ms",
-                )
-                return None
-            if stamp_ms - held.last_stamp_ms > 1000 * self._params.gap:
-                self._Note(
-                    held,
-                    "gap",
-                    f"{stamp_ms - held.last_stamp_ms} ms between timestamps"
-                    f" {held.last_stamp_ms} and {stamp_ms}",
-                )
-        held.last_stamp_ms = stamp_ms
+        if not self._CheckStamp(stamp_ms, held):
+            return None
         if held.offset_ms is None:
             held.offset_ms = self._origin_ms
             lag = (stamp_ms - self._origin_ms) / 1000.0 - now
@@ -332,6 +342,41 @@ class LcmPoseSource(LeafSystem):
         for name, p, q in zip(names, positions, quaternions, strict=True):
             self._AddLink(frame, name, p, q, held)
         return frame
+
+    def _CheckStamp(self, stamp_ms: int, held: _Held) -> bool:
+        """Notes an out-of-order timestamp (False: the message is dropped),
+        a gap, and frames missing by the stream's own rate."""
+        last = held.last_stamp_ms
+        if last is not None and stamp_ms <= last:
+            self._Note(
+                held, "out_of_order", f"timestamp {stamp_ms} ms not after {last} ms"
+            )
+            return False
+        held.last_stamp_ms = stamp_ms
+        if last is None:
+            return True
+        interval = stamp_ms - last
+        if interval > 1000 * self._params.gap:
+            self._Note(
+                held, "gap", f"{interval} ms between timestamps {last} and {stamp_ms}"
+            )
+            return True
+        if len(held.intervals) >= RATE_MIN:
+            usual = float(np.median(held.intervals))
+            missing = round(interval / usual) - 1
+            if interval > self._params.missing_ratio * usual and missing > 0:
+                self._Note(
+                    held,
+                    "missing",
+                    f"{missing} frame(s) missing before timestamp {stamp_ms} ms"
+                    f" ({interval} ms after the previous one; the stream's interval"
+                    f" is {usual:.0f} ms): lost on the way (e.g. the loop fell"
+                    " behind real time) or never sent",
+                    missing,
+                )
+                return True
+        held.intervals = (*held.intervals, interval)[-RATE_WINDOW:]
+        return True
 
     def _AddLink(self, frame, name, p, q, held: _Held) -> None:
         hand = next((h for h, link in HAND_LINKS.items() if link == name), None)

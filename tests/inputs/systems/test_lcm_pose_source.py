@@ -123,7 +123,7 @@ def test_bad_input_is_noted_once_and_skipped():
     h.Poll(1.6, Draw(ORIGIN_MS + 1600, right))
     h.Poll(1.7, Draw(ORIGIN_MS + 1700, right), skipped=2)
     problems = h.source.Problems(h.context)
-    assert problems["superseded"][0] == 1
+    assert problems["superseded"][0] == 2  # counted per message lost
     assert problems["superseded"][1].startswith("2 message(s) replaced")
     assert problems["malformed"][0] == 2 + 1  # two undecodable, a zero quaternion
     assert "does not decode" in problems["malformed"][1]
@@ -155,7 +155,9 @@ def test_timestamps_off_this_clock_are_taken_relative():
 
 def test_in_a_diagram_with_drake_lcm_systems():
     """Wired as igrip live wires it: DrakeLcm (memq) → LcmInterfaceSystem →
-    LcmSubscriberSystem(RawSerializer) → LcmPoseSource."""
+    LcmSubscriberSystem(RawSerializer) → LcmPoseSource. Messages handled
+    together (LcmSubscriberSystem keeps the newest) are counted missing by
+    the stream's rate."""
     from pydrake.lcm import DrakeLcm
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.lcm import LcmInterfaceSystem, LcmSubscriberSystem
@@ -175,3 +177,33 @@ def test_in_a_diagram_with_drake_lcm_systems():
     context = source.GetMyContextFromRoot(simulator.get_context())
     rows = source.get_measurements_output_port("right").Eval(context).reshape(4, 5)
     np.testing.assert_allclose(rows[-1], [0.3, 0.0, 0.1, 0.01, 1.0], atol=1e-6)
+
+    def Send(stamps_ms):  # messages handled together, then a poll
+        for stamp in stamps_ms:
+            lcm.Publish("P", Draw(stamp, {"right_hand": ([stamp, 0.0, 0.1], Q)}))
+        simulator.AdvanceTo(max(stamps_ms) / 1000.0 + 0.004)
+
+    for stamp in range(43, 250, 33):  # 30 Hz: each taken in
+        Send([stamp])
+    assert source.Delivered(context)[0] == 1 + 7
+    Send([274, 307, 340])  # the subscriber keeps the newest only
+    assert source.Delivered(context)[0] == 1 + 7 + 1
+    rows = source.get_measurements_output_port("right").Eval(context).reshape(4, 5)
+    np.testing.assert_allclose(rows[-2:, 3], [0.241, 0.340])
+    assert source.Problems(context)["missing"][0] == 2
+
+
+def test_frames_missing_by_the_streams_rate_are_counted():
+    """LCM drops a datagram that comes while the previous one is not yet
+    handled: the source counts the frames missing by the stream's own rate
+    (about 33 ms here), not the jitter."""
+    h = Harness(hands=["right"])
+    right = {"right_hand": ([0.1, 0.0, 0.1], Q)}
+    stamps = [1000, 1030, 1067, 1100, 1129, 1167, 1200]  # jitter, none missing
+    stamps += [1267, 1300, 1400, 1433]  # 1 missing, then 2
+    for stamp in stamps:
+        h.Poll(stamp / 1000.0, Draw(ORIGIN_MS + stamp, right))
+    count, first = h.source.Problems(h.context)["missing"]
+    assert count == 1 + 2
+    assert first.startswith("1 frame(s) missing before timestamp")
+    assert "gap" not in h.source.Problems(h.context)
