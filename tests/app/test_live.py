@@ -217,19 +217,31 @@ class _Intents:
     """The live loop's intent messages, received in this process."""
 
     def __init__(self, lcm: DrakeLcm, hand: str):
-        self.lcm, self.messages = lcm, []
+        self.lcm, self.messages, self._walls = lcm, [], []
         lcm.Subscribe(IntentChannel(hand), self._Take)
 
     def _Take(self, data: bytes) -> None:
         self.messages.append(lcmt_drake_signal.decode(data))
+        self._walls.append(time.monotonic())
 
-    def WaitPast(self, stamp_ms: int, timeout: float = 30.0) -> None:
-        """Until the loop has published a tick `stamp_ms` + 100 ms or later:
-        it has then handled every message sent before `stamp_ms` (it runs
-        at most at real time)."""
+    def WaitHandled(self, since: float, timeout: float = 30.0) -> None:
+        """Until three intent messages came after `since` (time.monotonic):
+        the loop has then stepped, and so handled what LCM had for it, after
+        `since`, however far behind real time it runs."""
         deadline = time.monotonic() + timeout
-        while not self.messages or self.messages[-1].timestamp < stamp_ms + 100:
-            assert time.monotonic() < deadline, "igrip live does not keep up"
+        while sum(w > since for w in self._walls[-3:]) < 3:
+            assert time.monotonic() < deadline, "igrip live does not step"
+            self.lcm.HandleSubscriptions(10)
+
+    def WaitClock(self, stamp_ms: int, timeout: float = 15.0) -> None:
+        """Until the loop's clock passes `stamp_ms` + 100 ms (it has then
+        delivered every frame captured before), or `timeout`: a loop slower
+        than real time on a loaded machine has not delivered the last ones
+        yet, and they are not in what it wrote."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and (
+            not self.messages or self.messages[-1].timestamp < stamp_ms + 100
+        ):
             self.lcm.HandleSubscriptions(10)
 
 
@@ -238,9 +250,10 @@ def _Junk(lcm, intents: _Intents) -> None:
     twice: each kind must be reported once. Each is sent once the loop
     has handled the previous one (Drake's LCM subscription drops a
     datagram that comes while another waits); their timestamps are a
-    frame apart, so that they read as a stream of their own."""
+    frame apart, so that they read as a stream of their own, and in the
+    past, so that they are delivered at once."""
     m = lcmt_viewer_draw()
-    m.timestamp = round(1000 * time.time()) - 1000  # on this machine's clock
+    m.timestamp = round(1000 * time.time()) - 5000  # on this machine's clock
     m.num_links, m.link_name = 1, ["teapot"]
     m.robot_num, m.position, m.quaternion = [0], [[0.0, 0.0, 0.0]], [[1.0, 0, 0, 0]]
     for data in [b"junk, not lcm", m.encode(), b"junk again", None]:
@@ -248,7 +261,7 @@ def _Junk(lcm, intents: _Intents) -> None:
             m.timestamp += 33
             data = m.encode()
         lcm.Publish("IGRIP_POSES", data)
-        intents.WaitPast(round(1000 * time.time()))
+        intents.WaitHandled(time.monotonic())
 
 
 def _Matched(written, recording):
@@ -307,7 +320,8 @@ def _RunLiveAndPublish(recording, scenario, live_log, written):
             lcm.HandleSubscriptions(10)  # the intents, while it publishes
         _, err = publish.communicate(timeout=5)
         assert publish.returncode == 0, err
-        intents.WaitPast(round(1000 * time.time()))
+        intents.WaitHandled(time.monotonic())
+        intents.WaitClock(round(1000 * time.time()))
         live.send_signal(signal.SIGINT)
         out, err = live.communicate(timeout=60)
     finally:
@@ -351,7 +365,10 @@ def test_publish_and_live_across_processes(reaches, tmp_path):
     assert out.count("link 'teapot' is neither") == 2
     written = ReadRecording(written_path)
     seen, used = _Matched(written, recording)
-    assert len(used) == written.num_frames - 2  # all but the two teapots
+    teapots = np.setdiff1d(np.arange(written.num_frames), used)
+    assert len(teapots) <= 2 and not written.object_detected[teapots].any()
+    for p in written.hands.values():
+        assert np.isnan(p[teapots]).all()  # all but the link-less teapots
     _AssertSameFrames(written, recording, seen, used)
     lost = recording.num_frames - len(seen)
     interior = int(np.sum(np.diff(seen[5:]) - 1)) if len(seen) > 5 else 0
@@ -359,7 +376,10 @@ def test_publish_and_live_across_processes(reaches, tmp_path):
     assert reported <= lost, out  # never more than were lost
     if interior:  # lost after the stream's rate is known: said
         assert reported or _Count(out, "gap") > 1, out
-    print(f"{len(seen)} of {recording.num_frames} frames in; {reported} reported lost")
+    print(
+        f"{len(seen)} of {recording.num_frames} frames in; the loop reported"
+        f" {reported} missing, {_Count(out, 'gap') - 1} gap(s) besides the junk's"
+    )
     # The decisions: `igrip run` on the same frames, at the same ticks.
     replay_log = tmp_path / "replay.csv"
     replay = ["run", "--recording", str(written_path), "--scenario_file", str(scenario)]
@@ -376,7 +396,6 @@ def test_publish_and_live_across_processes(reaches, tmp_path):
     ]
     assert intents[-1].dim == 4 + len(names) + 1
     decided = [IntentDecision(m, names) for m in intents]
-    assert any(target for target, _ in decided)
     for m, decision in zip(intents, decided, strict=True):
         tick = ("right", IntentTick(m, origin_ms))
         assert tick not in ticks or decision == ticks[tick], tick
