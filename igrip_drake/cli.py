@@ -452,6 +452,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except USER_ERRORS as e:
         print(f"igrip: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # a file named on the command line (or in a scenario)
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"igrip: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("igrip: interrupted", file=sys.stderr)
         return 130

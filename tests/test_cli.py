@@ -245,3 +245,10 @@ def test_selector_option_chooses_the_target_selector():
         assert _Scenario(args).estimator.target_selector.method == "weighted_sum"
         args = _Parser().parse_args([command])
         assert _Scenario(args).estimator.target_selector.method == "evidence"
+
+
+def test_a_missing_file_is_one_line_naming_it(tmp_path, capsys):
+    missing = tmp_path / "nowhere.jsonl"
+    assert main(["run", "--recording", str(missing), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"igrip: error: {missing}: No such file or directory"
