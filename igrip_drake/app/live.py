@@ -29,7 +29,6 @@ from pydrake.systems.lcm import (
     LcmPublisherSystem,
     LcmSubscriberSystem,
 )
-from pydrake.systems.primitives import LogVectorOutput
 
 from igrip_drake.app.arguments import (
     SCENARIO_OPTIONS,
@@ -39,7 +38,12 @@ from igrip_drake.app.arguments import (
     ScenarioFromArguments,
 )
 from igrip_drake.app.diagrams.igrip_diagram import AddScenarioEstimator
-from igrip_drake.app.runner import LOGGED_OUTPUTS, HandLog, RunResult
+from igrip_drake.app.runner import (
+    LOGGED_OUTPUTS,
+    AddHandLoggers,
+    HandLogs,
+    RunResult,
+)
 from igrip_drake.app.scenario import PrepareObject, Scenario, ScenarioInputs
 from igrip_drake.app.systems.intent_signal import IntentSignal
 from igrip_drake.estimator.objects import PlacedObject
@@ -209,13 +213,14 @@ def _BuildLiveDiagram(
     )
     period = scenario.estimator.update_period
     _AddIntentPublishers(builder, added.estimator.hands, names, lcm, period, origin_ms)
-    loggers = {
-        hand: {
-            name: LogVectorOutput(ports.outputs[name], builder, publish_period=period)
-            for name in LOGGED_OUTPUTS
-        }
-        for hand, ports in added.estimator.hands.items()
-    }
+    hands = added.estimator.hands
+    loggers = AddHandLoggers(
+        builder,
+        lambda hand, name: hands[hand].outputs[name],
+        list(hands),
+        LOGGED_OUTPUTS,
+        period,
+    )
     monitor = builder.AddNamedSystem(
         "live_monitor", _LiveMonitor(options.source.poll_period, period)
     )
@@ -363,12 +368,7 @@ class _Watch:
 
 
 def _Result(scenario, objects, live, simulator, simulated, wall, problems, origin_ms):
-    context = simulator.get_context()
-    hands = {}
-    for hand, by_name in live.loggers.items():
-        found = {n: logger.FindLog(context) for n, logger in by_name.items()}
-        times = found[LOGGED_OUTPUTS[0]].sample_times()
-        hands[hand] = HandLog(times, {n: log.data().T for n, log in found.items()})
+    hands = HandLogs(live.loggers, simulator.get_context())
     names = [o.model.name for o in objects]
     recording = LiveRecording(live.monitor.frames, scenario.hands, names, origin_ms)
     run = RunResult(

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
 from igrip_drake.app.scenario import LoadScenarioInputs, Scenario, ScenarioInputs
@@ -96,6 +96,36 @@ def RunScenario(
     return logged.Run(scenario, inputs, progress)
 
 
+def AddHandLoggers(
+    builder: DiagramBuilder,
+    port: Callable[[str, str], OutputPort],
+    hands: Sequence[str],
+    names: Sequence[str],
+    period: float,
+) -> dict[str, dict[str, VectorLogSink]]:
+    """Per hand, a LogVectorOutput of each output `port(hand, name)`, logging
+    every `period` (s)."""
+    return {
+        hand: {
+            name: LogVectorOutput(port(hand, name), builder, publish_period=period)
+            for name in names
+        }
+        for hand in hands
+    }
+
+
+def HandLogs(
+    loggers: dict[str, dict[str, VectorLogSink]], context: Context
+) -> dict[str, HandLog]:
+    """What the AddHandLoggers loggers hold in the root `context`."""
+    hands = {}
+    for hand, by_name in loggers.items():
+        found = {n: logger.FindLog(context) for n, logger in by_name.items()}
+        times = next(iter(found.values())).sample_times()
+        hands[hand] = HandLog(times, {n: log.data().T for n, log in found.items()})
+    return hands
+
+
 class LoggedSimulator:
     """A Simulator of `system` with loggers of each hand's "<hand>/<name>"
     outputs at every tick; Run plays a scenario's input from t = 0."""
@@ -103,19 +133,13 @@ class LoggedSimulator:
     def __init__(self, system: Diagram, scenario: Scenario, names: Sequence[str]):
         builder = DiagramBuilder()
         builder.AddSystem(system)
-        period = scenario.estimator.update_period
-        self.names = list(names)
-        self.loggers = {
-            hand: {
-                name: LogVectorOutput(
-                    system.GetOutputPort(f"{hand}/{name}"),
-                    builder,
-                    publish_period=period,
-                )
-                for name in names
-            }
-            for hand in scenario.hands
-        }
+        self.loggers = AddHandLoggers(
+            builder,
+            lambda hand, name: system.GetOutputPort(f"{hand}/{name}"),
+            scenario.hands,
+            names,
+            scenario.estimator.update_period,
+        )
         self.system = system
         self.simulator = Simulator(builder.Build())
 
@@ -139,12 +163,7 @@ class LoggedSimulator:
             if progress is not None:
                 progress(t, end)
         wall = time.perf_counter() - start_wall
-        context = self.simulator.get_context()
-        hands = {}
-        for hand, by_name in self.loggers.items():
-            found = {n: logger.FindLog(context) for n, logger in by_name.items()}
-            times = found[self.names[0]].sample_times()
-            hands[hand] = HandLog(times, {n: log.data().T for n, log in found.items()})
+        hands = HandLogs(self.loggers, self.simulator.get_context())
         return RunResult(scenario, inputs, hands, end, wall)
 
 
