@@ -44,7 +44,12 @@ from igrip_drake.app.runner import (
     HandLogs,
     RunResult,
 )
-from igrip_drake.app.scenario import PrepareObject, Scenario, ScenarioInputs
+from igrip_drake.app.scenario import (
+    PrepareObject,
+    Scenario,
+    ScenarioHands,
+    ScenarioInputs,
+)
 from igrip_drake.app.systems.intent_signal import IntentSignal
 from igrip_drake.estimator.objects import PlacedObject
 from igrip_drake.estimator.params import EstimatorParams
@@ -678,10 +683,10 @@ def _Live(args) -> int:
     from pydrake.geometry import StartMeshcat
 
     from igrip_drake.app.runner import WriteLog
-    from igrip_drake.inputs.recording import HANDS, ReadRecording, WriteRecording
+    from igrip_drake.inputs.recording import ReadRecording, WriteRecording
 
     scenario = ScenarioFromArguments(args)
-    scenario.hands = scenario.hands or list(HANDS)
+    scenario.hands = ScenarioHands(scenario)
     played = ReadRecording(args.play) if args.play else None
     lcm = _Lcm(args.lcm_url)
     options = LiveOptions(channel=args.channel, duration=args.duration or 0.0)

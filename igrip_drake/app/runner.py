@@ -17,7 +17,12 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPo
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
-from igrip_drake.app.scenario import LoadScenarioInputs, Scenario, ScenarioInputs
+from igrip_drake.app.scenario import (
+    LoadScenarioInputs,
+    Scenario,
+    ScenarioHands,
+    ScenarioInputs,
+)
 from igrip_drake.estimator.diagrams.igrip_estimator import HAND_STATE_OUTPUTS
 from igrip_drake.estimator.objects import GRIPS
 from igrip_drake.estimator.wires import METRIC_NAMES, NUM_METRICS
@@ -88,8 +93,8 @@ def RunScenario(
     """
     if inputs is None:
         inputs = LoadScenarioInputs(scenario)
-    if not scenario.hands:  # unset: the hands the streams have
-        scenario = dataclasses.replace(scenario, hands=list(inputs.recording.hands))
+    hands = ScenarioHands(scenario, inputs.recording.hands)
+    scenario = dataclasses.replace(scenario, hands=hands)
     system = make_diagram(scenario, meshcat, inputs=inputs)
     logged = LoggedSimulator(system, scenario, outputs)
     logged.simulator.set_target_realtime_rate(realtime_rate)

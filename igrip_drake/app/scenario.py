@@ -8,7 +8,7 @@ dataclasses below (a misspelt key is an error). The source is a tagged union:
 import copy
 import dataclasses
 import functools
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -208,8 +208,8 @@ def LoadScenario(
     ):
         # The file did not set its own base_dir: its paths are relative to it.
         scenario.base_dir = str(Path(filename).resolve().parent)
-    if not scenario.hands and not isinstance(scenario.source, Recorded):
-        scenario.hands = list(HANDS)  # a recording's hands are known on reading
+    if not isinstance(scenario.source, Recorded):  # a recording's: on reading
+        scenario.hands = ScenarioHands(scenario)
     _Validate(scenario, where)
     return scenario
 
@@ -342,6 +342,12 @@ class ScenarioInputs:
     objects: list[PlacedObject]
 
 
+def ScenarioHands(scenario: Scenario, available: Sequence[str] = HANDS) -> list[str]:
+    """The hands to estimate: the scenario's, or when it lists none, every
+    hand the source has (`available`: a recording's, both otherwise)."""
+    return list(scenario.hands) or list(available)
+
+
 def PrepareObject(scenario: Scenario, placement: ObjectPlacement) -> ObjectModel:
     """The prepared model of a placement (catalogue name or user mesh)."""
     source = str(scenario.Resolve(placement.mesh)) if placement.mesh else placement.name
@@ -359,7 +365,7 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
     """
     source = scenario.source
     if isinstance(source, Simulated):
-        scenario.hands = scenario.hands or list(HANDS)
+        scenario.hands = ScenarioHands(scenario)
         placed = [
             PlacedObject(model, placement.X_WR(model))
             for placement in scenario.objects
@@ -374,8 +380,7 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
         return ScenarioInputs(recording, placed)
     path = scenario.Resolve(source.file)
     recording = ReadRecording(path)
-    if not scenario.hands:
-        scenario.hands = list(recording.hands)  # the recording's hands
+    scenario.hands = ScenarioHands(scenario, recording.hands)
     missing = [h for h in scenario.hands if h not in recording.hands]
     if missing:
         raise ScenarioError(

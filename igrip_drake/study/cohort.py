@@ -34,6 +34,7 @@ from igrip_drake.app.scenario import (
     Recorded,
     Scenario,
     ScenarioError,
+    ScenarioHands,
     ScenarioInputs,
     Simulated,
 )
@@ -217,7 +218,7 @@ def ParticipantScenario(
             simulator, hand_point_offset=list(params.layout.wrist_offset)
         )
     source = dataclasses.replace(base.source, simulator=simulator)
-    hands = base.hands or list(HANDS)  # unset: both, as LoadScenario reads it
+    hands = ScenarioHands(base)
     return dataclasses.replace(base, objects=objects, source=source, hands=hands)
 
 
