@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Callable
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -118,12 +118,49 @@ class RecordingError(ValueError):
 # --- Reading. ---
 
 
+class _OutOfRange:
+    """A JSON number that no double can hold (`1e400`, a 400-digit integer),
+    kept as its text so that the field that holds it can say so."""
+
+    def __init__(self, text: str):
+        self.text = text
+
+    def Describe(self) -> str:
+        digits = self.text.lstrip("-")
+        if len(self.text) <= 30:
+            return self.text
+        if digits.isdigit():
+            return f"a {len(digits)}-digit integer"
+        return self.text[:27] + "..."
+
+
+_MAX_INT_DIGITS = 309  # 10**309 > the largest double (1.8e308)
+
+
+def _ParseFloat(text: str) -> float | _OutOfRange:
+    value = float(text)
+    return value if math.isfinite(value) else _OutOfRange(text)
+
+
+def _ParseInt(text: str) -> int | _OutOfRange:
+    if len(text.lstrip("-")) > _MAX_INT_DIGITS:
+        return _OutOfRange(text)
+    value = int(text)
+    try:
+        float(value)
+    except OverflowError:
+        return _OutOfRange(text)
+    return value
+
+
 def _Describe(value) -> str:
     """A short description of a JSON value, for error messages."""
     if value is None:
         return "null"
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, _OutOfRange):
+        return value.Describe()
     if isinstance(value, int | float):
         return repr(value)
     if isinstance(value, str):
@@ -136,6 +173,13 @@ def _Describe(value) -> str:
 
 def _IsNumber(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _NumberError(value) -> str:
+    """What a number field says of a `value` that is not a (finite) number."""
+    if isinstance(value, _OutOfRange):
+        return f"expected a finite number, got {value.Describe()}"
+    return f"expected a number, got {_Describe(value)}"
 
 
 class _LineParser:
@@ -172,7 +216,7 @@ class _LineParser:
 
     def Number(self, value, field: str) -> float:
         if not _IsNumber(value):
-            raise self.Fail(field, f"expected a number, got {_Describe(value)}")
+            raise self.Fail(field, _NumberError(value))
         return float(value)
 
     def Vector(self, value, size: int, field: str) -> list[float]:
@@ -182,16 +226,19 @@ class _LineParser:
             raise self.Fail(field, f"expected {size} numbers, got {len(value)}")
         for i, item in enumerate(value):
             if not _IsNumber(item):
-                raise self.Fail(
-                    f"{field}[{i}]", f"expected a number, got {_Describe(item)}"
-                )
+                raise self.Fail(f"{field}[{i}]", _NumberError(item))
         return [float(item) for item in value]
 
     def Quaternion(self, value, field: str) -> list[float]:
+        """The unit quaternion of `value` (w, x, y, z), normalised; one that
+        is already unit to double precision is kept as it is, so that a
+        written recording reads back exactly."""
         q = self.Vector(value, 4, field)
-        norm = math.sqrt(sum(c * c for c in q))
+        norm = math.hypot(*q)  # no overflow for huge components
         if not norm > 1e-9:
             raise self.Fail(field, "expected a non-zero quaternion (w, x, y, z)")
+        if abs(norm - 1.0) <= _UNIT_TOLERANCE:
+            return q
         return [c / norm for c in q]
 
     def String(self, value, field: str) -> str:
@@ -212,6 +259,10 @@ class _LineParser:
         return value
 
 
+_UNIT_TOLERANCE = 4 * sys.float_info.epsilon
+"""A quaternion whose norm is this close to 1 is unit as far as doubles go."""
+
+
 def _RejectConstant(name: str):
     raise ValueError(f"{name} is not allowed (write null for a missing value)")
 
@@ -228,12 +279,18 @@ def _UniqueKeys(pairs: list[tuple[str, object]]) -> dict:
 def _ParseJson(parser: _LineParser, text: str):
     try:
         return json.loads(
-            text, parse_constant=_RejectConstant, object_pairs_hook=_UniqueKeys
+            text,
+            parse_constant=_RejectConstant,
+            parse_float=_ParseFloat,
+            parse_int=_ParseInt,
+            object_pairs_hook=_UniqueKeys,
         )
     except json.JSONDecodeError as e:
         raise parser.Fail("", f"invalid JSON: {e.msg} (column {e.colno})") from None
     except ValueError as e:
         raise parser.Fail("", f"invalid JSON: {e}") from None
+    except RecursionError:
+        raise parser.Fail("", "invalid JSON: nested too deeply") from None
 
 
 @dataclasses.dataclass
@@ -269,6 +326,7 @@ def _ParseHeader(parser: _LineParser, value) -> _Header:
         raise parser.Fail(
             "header.metadata", f"expected an object, got {_Describe(metadata)}"
         )
+    _CheckNumbers(parser, metadata, "header.metadata")
     return _Header(
         length_scale=LENGTH_UNITS[length],
         time_scale=TIME_UNITS[time],
@@ -324,6 +382,20 @@ def _ParseFrame(parser: _LineParser, header: dict) -> tuple[Quaternion, np.ndarr
     return Quaternion(q_WF), p_WF
 
 
+def _CheckNumbers(parser: _LineParser, value, field: str) -> None:
+    """Rejects the out-of-range numbers anywhere in a free-form `value`
+    (iteratively: JSON may nest deeper than Python recurses)."""
+    stack = [(field, value)]
+    while stack:
+        field, value = stack.pop()
+        if isinstance(value, _OutOfRange):
+            raise parser.Fail(field, _NumberError(value))
+        if isinstance(value, dict):
+            stack.extend((f"{field}.{k}", v) for k, v in value.items())
+        elif isinstance(value, list):
+            stack.extend((f"{field}[{i}]", v) for i, v in enumerate(value))
+
+
 def _ParseHeaderHands(parser: _LineParser, hands) -> list[str]:
     if not isinstance(hands, list) or not hands:
         raise parser.Fail(
@@ -368,11 +440,13 @@ def _Entries(parser: _LineParser, value, field: str, index: dict, unknown: str):
 class _FrameBuffer:
     """Accumulates the parsed frames in file units and frame F."""
 
-    def __init__(self, header: _Header):
+    def __init__(self, label: str, header: _Header):
+        self.label = label
         self.header = header
         self.hand_index = {h: i for i, h in enumerate(header.hands)}
         self.object_index = {o: j for j, o in enumerate(header.objects)}
         self.times: list[float] = []
+        self.lines: list[int] = []  # the file line of each frame
         self.received: list[float] = []
         # Sparse entries: (frame, hand/object index, values...).
         self.hand_rows: list[tuple[int, int, list[float], float]] = []
@@ -401,6 +475,7 @@ class _FrameBuffer:
                     f"expected a time >= t ({t:g}), got {received:g}",
                 )
         k = len(self.times)
+        self.lines.append(parser.line_number)
         self.times.append(t)
         self.received.append(received)
         self._AddHands(parser, k, value.get("hands", {}))
@@ -447,49 +522,75 @@ class _FrameBuffer:
                 self.object_rows.append((k, j, p, q))
 
     def ToRecording(self, trials: list[Trial]) -> Recording:
+        """The recording in SI and the world frame; every converted value
+        checked finite (a large file value can overflow in the conversion)
+        and the times still strictly increasing."""
         header = self.header
-        s = header.length_scale
         n, m = len(self.times), len(header.objects)
         times = np.array(self.times) * header.time_scale
         received = np.array(self.received) * header.time_scale
-
-        hands = {}
-        confidence = {}
+        for k in np.flatnonzero(np.diff(times) <= 0)[:1] + 1:
+            raise self._Fail(
+                k,
+                "frames.t",
+                f"expected a time after the previous frame's once"
+                f" in seconds ({times[k - 1]!r} s), got {times[k]!r} s",
+            )
         p_FH = np.full((len(header.hands), n, 3), np.nan)
         c = np.full((len(header.hands), n), np.nan)
         if self.hand_rows:
             k, i, p, conf = zip(*self.hand_rows, strict=True)
             p_FH[list(i), list(k)] = p
             c[list(i), list(k)] = conf
-        R_WF = RotationMatrix(header.q_WF).matrix()
-        p_WH = s * (p_FH @ R_WF.T + header.p_WF)
+        p_WH = self._ToWorld(p_FH)
         for i, hand in enumerate(header.hands):
-            hands[hand] = p_WH[i]
-            confidence[hand] = c[i]
-
+            self._CheckFinite(p_FH[i], p_WH[i], f"frames.hands.{hand}.p")
         positions = np.full((n, m, 3), np.nan)
         quaternions = np.full((n, m, 4), np.nan)
         detected = np.zeros((n, m), dtype=bool)
         if self.object_rows:
             k, j, p, q = zip(*self.object_rows, strict=True)
             k, j = list(k), list(j)
-            positions[k, j] = s * (np.array(p) @ R_WF.T + header.p_WF)
+            positions[k, j] = p
             quaternions[k, j] = [
                 header.q_WF.multiply(Quaternion(q_FO)).wxyz() for q_FO in q
             ]
             detected[k, j] = True
+        p_WO = self._ToWorld(positions)
+        for j, name in enumerate(header.objects):
+            self._CheckFinite(positions[:, j], p_WO[:, j], f"frames.objects.{name}.p")
         return Recording(
             times=times,
             received_times=received,
-            hands=hands,
-            hand_confidence=confidence,
+            hands=dict(zip(header.hands, p_WH, strict=True)),
+            hand_confidence=dict(zip(header.hands, c, strict=True)),
             object_names=list(header.objects),
-            object_positions=positions,
+            object_positions=p_WO,
             object_quaternions=quaternions,
             object_detected=detected,
             trials=trials,
             metadata=header.metadata,
         )
+
+    def _ToWorld(self, p_F: np.ndarray) -> np.ndarray:
+        """p_W (m) of positions p_F (file unit, frame F; NaN rows stay NaN)."""
+        R_WF = RotationMatrix(self.header.q_WF).matrix()
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self.header.length_scale * (p_F @ R_WF.T + self.header.p_WF)
+
+    def _CheckFinite(self, p_F: np.ndarray, p_W: np.ndarray, field: str) -> None:
+        """Fails at the first frame whose given position is not finite in W."""
+        bad = ~np.isnan(p_F[:, 0]) & ~np.all(np.isfinite(p_W), axis=1)
+        for k in np.flatnonzero(bad)[:1]:
+            raise self._Fail(
+                k,
+                field,
+                "expected a position that stays finite in the world frame"
+                f" (units and header.frame.X_WF applied), got {p_F[k].tolist()}",
+            )
+
+    def _Fail(self, k: int, field: str, message: str) -> RecordingError:
+        return _LineParser(self.label, self.lines[k]).Fail(field, message)
 
 
 _TRIAL_TIMES = (
@@ -584,14 +685,18 @@ def ReadRecording(path: str | Path) -> Recording:
         message naming the file, the line and the field.
       OSError: when the file cannot be read.
     """
-    label = str(path)
     with open(path, "rb") as f:
-        lines = f.read().split(b"\n")
+        data = f.read()
+    return _ParseRecording(str(path), data)
+
+
+def _ParseRecording(label: str, data: bytes) -> Recording:
+    """The recording of a file's bytes (`label` names it in errors)."""
     header: _Header | None = None
     frames: _FrameBuffer | None = None
     trials: list[Trial] = []
     last_line = 0
-    for line_number, raw in enumerate(lines, start=1):
+    for line_number, raw in enumerate(data.split(b"\n"), start=1):
         parser = _LineParser(label, line_number)
         try:
             text = raw.decode("utf-8")
@@ -605,7 +710,7 @@ def ReadRecording(path: str | Path) -> Recording:
         value = _ParseJson(parser, text)
         if header is None:
             header = _ParseHeader(parser, value)
-            frames = _FrameBuffer(header)
+            frames = _FrameBuffer(label, header)
             continue
         if not isinstance(value, dict):
             raise parser.Fail("", f"expected an object, got {_Describe(value)}")
@@ -629,18 +734,10 @@ def ReadRecording(path: str | Path) -> Recording:
 
 # --- Writing. ---
 
-_LENGTH_DECIMALS = {"m": 7, "cm": 5, "mm": 4}
-_TIME_DECIMALS = {"s": 6, "ms": 3}
-
-
-def _Rounder(decimals: int) -> Callable[[np.ndarray], list]:
-    def Round(values) -> list:
-        return [round(float(v), decimals) for v in np.atleast_1d(values)]
-
-    return Round
-
 
 def _CheckRecording(recording: Recording) -> None:
+    """The in-memory checks of what a file cannot say (shapes, partly
+    missing rows); the rest is checked by reading the written lines back."""
     n = len(recording.times)
     m = len(recording.object_names)
     times = np.asarray(recording.times, dtype=float)
@@ -648,8 +745,9 @@ def _CheckRecording(recording: Recording) -> None:
         raise ValueError("Recording.times must be a non-empty (N,) array")
     if not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
         raise ValueError("Recording.times must be finite and strictly increasing")
-    if np.shape(recording.received_times) != (n,):
-        raise ValueError("Recording.received_times must have shape (N,)")
+    received = np.asarray(recording.received_times, dtype=float)
+    if received.shape != (n,) or not np.all(np.isfinite(received)):
+        raise ValueError("Recording.received_times must be finite, of shape (N,)")
     _CheckHandArrays(recording, n)
     for name, shape in (
         ("object_positions", (n, m, 3)),
@@ -666,13 +764,24 @@ def _CheckRecording(recording: Recording) -> None:
 
 
 def _CheckHandArrays(recording: Recording, n: int) -> None:
+    """Each hand row finite or all NaN (missing); a present hand's
+    confidence finite."""
     for hand, p in recording.hands.items():
         if hand not in HANDS:
             raise ValueError(f"unknown hand {hand!r} (expected one of {HANDS})")
-        if np.shape(p) != (n, 3):
+        p = np.asarray(p, dtype=float)
+        if p.shape != (n, 3):
             raise ValueError(f"Recording.hands[{hand!r}] must have shape (N, 3)")
-        if np.shape(recording.hand_confidence.get(hand, np.ones(n))) != (n,):
+        c = np.asarray(recording.hand_confidence.get(hand, np.ones(n)), dtype=float)
+        if c.shape != (n,):
             raise ValueError(f"Recording.hand_confidence[{hand!r}] must be (N,)")
+        missing = np.all(np.isnan(p), axis=1)
+        present = np.all(np.isfinite(p), axis=1) & np.isfinite(c)
+        for k in np.flatnonzero(~missing & ~present)[:1]:
+            raise ValueError(
+                f"Recording.hands[{hand!r}][{k}] must be finite with a finite"
+                f" confidence, or all NaN (missing); got {p[k]}, {c[k]}"
+            )
 
 
 def WriteRecording(
@@ -686,13 +795,21 @@ def WriteRecording(
 
     The file's frame is the world frame (identity X_WF). NaN hand rows are
     written as null, undetected objects are left out of their frame, and
-    numbers are rounded (1e-7 m, 1e-6 s, 1e-9 for quaternions).
+    numbers are written in full (the shortest decimal that reads back to the
+    same double): in m and s the file reads back exactly, in other units to
+    within the unit conversion's rounding. The lines are read back before
+    the file is written, so that a file that `ReadRecording` would reject is
+    never written.
 
     Args:
       recording: the recording (SI, world frame).
       path: the file to write.
       length_unit: "m", "cm" or "mm".
       time_unit: "s" or "ms".
+
+    Raises:
+      ValueError: the recording cannot be written as a valid file (the
+        message says which array, frame or trial).
     """
     if length_unit not in LENGTH_UNITS:
         raise ValueError(f"length_unit must be one of {tuple(LENGTH_UNITS)}")
@@ -714,33 +831,43 @@ def WriteRecording(
         "metadata": recording.metadata,
     }
     lines = _LineWriter(recording, hands, length_unit, time_unit)
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(json.dumps(header, allow_nan=False) + "\n")
-        for k in range(len(lines.times)):
-            f.write(_Dump(lines.Frame(k)))
-        for trial in recording.trials:
-            f.write(_Dump(lines.Trial(trial)))
+    text = "".join(
+        [
+            _Dump(header, "header"),
+            *(_Dump(lines.Frame(k), f"frame {k}") for k in range(len(lines.times))),
+            *(_Dump(lines.Trial(t), f"trial {i}") for i, t in enumerate(lines.trials)),
+        ]
+    )
+    data = text.encode("utf-8")
+    try:
+        _ParseRecording(str(path), data)
+    except RecordingError as e:
+        raise ValueError(
+            f"WriteRecording: would write an unreadable file: {e}"
+        ) from None
+    with open(path, "wb") as f:
+        f.write(data)
 
 
-def _Dump(value: dict) -> str:
-    return json.dumps(value, allow_nan=False, separators=(",", ":")) + "\n"
+def _Dump(value: dict, what: str) -> str:
+    try:
+        return json.dumps(value, allow_nan=False, separators=(",", ":")) + "\n"
+    except (TypeError, ValueError, RecursionError) as e:
+        raise ValueError(f"WriteRecording: {what}: not JSON ({e})") from None
 
 
 class _LineWriter:
-    """The frame and trial lines of a recording, in the file's units,
-    rounded."""
+    """The frame and trial lines of a recording, in the file's units."""
 
     def __init__(
         self, recording: Recording, hands: list[str], length_unit: str, time_unit: str
     ):
-        self.length = _Rounder(_LENGTH_DECIMALS[length_unit])
-        self.time = _Rounder(_TIME_DECIMALS[time_unit])
-        self.unit = _Rounder(9)
         to_length = 1.0 / LENGTH_UNITS[length_unit]
         self.to_time = 1.0 / TIME_UNITS[time_unit]
         self.names = recording.object_names
-        self.times = self.time(np.asarray(recording.times) * self.to_time)
-        self.received = self.time(np.asarray(recording.received_times) * self.to_time)
+        self.trials = recording.trials
+        self.times = np.asarray(recording.times, dtype=float) * self.to_time
+        self.received = np.asarray(recording.received_times, dtype=float) * self.to_time
         self.p_H = {h: np.asarray(recording.hands[h]) * to_length for h in hands}
         self.confidence = {
             h: np.asarray(recording.hand_confidence.get(h, np.ones(len(self.times))))
@@ -751,10 +878,10 @@ class _LineWriter:
         self.detected = np.asarray(recording.object_detected, dtype=bool)
 
     def Frame(self, k: int) -> dict:
-        t = self.times[k]
+        t = float(self.times[k])
         frame = {"type": "frame", "t": t}
         if self.received[k] != t:
-            frame["received"] = self.received[k]
+            frame["received"] = float(self.received[k])
         frame["hands"] = {h: self._Hand(h, k) for h in self.p_H}
         objects = {}
         for j in np.flatnonzero(self.detected[k]):
@@ -767,8 +894,8 @@ class _LineWriter:
                     f" {k} but its pose is not finite"
                 )
             objects[self.names[j]] = {
-                "p": self.length(self.p_O[k, j]),
-                "q": self.unit(self.q_O[k, j]),
+                "p": [float(v) for v in self.p_O[k, j]],
+                "q": [float(v) for v in self.q_O[k, j]],
             }
         if objects:
             frame["objects"] = objects
@@ -776,17 +903,17 @@ class _LineWriter:
 
     def _Hand(self, hand: str, k: int) -> dict | None:
         p = self.p_H[hand][k]
-        if not np.all(np.isfinite(p)):
+        if np.all(np.isnan(p)):
             return None
-        entry = {"p": self.length(p)}
-        c = self.confidence[hand][k]
-        if np.isfinite(c) and c != 1.0:
-            entry["confidence"] = round(float(c), 6)
+        entry = {"p": [float(v) for v in p]}
+        c = float(self.confidence[hand][k])
+        if c != 1.0:
+            entry["confidence"] = c
         return entry
 
     def Trial(self, trial: Trial) -> dict:
         def time(t: float) -> float:
-            return self.time(t * self.to_time)[0]
+            return float(t) * self.to_time
 
         return {
             "type": "trial",
