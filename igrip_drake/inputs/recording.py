@@ -171,6 +171,18 @@ def _Describe(value) -> str:
     return "an object"
 
 
+def _Key(key: str) -> str:
+    """A file's key as a part of a field name: at most 30 characters."""
+    return key if len(key) <= 30 else key[:27] + "..."
+
+
+def _Printable(text: str) -> str:
+    """`text` with control characters escaped: an error stays one line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def _IsNumber(value) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
@@ -191,7 +203,8 @@ class _LineParser:
 
     def Fail(self, field: str, message: str) -> RecordingError:
         prefix = f"{self.label}:{self.line_number}: "
-        return RecordingError(prefix + (f"{field}: " if field else "") + message)
+        text = (f"{field}: " if field else "") + message
+        return RecordingError(prefix + _Printable(text))
 
     def Object(
         self,
@@ -206,7 +219,7 @@ class _LineParser:
             if key not in required and key not in optional:
                 allowed = ", ".join(required + optional)
                 raise self.Fail(
-                    f"{field}.{key}" if field else key,
+                    f"{field}.{_Key(key)}" if field else _Key(key),
                     f"unknown key (expected one of: {allowed})",
                 )
         for key in required:
@@ -291,6 +304,19 @@ def _ParseJson(parser: _LineParser, text: str):
         raise parser.Fail("", f"invalid JSON: {e}") from None
     except RecursionError:
         raise parser.Fail("", "invalid JSON: nested too deeply") from None
+
+
+def ParseJsonLine(label: str, line_number: int, text: str, field: str = ""):
+    """One line of JSON, parsed as strictly as the recording's lines: no
+    NaN/Infinity, no duplicate keys, every number a finite double.
+
+    Raises:
+      RecordingError: ``label:line: [field: ]what`` (one line).
+    """
+    parser = _LineParser(label, line_number)
+    value = _ParseJson(parser, text)
+    _CheckNumbers(parser, value, field)
+    return value
 
 
 @dataclasses.dataclass
@@ -391,7 +417,7 @@ def _CheckNumbers(parser: _LineParser, value, field: str) -> None:
         if isinstance(value, _OutOfRange):
             raise parser.Fail(field, _NumberError(value))
         if isinstance(value, dict):
-            stack.extend((f"{field}.{k}", v) for k, v in value.items())
+            stack.extend((f"{field}.{_Key(k)}", v) for k, v in value.items())
         elif isinstance(value, list):
             stack.extend((f"{field}[{i}]", v) for i, v in enumerate(value))
 
@@ -432,7 +458,7 @@ def _Entries(parser: _LineParser, value, field: str, index: dict, unknown: str):
         raise parser.Fail(field, f"expected an object, got {_Describe(value)}")
     for name, entry in value.items():
         if name not in index:
-            raise parser.Fail(f"{field}.{name}", unknown)
+            raise parser.Fail(f"{field}.{_Key(name)}", unknown)
         if entry is not None:
             yield f"{field}.{name}", index[name], entry
 
@@ -696,6 +722,7 @@ def _ParseRecording(label: str, data: bytes) -> Recording:
     frames: _FrameBuffer | None = None
     trials: list[Trial] = []
     last_line = 0
+    data = data.removeprefix(b"\xef\xbb\xbf")  # a byte-order mark
     for line_number, raw in enumerate(data.split(b"\n"), start=1):
         parser = _LineParser(label, line_number)
         try:

@@ -8,13 +8,31 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from igrip_drake.inputs.recording import ReadRecording, Recording, RecordingError
+from igrip_drake.inputs.recording import (
+    ParseJsonLine,
+    ReadRecording,
+    Recording,
+    RecordingError,
+)
 
 
 def Fail(where: str, field: str, message: str) -> RecordingError:
     """The one-line error `file:line: field: message` (where = "file:line"
-    or "file")."""
-    return RecordingError(f"{where}: {field}: {message}")
+    or "file"; control characters escaped)."""
+    text = f"{where}: {field}: {message}"
+    if not text.isprintable():
+        text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    return RecordingError(text)
+
+
+def Clip(text: str, limit: int = 30) -> str:
+    """`text` for an error message: at most `limit` characters."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def Short(value) -> str:
+    """repr(value) for an error message: at most 60 characters."""
+    return Clip(repr(value), 60)
 
 
 def Numbers(text: str, count: int, option: str) -> list[float]:
@@ -44,6 +62,34 @@ def FrameHeader(name: str, translation: str | None, quaternion: str | None) -> d
     return {"name": name, "X_WF": pose}
 
 
+def ReadText(path: Path, what: str = "") -> list[str]:
+    """The lines of a UTF-8 text file (a leading byte-order mark dropped).
+
+    Raises:
+      RecordingError: the file cannot be read or is not UTF-8 (one line).
+    """
+    what = f" {what}" if what else ""
+    try:
+        return path.read_text(encoding="utf-8-sig").split("\n")
+    except OSError as e:
+        raise RecordingError(f"{path}: cannot read{what} ({e.strerror})") from None
+    except UnicodeDecodeError as e:
+        raise RecordingError(
+            f"{path}: cannot read{what}: invalid UTF-8 at byte {e.start}"
+        ) from None
+
+
+def IsNumber(x) -> bool:
+    """A finite number that a double holds (not a bool, NaN, inf, or an
+    integer beyond the largest double)."""
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an int too large for a float
+        return False
+
+
 def ReadTrials(path: str | None) -> list[dict]:
     """Ground-truth trial lines (the recording format's `"type": "trial"`
     objects, one per line, times in the import's time unit), checked for
@@ -51,17 +97,10 @@ def ReadTrials(path: str | None) -> list[dict]:
     if path is None:
         return []
     trials = []
-    try:
-        lines = Path(path).read_text(encoding="utf-8").splitlines()
-    except OSError as e:
-        raise RecordingError(f"{path}: cannot read the trials ({e.strerror})") from None
-    for number, line in enumerate(lines, 1):
+    for number, line in enumerate(ReadText(Path(path), "the trials"), 1):
         if not line.strip():
             continue
-        try:
-            value = json.loads(line)
-        except json.JSONDecodeError as e:
-            raise Fail(f"{path}:{number}", "trial", f"invalid JSON ({e.msg})") from None
+        value = ParseJsonLine(str(path), number, line, "trial")
         if not isinstance(value, dict) or value.get("type") != "trial":
             raise Fail(f"{path}:{number}", "trial.type", 'expected "trial"')
         trials.append(value)

@@ -9,10 +9,12 @@ import math
 from pathlib import Path
 
 from igrip_drake.inputs.importers.common import (
+    Clip,
     Fail,
     FrameHeader,
     Header,
     ReadTrials,
+    Short,
     WriteLines,
 )
 from igrip_drake.inputs.recording import Recording, RecordingError
@@ -55,11 +57,11 @@ def ImportCsv(
     Raises:
       RecordingError: one line, ``file:line: field: ...``.
     """
-    try:
-        with open(source, newline="", encoding="utf-8-sig") as f:
-            rows = list(csv.reader(f, delimiter=mapping.delimiter))
-    except OSError as e:
-        raise RecordingError(f"{source}: cannot read ({e.strerror})") from None
+    if len(mapping.delimiter) != 1:
+        raise RecordingError(
+            f"--delimiter: expected one character, got {mapping.delimiter!r}"
+        )
+    rows = _Rows(source, mapping.delimiter)
     if not rows:
         raise RecordingError(f"{source}: empty file")
     columns = {name.strip(): i for i, name in enumerate(rows[0])}
@@ -84,6 +86,19 @@ def ImportCsv(
         {"source": f"igrip import csv {source.name}"},
     )
     return WriteLines(output, header, frames, ReadTrials(trials))
+
+
+def _Rows(source: Path, delimiter: str) -> list[list[str]]:
+    """The rows of a UTF-8 CSV file (a leading byte-order mark dropped)."""
+    try:
+        with open(source, newline="", encoding="utf-8-sig") as f:
+            return list(csv.reader(f, delimiter=delimiter))
+    except OSError as e:
+        raise RecordingError(f"{source}: cannot read ({e.strerror})") from None
+    except UnicodeDecodeError as e:
+        raise RecordingError(f"{source}: invalid UTF-8 at byte {e.start}") from None
+    except csv.Error as e:
+        raise RecordingError(f"{source}: not CSV ({e})") from None
 
 
 def _Frames(source, rows, time, hands, objects, time_name) -> list[dict]:
@@ -111,6 +126,8 @@ def _Frames(source, rows, time, hands, objects, time_name) -> list[dict]:
             pose = _Complete(values, at, name)
             if pose is not None:
                 q = pose["p"][3:] or [1.0, 0.0, 0.0, 0.0]
+                if not math.hypot(*q) > 1e-9:
+                    raise Fail(at, name, "expected a non-zero quaternion (qw..qz)")
                 frame["objects"][name] = {"p": pose["p"][:3], "q": q}
         frames.append(frame)
     return frames
@@ -118,7 +135,9 @@ def _Frames(source, rows, time, hands, objects, time_name) -> list[dict]:
 
 def _Column(columns: dict[str, int], name: str, where: str, option: str) -> int:
     if name not in columns:
-        raise Fail(where, option, f"no column {name!r} (columns: {', '.join(columns)})")
+        names = ", ".join(Clip(c) for c in list(columns)[:20])
+        more = ", ..." if len(columns) > 20 else ""
+        raise Fail(where, option, f"no column {Short(name)} (columns: {names}{more})")
     return columns[name]
 
 
@@ -129,9 +148,13 @@ def _Item(columns: dict[str, int], item: str, where: str, name: str) -> int | fl
     try:
         value = float(item)
     except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
         raise Fail(
-            where, f"--object {name}", f"{item!r} is neither a column nor a number"
-        ) from None
+            where,
+            f"--object {name}",
+            f"{Short(item)} is neither a column nor a finite number",
+        )
     return value
 
 
@@ -145,7 +168,7 @@ def _Number(row: list[str], i: int, at: str, field: str) -> float | None:
     except ValueError:
         value = math.nan
     if not math.isfinite(value):
-        raise Fail(at, field, f"expected a number, got {cell!r}")
+        raise Fail(at, Clip(field), f"expected a number, got {Short(cell)}")
     return value
 
 

@@ -28,10 +28,14 @@ from pathlib import Path
 import numpy as np
 
 from igrip_drake.inputs.importers.common import (
+    Clip,
     Fail,
     FrameHeader,
     Header,
+    IsNumber,
+    ReadText,
     ReadTrials,
+    Short,
     WriteLines,
 )
 from igrip_drake.inputs.recording import Recording, RecordingError
@@ -121,38 +125,26 @@ def ImportMediaPipe(
     """
     if options.landmarks not in ("image", "world"):
         raise RecordingError("--landmarks: expected 'image' or 'world'")
+    if options.camera is not None:
+        _CheckCamera(options.camera, "--intrinsics/--image_size")
     bop = ReadBopScene(options.bop_dir, options.bop_objects) if options.bop_dir else {}
     names = sorted({n for poses in bop.values() for n in poses})
-    try:
-        lines = source.read_text(encoding="utf-8").splitlines()
-    except OSError as e:
-        raise RecordingError(f"{source}: cannot read ({e.strerror})") from None
     frames, seen, previous = [], set(), -math.inf
-    for number, line in enumerate(lines, 1):
+    for number, line in enumerate(ReadText(source), 1):
         if not line.strip():
             continue
         at = f"{source}:{number}"
         value = _Json(line, at)
         t = value.get("timestamp_ms")
-        if not _IsNumber(t) or not t > previous:
+        if not IsNumber(t) or not t > previous:
             raise Fail(
-                at, "timestamp_ms", f"expected a number after {previous:g}, got {t!r}"
+                at,
+                "timestamp_ms",
+                f"expected a number after {previous:g}, got {Short(t)}",
             )
         previous = t
-        image_id = value.get("image_id")
-        camera = options.camera or bop.get(image_id, {}).get(_CAMERA)
-        if camera is not None and options.camera is None:
-            if options.image_size is None:
-                raise RecordingError("--image_size: needed with BOP's intrinsics")
-            camera = dataclasses.replace(
-                camera, width=options.image_size[0], height=options.image_size[1]
-            )
-        hands = _Hands(value, at, options, camera)
-        seen |= set(hands)
-        frame = {"type": "frame", "t": t, "hands": hands}
-        poses = {n: p for n, p in bop.get(image_id, {}).items() if n != _CAMERA}
-        if poses:
-            frame["objects"] = poses
+        frame = _Frame(value, at, options, bop)
+        seen |= set(frame["hands"])
         frames.append(frame)
     header = Header(
         {"length": "m", "time": "ms"},
@@ -169,18 +161,52 @@ def ImportMediaPipe(
 _CAMERA = "\0camera"  # key of a BOP image's intrinsics among its poses
 
 
+def _Frame(value: dict, at: str, options: MediaPipeOptions, bop: dict) -> dict:
+    """The frame line of one result (its BOP image's object poses)."""
+    image_id = value.get("image_id")
+    if image_id is not None and (
+        not isinstance(image_id, int) or isinstance(image_id, bool)
+    ):
+        raise Fail(at, "image_id", f"expected an integer, got {Short(image_id)}")
+    camera = options.camera or bop.get(image_id, {}).get(_CAMERA)
+    if camera is not None and options.camera is None:
+        if options.image_size is None:
+            raise RecordingError("--image_size: needed with BOP's intrinsics")
+        camera = dataclasses.replace(
+            camera, width=options.image_size[0], height=options.image_size[1]
+        )
+        _CheckCamera(camera, "--image_size")
+    frame = {"type": "frame", "t": value["timestamp_ms"]}
+    frame["hands"] = _Hands(value, at, options, camera)
+    poses = {n: p for n, p in bop.get(image_id, {}).items() if n != _CAMERA}
+    if poses:
+        frame["objects"] = poses
+    return frame
+
+
+def _CheckCamera(camera: Camera, where: str) -> None:
+    """Intrinsics and image size: finite, focal lengths and size > 0."""
+    values = dataclasses.astuple(camera)
+    if (
+        not all(IsNumber(v) for v in values)
+        or min(camera.fx, camera.fy, camera.width, camera.height) <= 0
+    ):
+        raise RecordingError(
+            f"{where}: expected finite intrinsics with fx, fy > 0 and an image"
+            f" size > 0, got {values}"
+        )
+
+
 def _Json(line: str, at: str) -> dict:
     try:
         value = json.loads(line)
     except json.JSONDecodeError as e:
         raise Fail(at, "line", f"invalid JSON ({e.msg})") from None
+    except (ValueError, RecursionError) as e:  # e.g. a 5000-digit integer
+        raise Fail(at, "line", f"invalid JSON ({type(e).__name__})") from None
     if not isinstance(value, dict):
         raise Fail(at, "line", "expected a JSON object")
     return value
-
-
-def _IsNumber(x) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def _Hands(value: dict, at: str, options: MediaPipeOptions, camera) -> dict:
@@ -188,7 +214,11 @@ def _Hands(value: dict, at: str, options: MediaPipeOptions, camera) -> dict:
     handedness = value.get("handedness", [])
     image = value.get("hand_landmarks", [])
     world = value.get("hand_world_landmarks", [])
-    if not isinstance(handedness, list) or len(image) != len(handedness):
+    if (
+        not isinstance(handedness, list)
+        or not isinstance(image, list)
+        or len(image) != len(handedness)
+    ):
         raise Fail(
             at, "hand_landmarks", "expected one list of landmarks per handedness"
         )
@@ -196,37 +226,49 @@ def _Hands(value: dict, at: str, options: MediaPipeOptions, camera) -> dict:
         raise Fail(at, "camera", "no intrinsics (--intrinsics, or a BOP scene_camera)")
     hands = {}
     for k, categories in enumerate(handedness):
-        field = f"handedness[{k}]"
-        if not isinstance(categories, list) or not categories:
-            raise Fail(at, field, "expected a list of categories")
-        label, score = (
-            categories[0].get("category_name"),
-            categories[0].get("score", 1.0),
-        )
-        if label not in ("Left", "Right") or not _IsNumber(score):
-            raise Fail(
-                at,
-                field,
-                f"expected category_name Left/Right and a score, got {categories[0]}",
-            )
-        hand = (
-            label.lower()
-            if options.mirrored
-            else {"Left": "right", "Right": "left"}[label]
-        )
+        hand, score = _Handedness(categories, at, f"handedness[{k}]", options)
         uv = _Landmarks(image, k, at, "hand_landmarks", ("x", "y"))
-        if options.landmarks == "image":
-            depth = _Landmarks(image, k, at, "hand_landmarks", ("depth",))[:, 0]
-            points = _BackProject(uv, depth, camera)
-        else:
-            local = _Landmarks(world, k, at, "hand_world_landmarks", ("x", "y", "z"))
-            points = local + _Translation(local, uv, camera, at)
-        p = points[list(PALM_LANDMARKS)].mean(axis=0)
+        with np.errstate(all="ignore"):  # overflow: checked below
+            if options.landmarks == "image":
+                depth = _Landmarks(image, k, at, "hand_landmarks", ("depth",))[:, 0]
+                points = _BackProject(uv, depth, camera)
+            else:
+                local = _Landmarks(
+                    world, k, at, "hand_world_landmarks", ("x", "y", "z")
+                )
+                points = local + _Translation(local, uv, camera, at)
+            p = points[list(PALM_LANDMARKS)].mean(axis=0)
+        if not np.all(np.isfinite(p)):
+            raise Fail(
+                at, f"hand_landmarks[{k}]", "the hand point is not finite (too large)"
+            )
         hands[hand] = {
             "p": [round(float(v), 7) for v in p],
             "confidence": float(min(1.0, max(0.0, score))),
         }
     return hands
+
+
+def _Handedness(categories, at: str, field: str, options) -> tuple[str, float]:
+    """(hand, score) of one result's handedness categories."""
+    if (
+        not isinstance(categories, list)
+        or not categories
+        or not isinstance(categories[0], dict)
+    ):
+        raise Fail(at, field, "expected a list of categories")
+    label = categories[0].get("category_name")
+    score = categories[0].get("score", 1.0)
+    if label not in ("Left", "Right") or not IsNumber(score):
+        raise Fail(
+            at,
+            field,
+            "expected category_name Left/Right and a score,"
+            f" got {Short(categories[0])}",
+        )
+    if options.mirrored:
+        return label.lower(), score
+    return {"Left": "right", "Right": "left"}[label], score
 
 
 def _Landmarks(lists, k: int, at: str, field: str, keys) -> np.ndarray:
@@ -242,9 +284,11 @@ def _Landmarks(lists, k: int, at: str, field: str, keys) -> np.ndarray:
     for i, landmark in enumerate(lists[k]):
         for j, key in enumerate(keys):
             v = landmark.get(key) if isinstance(landmark, dict) else None
-            if not _IsNumber(v):
+            if not IsNumber(v):
                 raise Fail(
-                    at, f"{field}[{k}][{i}].{key}", f"expected a number, got {v!r}"
+                    at,
+                    f"{field}[{k}][{i}].{key}",
+                    f"expected a number, got {Short(v)}",
                 )
             out[i, j] = v
     return out
@@ -273,6 +317,8 @@ def _Translation(
     one, zero = np.ones_like(a), np.zeros_like(a)
     A = np.concatenate([np.stack([one, zero, -a], 1), np.stack([zero, one, -b], 1)])
     rhs = np.concatenate([a * local[:, 2] - local[:, 0], b * local[:, 2] - local[:, 1]])
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(rhs))):
+        raise Fail(at, "hand_world_landmarks", "the landmarks are too large")
     T = np.linalg.lstsq(A, rhs, rcond=None)[0]
     if not T[2] > 0:
         raise Fail(
@@ -291,44 +337,46 @@ def ReadBopScene(folder: Path, objects: dict[int, str]) -> dict:
     cameras = _ReadJson(folder / "scene_camera.json")
     scene = {}
     for key, entries in gt.items():
-        where = f"{folder / 'scene_gt.json'}: image {key}"
+        where = f"{folder / 'scene_gt.json'}: image {Clip(key)}"
+        if not key.strip().isdecimal():
+            raise RecordingError(f"{where}: expected an image id (an integer)")
         image = {}
         for i, entry in enumerate(entries if isinstance(entries, list) else [None]):
-            if not isinstance(entry, dict):
-                raise RecordingError(f"{where}: entry {i}: expected an object")
-            obj_id = entry.get("obj_id")
-            if obj_id not in objects:
-                raise RecordingError(
-                    f"{where}: obj_id {obj_id!r}: not named"
-                    " (--bop_objects ID=NAME,... or ycbv)"
-                )
-            R = _Matrix(entry.get("cam_R_m2c"), 9, f"{where}: cam_R_m2c").reshape(3, 3)
-            t = _Matrix(entry.get("cam_t_m2c"), 3, f"{where}: cam_t_m2c") / 1000.0
-            image[objects[obj_id]] = {
-                "p": [float(v) for v in t],
-                "q": _Quaternion(R, where),
-            }
-        camera = (
-            cameras.get(key, {}).get("cam_K")
-            if isinstance(cameras.get(key), dict)
-            else None
-        )
-        if camera is not None:
-            K = _Matrix(
-                camera, 9, f"{folder / 'scene_camera.json'}: image {key}: cam_K"
-            )
+            name, pose = _BopPose(entry, i, where, objects)
+            image[name] = pose
+        camera = cameras.get(key)
+        K = camera.get("cam_K") if isinstance(camera, dict) else None
+        if K is not None:
+            at = f"{folder / 'scene_camera.json'}: image {key}: cam_K"
+            K = _Matrix(K, 9, at)
             image[_CAMERA] = Camera(K[0], K[4], K[2], K[5])
+            _CheckCamera(image[_CAMERA], at)
         scene[int(key)] = image
     return scene
 
 
+def _BopPose(entry, i: int, where: str, objects: dict[int, str]) -> tuple[str, dict]:
+    """(name, {"p": p_CO (m), "q": q_CO}) of an image's scene_gt entry i."""
+    if not isinstance(entry, dict):
+        raise RecordingError(f"{where}: entry {i}: expected an object")
+    obj_id = entry.get("obj_id")
+    if not isinstance(obj_id, int) or isinstance(obj_id, bool) or obj_id not in objects:
+        raise RecordingError(
+            f"{where}: obj_id {Short(obj_id)}: not named"
+            " (--bop_objects ID=NAME,... or ycbv)"
+        )
+    R = _Matrix(entry.get("cam_R_m2c"), 9, f"{where}: cam_R_m2c").reshape(3, 3)
+    t = _Matrix(entry.get("cam_t_m2c"), 3, f"{where}: cam_t_m2c") / 1000.0
+    return objects[obj_id], {"p": [float(v) for v in t], "q": _Quaternion(R, where)}
+
+
 def _ReadJson(path: Path) -> dict:
     try:
-        value = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise RecordingError(f"{path}: cannot read ({e.strerror})") from None
+        value = json.loads("\n".join(ReadText(path)))
     except json.JSONDecodeError as e:
         raise RecordingError(f"{path}:{e.lineno}: invalid JSON ({e.msg})") from None
+    except (ValueError, RecursionError) as e:  # e.g. a 5000-digit integer
+        raise RecordingError(f"{path}: invalid JSON ({type(e).__name__})") from None
     if not isinstance(value, dict):
         raise RecordingError(f"{path}: expected an object keyed by image id")
     return value
@@ -338,15 +386,17 @@ def _Matrix(value, size: int, where: str) -> np.ndarray:
     if (
         not isinstance(value, list)
         or len(value) != size
-        or not all(_IsNumber(v) for v in value)
+        or not all(IsNumber(v) for v in value)
     ):
-        raise RecordingError(f"{where}: expected {size} numbers, got {value!r}")
+        raise RecordingError(f"{where}: expected {size} numbers, got {Short(value)}")
     return np.array(value, dtype=float)
 
 
 def _Quaternion(R: np.ndarray, where: str) -> list[float]:
     """(w, x, y, z) of a rotation matrix (checked to be one, to 1e-3)."""
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-3) or np.linalg.det(R) < 0:
+    if not (np.all(np.abs(R) <= 1.01) and np.allclose(R @ R.T, np.eye(3), atol=1e-3)):
+        raise RecordingError(f"{where}: cam_R_m2c: not a rotation matrix")
+    if np.linalg.det(R) < 0:
         raise RecordingError(f"{where}: cam_R_m2c: not a rotation matrix")
     from pydrake.math import RotationMatrix
 
