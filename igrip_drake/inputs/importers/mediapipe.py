@@ -140,7 +140,9 @@ def ImportMediaPipe(
             raise Fail(
                 at,
                 "timestamp_ms",
-                f"expected a number after {previous:g}, got {Short(t)}",
+                "expected a finite number"
+                + (f" after {previous:g}" if previous > -math.inf else "")
+                + f", got {Short(t)}",
             )
         previous = t
         frame = _Frame(value, at, options, bop)
