@@ -171,12 +171,13 @@ def _Describe(value) -> str:
     return "an object"
 
 
-def _Key(key: str) -> str:
-    """A file's key as a part of a field name: at most 30 characters."""
-    return key if len(key) <= 30 else key[:27] + "..."
+def Clip(text: str, limit: int = 30) -> str:
+    """`text` for an error message (a file's key, a cell): at most `limit`
+    characters."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _Printable(text: str) -> str:
+def OneLine(text: str) -> str:
     """`text` with control characters escaped: an error stays one line."""
     if text.isprintable():
         return text
@@ -204,7 +205,7 @@ class _LineParser:
     def Fail(self, field: str, message: str) -> RecordingError:
         prefix = f"{self.label}:{self.line_number}: "
         text = (f"{field}: " if field else "") + message
-        return RecordingError(prefix + _Printable(text))
+        return RecordingError(prefix + OneLine(text))
 
     def Object(
         self,
@@ -219,7 +220,7 @@ class _LineParser:
             if key not in required and key not in optional:
                 allowed = ", ".join(required + optional)
                 raise self.Fail(
-                    f"{field}.{_Key(key)}" if field else _Key(key),
+                    f"{field}.{Clip(key)}" if field else Clip(key),
                     f"unknown key (expected one of: {allowed})",
                 )
         for key in required:
@@ -417,7 +418,7 @@ def _CheckNumbers(parser: _LineParser, value, field: str) -> None:
         if isinstance(value, _OutOfRange):
             raise parser.Fail(field, _NumberError(value))
         if isinstance(value, dict):
-            stack.extend((f"{field}.{_Key(k)}", v) for k, v in value.items())
+            stack.extend((f"{field}.{Clip(k)}", v) for k, v in value.items())
         elif isinstance(value, list):
             stack.extend((f"{field}[{i}]", v) for i, v in enumerate(value))
 
@@ -458,7 +459,7 @@ def _Entries(parser: _LineParser, value, field: str, index: dict, unknown: str):
         raise parser.Fail(field, f"expected an object, got {_Describe(value)}")
     for name, entry in value.items():
         if name not in index:
-            raise parser.Fail(f"{field}.{_Key(name)}", unknown)
+            raise parser.Fail(f"{field}.{Clip(name)}", unknown)
         if entry is not None:
             yield f"{field}.{name}", index[name], entry
 

@@ -9,6 +9,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from igrip_drake.inputs.recording import (
+    Clip,
+    OneLine,
     ParseJsonLine,
     ReadRecording,
     Recording,
@@ -19,15 +21,7 @@ from igrip_drake.inputs.recording import (
 def Fail(where: str, field: str, message: str) -> RecordingError:
     """The one-line error `file:line: field: message` (where = "file:line"
     or "file"; control characters escaped)."""
-    text = f"{where}: {field}: {message}"
-    if not text.isprintable():
-        text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
-    return RecordingError(text)
-
-
-def Clip(text: str, limit: int = 30) -> str:
-    """`text` for an error message: at most `limit` characters."""
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    return RecordingError(OneLine(f"{where}: {field}: {message}"))
 
 
 def Short(value) -> str:
