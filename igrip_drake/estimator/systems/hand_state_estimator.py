@@ -33,7 +33,9 @@ class HandStateEstimatorParams:
       max_consecutive_rejections: after this many rejected measurements in a
         row the filter re-initialises on the measurement (the hand really
         moved, the filter did not follow).
-      reset_after: tracking is lost after this long without a measurement (s).
+      reset_after: tracking is lost after this long without a measurement
+        (s, by the frames' timestamps), or without any new frame (s, by the
+        estimator's clock: a camera stall).
     """
 
     measurement_noise: float = 0.012
@@ -51,13 +53,16 @@ FilterStatus = namedview(
         "estimate_time",
         "newest_frame_time",
         "newest_measurement_time",
+        "newest_frame_arrival",
         "tracked",
         "rejections",
     ],
 )
 """HandStateEstimator's bookkeeping state group: the time of the estimate,
 of the newest processed frame and of the newest accepted measurement (s,
-−inf before the first), tracked (0/1), consecutive rejected measurements."""
+capture timestamps, −inf before the first), the estimator's time when it
+processed the newest frame (s, −inf before the first), tracked (0/1),
+consecutive rejected measurements."""
 
 
 class HandStateEstimator(LeafSystem):
@@ -80,7 +85,11 @@ class HandStateEstimator(LeafSystem):
     (dropout) advances the prediction only; a measurement outside the
     Mahalanobis gate is rejected (outlier), unless several in a row are, when
     the filter restarts there. Tracking is lost after ``reset_after`` seconds
-    without a measurement and restarts at the next one.
+    without a measurement, and also once ``reset_after`` seconds of the
+    estimator's own clock pass without any new frame (a camera stall: no
+    frame arrives to tell it the hand is gone, so it does not wait for
+    one); it restarts at the next measurement. Frames with a non-finite
+    timestamp are ignored.
 
     Ports:
       hand_measurements: MEASUREMENT_BUFFER frames × [p_WH (3, m),
@@ -111,6 +120,7 @@ class HandStateEstimator(LeafSystem):
         status = FilterStatus(np.zeros(len(FilterStatus.get_fields())))
         status.estimate_time = -np.inf
         status.newest_frame_time = status.newest_measurement_time = -np.inf
+        status.newest_frame_arrival = -np.inf
         self._status = self.DeclareDiscreteState(status[:])
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
@@ -149,9 +159,14 @@ class HandStateEstimator(LeafSystem):
         frames = self._measurements.Eval(context).reshape(
             MEASUREMENT_BUFFER, MEASUREMENT_SIZE
         )
+        now = context.get_time()
         for frame in map(HandMeasurement, frames):
-            if frame.timestamp > status.newest_frame_time:
+            stamp = frame.timestamp
+            if np.isfinite(stamp) and stamp > status.newest_frame_time:
                 x, P = self._ProcessFrame(frame, x, P, status)
+                status.newest_frame_arrival = now
+        if now - status.newest_frame_arrival > self._params.reset_after:
+            status.tracked = 0.0  # a stall: no frame for reset_after
         discrete_state.set_value(self._x, x)
         discrete_state.set_value(self._P, P.ravel())
         discrete_state.set_value(self._status, status[:])

@@ -151,3 +151,52 @@ def test_outputs_are_state_and_depend_on_no_input():
     for o in range(system.num_output_ports()):
         assert not system.HasDirectFeedthrough(0, o)
     assert_allclose(h.Tracking(), [1.0, PERIOD])
+
+
+def test_a_camera_stall_ends_tracking_at_reset_after_without_a_frame():
+    params = HandStateEstimatorParams(reset_after=0.5)
+    h = Harness(params)
+    for k in range(30):
+        h.Tick(k * PERIOD, [(k * PERIOD, Line(k * PERIOD))])
+    last_arrival = 29 * PERIOD
+    frozen = h.State().copy()
+    tracked = []
+    for k in range(30, 30 + 20 * 30):  # 20 s with no frame at all
+        h.Tick(k * PERIOD, [])
+        tracked.append((k * PERIOD - last_arrival, h.Tracking()[0]))
+        if k * PERIOD - last_arrival <= params.reset_after - 1e-9:
+            assert_allclose(h.State(), frozen)  # no frame: nothing to predict
+    waited = np.array([w for w, on in tracked if on])
+    assert waited.max() <= params.reset_after + 1e-9
+    assert all(not on for w, on in tracked if w > params.reset_after + 1e-9)
+    assert_allclose(h.Tracking(), [0, 0])
+    # It restarts at the next measurement.
+    t = (30 + 20 * 30) * PERIOD
+    h.Tick(t, [(t, (0.4, 0.4, 0.4))])
+    assert_allclose(h.Tracking(), [1, t])
+    assert_allclose(h.State(), [0.4, 0.4, 0.4, 0, 0, 0, 0, 0, 0])
+
+
+def test_a_stall_shorter_than_reset_after_keeps_the_filter():
+    h = Harness(HandStateEstimatorParams(reset_after=0.5))
+    for k in range(30):
+        h.Tick(k * PERIOD, [(k * PERIOD, Line(k * PERIOD))])
+    for k in range(30, 42):  # 0.4 s without frames, then the late ones
+        h.Tick(k * PERIOD, [])
+        assert h.Tracking()[0] == 1
+    stamps = [s * PERIOD for s in range(38, 42)]  # the buffer's four newest
+    h.Tick(42 * PERIOD, [(s, Line(s)) for s in stamps])
+    assert_allclose(h.Tracking(), [1, 41 * PERIOD])
+    assert_allclose(h.State()[:3], Line(41 * PERIOD), atol=0.01)
+    assert_allclose(h.State()[3:6], [0.5, 0.2, 0.0], atol=0.1)
+
+
+def test_frames_with_a_non_finite_timestamp_are_ignored():
+    h = Harness()
+    for k in range(10):
+        h.Tick(k * PERIOD, [(k * PERIOD, Line(k * PERIOD))])
+    h.Tick(10 * PERIOD, [(np.inf, (1.0, 1.0, 1.0)), (np.nan, (1.0, 1.0, 1.0))])
+    assert_allclose(h.Tracking(), [1, 9 * PERIOD])
+    h.Tick(11 * PERIOD, [(11 * PERIOD, Line(11 * PERIOD))])
+    assert_allclose(h.Tracking(), [1, 11 * PERIOD])
+    assert_allclose(h.State()[:3], Line(11 * PERIOD), atol=0.005)
