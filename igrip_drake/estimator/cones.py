@@ -17,8 +17,21 @@ def ConeCameraRotation(direction_W: np.ndarray) -> np.ndarray:
     The roll is fixed, not random: the image's +y points as close to world
     −z (down) as possible, falling back to world −y for vertical directions,
     so the same motion always casts the same rays.
+
+    Raises:
+      ValueError: `direction_W` is zero or not finite (no axis to look along).
     """
-    zx, zy, zz = np.asarray(direction_W, dtype=float) / np.linalg.norm(direction_W)
+    d = np.asarray(direction_W, dtype=float)
+    norm = np.linalg.norm(d)
+    if not 1e-100 <= norm < np.inf:
+        # The squared norm of a tiny direction loses its digits or underflows
+        # to 0: scale it first.
+        largest = np.max(np.abs(d))
+        if not 0 < largest < np.inf:
+            raise ValueError(f"a cone needs a finite non-zero direction, got {d}")
+        d = d / largest
+        norm = np.linalg.norm(d)
+    zx, zy, zz = d / norm
     if abs(zz) > 0.99:
         down = (0.0, -1.0, 0.0)
     else:

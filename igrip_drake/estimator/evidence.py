@@ -172,6 +172,7 @@ class EvidenceParams:
         """Raises ValueError naming the first field out of its range."""
         positive = (
             "window",
+            "heading_spread_deg",
             "decorrelation_length",
             "max_evidence",
             "leak_time_constant",
@@ -188,8 +189,8 @@ class EvidenceParams:
                 "release_probability, commit_probability: expected"
                 " 0 < release ≤ commit < 1"
             )
-        if self.dwell < 0 or self.heading_spread_deg < 0:
-            raise ValueError("dwell, heading_spread_deg: expected 0 or more")
+        if self.dwell < 0:
+            raise ValueError("dwell: expected 0 or more")
 
 
 @dataclasses.dataclass
@@ -253,7 +254,7 @@ def EvidenceIncrements(
     log_ratio = kappa * (cosines - idle)
     if future_distances is not None and params.future_distance_scale > 0:
         f = np.asarray(future_distances, dtype=float)
-        if np.all(np.isfinite(f)):
+        if f.size and np.all(np.isfinite(f)):
             log_ratio = log_ratio - (f - f.min()) / params.future_distance_scale
     return log_ratio * travel / params.decorrelation_length
 

@@ -294,7 +294,8 @@ class IntentMetrics(LeafSystem):
         distance and angle) reuses it (its cast index names that cone)."""
         axes = future[:, 3:] * self._axis_scale
         speeds = np.linalg.norm(axes, axis=1)
-        fast = speeds >= self._params.min_speed
+        # A point at rest has no axis to cast along, whatever min_speed is.
+        fast = (speeds >= self._params.min_speed) & (speeds > 0)
         origins, axes = future[fast, :3], axes[fast]
         units = axes / speeds[fast, None]
         poses, cast_index = [], np.empty(len(origins), dtype=int)

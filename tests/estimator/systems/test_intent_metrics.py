@@ -103,6 +103,14 @@ def test_slow_points_cast_no_rays(metrics_scene, scene_objects):
     assert len(result.ray_origins) == 0
 
 
+def test_a_still_hand_casts_no_rays_even_with_no_speed_threshold(metrics_scene):
+    scene = metrics_scene(min_speed=0.0)
+    metrics, result = Evaluate(scene, [0.0, 0.0, 0.1], [0.0, 0.0, 0.0])
+    assert metrics[0].sum() == 0.0
+    assert len(result.ray_origins) == 0
+    assert np.all(np.isfinite(metrics[2:]))
+
+
 def test_distances_and_their_derivative(metrics_scene, scene_objects):
     scene = metrics_scene()
     mustard = scene_objects[0].X_WR[:3, 3]
