@@ -150,18 +150,20 @@ def MetricBlocks(draw, n=None):
 
 
 @KERNEL
-@given(MetricBlocks(), Reals(0.0, 20.0))
-def test_metric_confidences_are_in_the_unit_interval(metrics, speed):
-    p = TargetSelectorParams()
-    out = confidence.MetricConfidences(
-        metrics,
-        speed,
-        rays_saturation=p.rays_saturation,
-        approach_speed_floor=p.approach_speed_floor,
-        approach_sharpness=p.approach_sharpness,
-        distance_scale=p.distance_scale,
-        future_distance_scale=p.future_distance_scale,
-    )
+@given(
+    MetricBlocks(),
+    Vectors(3, 20.0),
+    st.builds(
+        TargetSelectorParams,
+        rays_saturation=Reals(1e-3, 1.0),
+        approach_speed_floor=Reals(1e-3, 1.0),
+        approach_sharpness=Reals(0.0, 8.0),
+        distance_scale=Reals(1e-3, 1.0),
+        future_distance_scale=Reals(1e-3, 1.0),
+    ),
+)
+def test_metric_confidences_are_in_the_unit_interval(metrics, v_WH, params):
+    out = confidence.PerMetricConfidences(params, metrics, v_WH)
     assert out.shape == metrics.shape
     Check(out, 0.0, 1.0)
 
