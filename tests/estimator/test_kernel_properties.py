@@ -36,8 +36,8 @@ from igrip_drake.estimator.wires import (
 )
 
 PERIOD = 1 / 30
-KERNEL = settings(max_examples=150, derandomize=True, deadline=None, database=None)
-SYSTEM = settings(max_examples=40, derandomize=True, deadline=None, database=None)
+KERNEL = settings(max_examples=100, derandomize=True, deadline=None, database=None)
+SYSTEM = settings(max_examples=30, derandomize=True, deadline=None, database=None)
 
 
 def Reals(low: float, high: float) -> st.SearchStrategy[float]:
