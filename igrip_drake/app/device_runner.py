@@ -116,7 +116,7 @@ def DeviceRunEvents(result: RunResult) -> list[DeviceEvents]:
     return [
         DeviceTrialEvents(result.hands[trial.hand], trial)
         for trial in result.inputs.recording.trials
-        if trial.hand in result.hands and trial.contact_time <= result.simulated_time
+        if trial.hand in result.hands and trial.contact_time <= result.end_time
     ]
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -26,6 +27,7 @@ from igrip_drake.app.scenario import (
 from igrip_drake.estimator.diagrams.igrip_estimator import HAND_STATE_OUTPUTS
 from igrip_drake.estimator.objects import GRIPS
 from igrip_drake.estimator.wires import METRIC_NAMES, NUM_METRICS
+from igrip_drake.inputs.play_clock import PlayClock
 
 LOGGED_OUTPUTS = HAND_STATE_OUTPUTS
 """The hand outputs a run logs at each tick: those that read the systems'
@@ -54,13 +56,28 @@ class HandLog:
 
 @dataclasses.dataclass
 class RunResult:
-    """A run's inputs, logs and timing."""
+    """A run's inputs, logs and timing.
+
+    Attributes:
+      hands: each hand's logs, their times on the recording's clock (as
+        its trials' times).
+      simulated_time: the play time simulated (s): from the first frame,
+        long gaps shortened (`clock`).
+      wall_time: the simulation's wall time (s).
+      clock: the recording's PlayClock (play time <-> recorded time).
+    """
 
     scenario: Scenario
     inputs: ScenarioInputs
     hands: dict[str, HandLog]
     simulated_time: float
     wall_time: float
+    clock: PlayClock = dataclasses.field(default_factory=PlayClock.Identity)
+
+    @property
+    def end_time(self) -> float:
+        """The run's end on the recording's clock (s)."""
+        return float(self.clock.Recorded(self.simulated_time))
 
     @property
     def object_names(self) -> list[str]:
@@ -133,7 +150,8 @@ def HandLogs(
 
 class LoggedSimulator:
     """A Simulator of `system` with loggers of each hand's "<hand>/<name>"
-    outputs at every tick; Run plays a scenario's input from t = 0."""
+    outputs at every tick; Run plays a scenario's input from its first
+    frame (play time 0, RecordingSource's PlayClock)."""
 
     def __init__(self, system: Diagram, scenario: Scenario, names: Sequence[str]):
         builder = DiagramBuilder()
@@ -154,22 +172,42 @@ class LoggedSimulator:
         inputs: ScenarioInputs,
         progress: Callable[[float, float], None] | None = None,
     ) -> RunResult:
-        """Simulates from the context as it stands (time 0), a second at a
-        time (calling `progress` with (simulated time, total)), and returns
-        the logs."""
+        """Simulates from the context as it stands (play time 0), a second
+        at a time (calling `progress` with (simulated time, total)), and
+        returns the logs, their times on the recording's clock.
+
+        The run ends `scenario.duration` (play seconds) after the first
+        frame, else a tick after the recording's last event on the source's
+        PlayClock: finite and bounded by the data, however far apart the
+        recorded times are (long gaps are shortened)."""
         period = scenario.estimator.update_period
-        end = scenario.duration or float(inputs.recording.received_times[-1]) + period
+        clock = self.PlayClock()
+        end = scenario.duration or clock.end + period
+        if not math.isfinite(end) or end <= 0:
+            raise ValueError(f"a run must end at a finite time > 0, got {end} s")
         start_wall = time.perf_counter()
         self.simulator.Initialize()
-        t = 0.0
-        while t < end:
-            t = min(end, t + 1.0)
+        start = self.simulator.get_context().get_time()
+        seconds = math.ceil(end - start)  # a step count: no float creep
+        for k in range(1, seconds + 1):
+            t = min(end, start + k)
             self.simulator.AdvanceTo(t)
             if progress is not None:
                 progress(t, end)
         wall = time.perf_counter() - start_wall
         hands = HandLogs(self.loggers, self.simulator.get_context())
-        return RunResult(scenario, inputs, hands, end, wall)
+        for log in hands.values():
+            log.times = clock.Recorded(log.times)
+        return RunResult(scenario, inputs, hands, end, wall, clock)
+
+    def PlayClock(self) -> PlayClock:
+        """The PlayClock of the recording in the simulator's context (the
+        diagram's "recording_source"; the identity without one)."""
+        if not self.system.HasSubsystemNamed("recording_source"):
+            return PlayClock.Identity()
+        source = self.system.GetSubsystemByName("recording_source")
+        context = source.GetMyContextFromRoot(self.simulator.get_context())
+        return source.play_clock(context)
 
 
 class ReusedDiagrams:
@@ -179,10 +217,11 @@ class ReusedDiagrams:
     Building a diagram (SceneGraph, its renderer, the meshes) costs seconds;
     a study of many short recordings of the same objects, or of chunks of a
     simulated cohort, pays it once per worker process. Each run resets the
-    context to its defaults, sets the new streams
+    context to its defaults, sets the new streams and their PlayClock
     (RecordingSource.SetRecording) and initial object poses
     (ObjectPoseSource.SetInitialPoses), clears the logs and simulates from
-    t = 0: the same figures as a fresh diagram (tests/app/test_runner.py).
+    play time 0: the same figures as a fresh diagram
+    (tests/app/test_runner.py).
     """
 
     def __init__(self, max_entries: int = 4):

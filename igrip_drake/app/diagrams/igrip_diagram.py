@@ -96,7 +96,8 @@ def AddScenarioEstimator(
     period = scenario.estimator.update_period
     if source is None:
         source = builder.AddNamedSystem(
-            "recording_source", RecordingSource(inputs.recording, scenario.hands)
+            "recording_source",
+            RecordingSource(inputs.recording, scenario.hands, update_period=period),
         )
     poses = builder.AddNamedSystem(
         "object_pose_source",

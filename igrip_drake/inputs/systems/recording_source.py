@@ -1,5 +1,6 @@
 """Plays a Recording back as the estimator's input streams."""
 
+import bisect
 import dataclasses
 from collections.abc import Sequence
 
@@ -14,37 +15,77 @@ from igrip_drake.estimator.wires import (
     HandMeasurement,
     ObjectObservation,
 )
+from igrip_drake.inputs.play_clock import MAX_GAP, PlayClock
 from igrip_drake.inputs.recording import Recording
 
 
 @dataclasses.dataclass(frozen=True)
 class _Streams:
-    """A recording's streams as RecordingSource reads them."""
+    """A recording's streams as RecordingSource reads them, on its clock.
 
-    received: np.ndarray
-    times: np.ndarray
+    Frames are indexed in capture order; `delivered` and `detections` are
+    tables by the number m of frames delivered so far (frames sorted by
+    delivery time, ties in capture order): row m holds what the first m
+    deliveries make available, whatever order they came in.
+    """
+
+    clock: PlayClock
+    received: np.ndarray  # (N,) play delivery times, sorted
+    delivered: np.ndarray  # (N + 1, BUFFER): newest frames by capture, -1
+    detections: np.ndarray  # (N + 1, M): newest delivered detection, -1
+    times: np.ndarray  # (N,) play capture times
     hands: dict[str, np.ndarray]
-    last_detection: np.ndarray  # newest detection at or before each frame, -1
     positions: np.ndarray
     quaternions: np.ndarray
 
     @staticmethod
-    def Of(recording: Recording, hands: Sequence[str]) -> "_Streams":
+    def Of(
+        recording: Recording,
+        hands: Sequence[str],
+        max_gap: float,
+        update_period: float | None,
+    ) -> "_Streams":
         missing = [h for h in hands if h not in recording.hands]
         if missing:
             raise ValueError(f"the recording has no stream for hand(s) {missing}")
-        detected = np.asarray(recording.object_detected, dtype=bool)
-        frames = np.arange(len(recording.times))[:, None]
+        times = np.asarray(recording.times, dtype=float)
+        received = np.asarray(recording.received_times, dtype=float)
+        clock = PlayClock.Of(times, received, max_gap, update_period)
+        order = np.argsort(received, kind="stable")
+        detected = np.asarray(recording.object_detected, dtype=bool)[order]
+        detections = np.maximum.accumulate(
+            np.where(detected, order[:, None], -1), axis=0
+        )
         return _Streams(
-            received=np.asarray(recording.received_times, dtype=float),
-            times=np.asarray(recording.times, dtype=float),
+            clock=clock,
+            received=clock.Play(received[order]),
+            delivered=_NewestDelivered(order),
+            detections=np.vstack(
+                [np.full((1, detected.shape[1]), -1), detections]
+            ).astype(int),
+            times=clock.Play(times),
             hands={h: np.asarray(recording.hands[h], dtype=float) for h in hands},
-            last_detection=np.maximum.accumulate(
-                np.where(detected, frames, -1), axis=0
-            ),
             positions=np.asarray(recording.object_positions, dtype=float),
             quaternions=np.asarray(recording.object_quaternions, dtype=float),
         )
+
+
+def _NewestDelivered(order: np.ndarray) -> np.ndarray:
+    """(N + 1, MEASUREMENT_BUFFER): after the first m frames of `order`
+    (capture indices in delivery order) are delivered, the newest
+    MEASUREMENT_BUFFER of them by capture, oldest first, -1 padded."""
+    n = len(order)
+    table = np.full((n + 1, MEASUREMENT_BUFFER), -1, dtype=int)
+    if np.array_equal(order, np.arange(n)):  # in order: the last ones
+        last = np.arange(n + 1)[:, None] + np.arange(-MEASUREMENT_BUFFER, 0)
+        return np.where(last >= 0, last, -1)
+    newest = [-1] * MEASUREMENT_BUFFER
+    for m, k in enumerate(order.tolist(), start=1):
+        if k > newest[0]:  # late frames older than the whole buffer stay out
+            bisect.insort(newest, k)
+            del newest[0]
+        table[m] = newest
+    return table
 
 
 class RecordingSource(LeafSystem):
@@ -57,29 +98,47 @@ class RecordingSource(LeafSystem):
         - <hand>_measurements (one per hand)
         - object_observations
 
-    A frame is delivered at its `received` time (capture time + latency);
-    the outputs are pure functions of the context time and of the streams,
-    an abstract parameter (SetRecording plays another recording in the same
+    A frame is delivered at its `received` time (capture time + latency),
+    in whatever order the frames are received (`received` may be
+    non-monotonic: latency jitter). The source plays the recording on its
+    PlayClock: context time 0 is the first frame's capture, and gaps longer
+    than `max_gap` without any frame are shortened (play_clock.py); every
+    time it outputs (the frames' capture timestamps) is a play time. The
+    outputs are pure functions of the context time and of the streams, an
+    abstract parameter (SetRecording plays another recording in the same
     diagram).
 
     Ports:
-      <hand>_measurements: the MEASUREMENT_BUFFER newest delivered frames,
-        oldest first, each [p_WH (3, m), capture timestamp (s), valid]
-        (valid = 0 when the hand was not seen in that frame; rows before the
-        first frame have timestamp −inf).
+      <hand>_measurements: the MEASUREMENT_BUFFER newest delivered frames
+        by capture time, oldest first, each [p_WH (3, m), capture timestamp
+        (s), valid] (valid = 0 when the hand was not seen in that frame;
+        rows before the first delivery have timestamp −inf). A frame
+        delivered after a newer one is listed in capture order, or not at
+        all once MEASUREMENT_BUFFER newer ones have been delivered.
       object_observations: per object (recording order) its newest delivered
-        detection, OBSERVATION_SIZE values; zeros with detected = 0 before
-        the first detection.
+        detection by capture time, OBSERVATION_SIZE values; zeros with
+        detected = 0 before the first detection is delivered.
 
     Args:
-      recording: the Recording (SI, world frame).
+      recording: the Recording (SI, world frame, on any clock).
       hands: the hands to output ("left", "right").
+      update_period: the estimator's tick (s): gaps are shortened by whole
+        ticks (PlayClock.Of); None shortens them to max_gap exactly.
+      max_gap: the longest gap played in full (s); np.inf plays every gap.
     """
 
-    def __init__(self, recording: Recording, hands: Sequence[str]):
+    def __init__(
+        self,
+        recording: Recording,
+        hands: Sequence[str],
+        *,
+        update_period: float | None = None,
+        max_gap: float = MAX_GAP,
+    ):
         super().__init__()
         self._hand_names = list(hands)
-        streams = _Streams.Of(recording, self._hand_names)
+        self._clock_args = (max_gap, update_period)
+        streams = _Streams.Of(recording, self._hand_names, *self._clock_args)
         self._num_objects = len(recording.object_names)
         # The streams are a parameter, so that one built diagram can play
         # another recording of the same objects (SetRecording).
@@ -111,6 +170,11 @@ class RecordingSource(LeafSystem):
     def get_object_observations_output_port(self):
         return self._observations
 
+    def play_clock(self, context: Context) -> PlayClock:
+        """The clock of the recording played in `context`: its play times
+        (context times) <-> its recorded times."""
+        return self._Data(context).clock
+
     def SetRecording(self, context: Context, recording: Recording) -> None:
         """Plays `recording` (the same number of objects, every hand) in
         `context` instead of the constructor's."""
@@ -120,24 +184,22 @@ class RecordingSource(LeafSystem):
                 f" this source {self._num_objects}"
             )
         context.get_mutable_abstract_parameter(self._streams).set_value(
-            _Streams.Of(recording, self._hand_names)
+            _Streams.Of(recording, self._hand_names, *self._clock_args)
         )
 
     def _Data(self, context: Context) -> _Streams:
         return context.get_abstract_parameter(self._streams).get_value()
 
-    def _NewestFrame(self, context: Context) -> int:
-        """Index of the newest frame delivered by the context time, or -1."""
-        received = self._Data(context).received
-        return int(np.searchsorted(received, context.get_time(), "right")) - 1
+    @staticmethod
+    def _Delivered(streams: _Streams, context: Context) -> int:
+        """How many frames are delivered by the context time."""
+        return int(np.searchsorted(streams.received, context.get_time(), "right"))
 
     def CalcMeasurements(self, hand: str, context: Context, output: BasicVector):
         streams = self._Data(context)
-        newest = self._NewestFrame(context)
+        frames = streams.delivered[self._Delivered(streams, context)]
         rows = np.zeros((MEASUREMENT_BUFFER, MEASUREMENT_SIZE))
-        first = newest - MEASUREMENT_BUFFER + 1
-        frames = zip(range(first, newest + 1), map(HandMeasurement, rows), strict=True)
-        for k, frame in frames:
+        for k, frame in zip(frames, map(HandMeasurement, rows), strict=True):
             if k < 0:
                 frame.timestamp = -np.inf
                 continue
@@ -149,14 +211,12 @@ class RecordingSource(LeafSystem):
 
     def CalcObjectObservations(self, context: Context, output: BasicVector):
         s = self._Data(context)
-        newest = self._NewestFrame(context)
         values = np.zeros((self._num_objects, OBSERVATION_SIZE))
-        if newest >= 0:
-            for j, k in enumerate(s.last_detection[newest]):
-                if k >= 0:
-                    observation = ObjectObservation(values[j])
-                    observation.position = s.positions[k, j]
-                    observation.quaternion = s.quaternions[k, j]
-                    observation.timestamp = s.times[k]
-                    observation.detected = 1.0
+        for j, k in enumerate(s.detections[self._Delivered(s, context)]):
+            if k >= 0:
+                observation = ObjectObservation(values[j])
+                observation.position = s.positions[k, j]
+                observation.quaternion = s.quaternions[k, j]
+                observation.timestamp = s.times[k]
+                observation.detected = 1.0
         output.SetFromVector(values.ravel())

@@ -6,6 +6,7 @@ import pytest
 from drake import lcmt_viewer_draw
 from pydrake.systems.framework import DiagramBuilder
 
+from igrip_drake.estimator.wires import MEASUREMENT_SIZE, OBSERVATION_SIZE
 from igrip_drake.inputs.recording import Recording
 from igrip_drake.inputs.systems.lcm_pose_source import (
     LcmPoseSource,
@@ -69,6 +70,15 @@ class Harness:
 Q = [1.0, 0.0, 0.0, 0.0]
 
 
+def OnRecordedClock(vector, clock, size, column, only_detected=False):
+    """A RecordingSource output with its timestamps (at `column` of each
+    `size` values; of detected objects only) back on the recording's clock."""
+    rows = vector.reshape(-1, size).copy()
+    stamped = rows[:, -1] > 0 if only_detected else slice(None)
+    rows[stamped, column] = clock.Recorded(rows[stamped, column])
+    return rows.ravel()
+
+
 def test_messages_become_recording_source_vectors():
     """Three frames (a left-hand dropout, the can seen late) give, frame by
     frame, what RecordingSource gives for the same recording."""
@@ -98,13 +108,17 @@ def test_messages_become_recording_source_vectors():
     )
     reference = RecordingSource(recording, ["left", "right"])
     ref_context = reference.CreateDefaultContext()
+    # The reference plays from its first frame: compare on the live clock.
+    clock = reference.play_clock(ref_context)
     for frame, stamp, t in zip(frames, stamps, received, strict=True):
         h.Poll(t, Draw(ORIGIN_MS + stamp, frame))
-        ref_context.SetTime(t)
+        ref_context.SetTime(float(clock.Play(t)))
         for hand in ("left", "right"):
             expected = reference.get_measurements_output_port(hand).Eval(ref_context)
+            expected = OnRecordedClock(expected, clock, MEASUREMENT_SIZE, 3)
             np.testing.assert_allclose(h.Hand(hand).ravel(), expected, atol=1e-6)
         expected = reference.get_object_observations_output_port().Eval(ref_context)
+        expected = OnRecordedClock(expected, clock, OBSERVATION_SIZE, 7, True)
         np.testing.assert_allclose(h.Objects().ravel(), expected, atol=1e-6)
     count, delivered = h.source.Delivered(h.context)
     assert count == 3 and delivered[0].received == pytest.approx(1.12)

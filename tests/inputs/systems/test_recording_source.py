@@ -58,3 +58,60 @@ def test_newest_detection_per_object():
     assert_allclose(objects, [0.0, 0.3, 0, 1, 0, 0, 0, 0.0, 1])
     _, objects = At(system, 0.6)
     assert_allclose(objects, [0.01, 0.3, 0, 1, 0, 0, 0, 0.3, 1])
+
+
+def JitteredRecording(n=96, period=1 / 30, seed=0, start=0.0):
+    """Frames every `period` from `start`, received after U(0.03, 0.25) s:
+    out of order, as latency jitter makes them."""
+    rng = np.random.default_rng(seed)
+    times = start + np.arange(n) * period
+    right = np.column_stack([np.arange(n), np.zeros(n), np.zeros(n)]) * 1e-3
+    return Recording(
+        times=times,
+        received_times=times + rng.uniform(0.03, 0.25, n),
+        hands={"right": right},
+        hand_confidence={"right": np.ones(n)},
+        object_names=["006_mustard_bottle"],
+        object_positions=np.zeros((n, 1, 3)) + right[:, None, :],
+        object_quaternions=np.tile([1.0, 0, 0, 0], (n, 1, 1)),
+        object_detected=np.ones((n, 1), dtype=bool),
+    )
+
+
+def test_jittered_latency_outputs_the_newest_received_frame_each_tick():
+    """Every tick outputs, by capture time, the newest frames among those
+    already received (never one not received yet), oldest first; the
+    object's observation is the newest received detection."""
+    recording = JitteredRecording()
+    assert np.any(np.diff(recording.received_times) < 0)
+    system = RecordingSource(recording, ["right"])
+    period = 1 / 30
+    for tick in range(120):
+        t = tick * period
+        rows, objects = At(system, t)
+        received = np.flatnonzero(recording.received_times <= t)
+        newest = np.sort(received)[-MEASUREMENT_BUFFER:]
+        expected = np.full(MEASUREMENT_BUFFER, -np.inf)
+        expected[MEASUREMENT_BUFFER - len(newest) :] = recording.times[newest]
+        np.testing.assert_array_equal(rows[:, 3], expected, err_msg=f"t = {t}")
+        if len(received):
+            assert objects[7] == recording.times[received.max()]
+            assert objects[0] == recording.hands["right"][received.max(), 0]
+        else:
+            assert objects[8] == 0.0
+
+
+def test_an_epoch_recording_plays_from_its_first_frame():
+    """Times in Unix-epoch seconds (or before 0) play from context time 0 at
+    the first capture; the timestamps out are play times."""
+    for start in (1.7e9, -1.5, -100.0):
+        recording = JitteredRecording(start=start)
+        system = RecordingSource(recording, ["right"])
+        clock = system.play_clock(system.CreateDefaultContext())
+        assert clock.Play(recording.times[0]) == 0.0
+        reference = RecordingSource(JitteredRecording(), ["right"])
+        for t in np.arange(0.0, 3.5, 0.1):
+            rows, objects = At(system, t)
+            ref_rows, ref_objects = At(reference, t)
+            np.testing.assert_allclose(rows, ref_rows, atol=1e-6)
+            np.testing.assert_allclose(objects, ref_objects, atol=1e-6)
