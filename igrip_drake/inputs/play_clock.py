@@ -10,9 +10,10 @@ shortened to about `max_gap` (by a whole number of estimator ticks, so that
 the frames keep their phase to the ticks). A recording that starts within
 a tick of 0 thus plays on its own clock.
 Nothing happens in the skipped time: the estimator loses the hand after
-HandStateEstimatorParams.reset_after (0.5 s), and by `max_gap` its decaying
-states (evidence, confidences, smoothed poses) have long reached what an
-hour of waiting would leave them at; so the run is the one of the whole
+HandStateEstimatorParams.reset_after (0.5 s), and by `max_gap` (MaxGap:
+20 × reset_after, at least 10 s) its decaying states (evidence,
+confidences, smoothed poses) are where an hour of waiting would leave them,
+to within what changes no decision; so the run is the one of the whole
 gap, without simulating it.
 
 The map is built once from the recording's capture and delivery times
@@ -29,11 +30,19 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-MAX_GAP = 30.0
+MAX_GAP = 10.0
 """The longest stretch without any frame event (capture or delivery) that
-a recording plays through in full (s); longer gaps are shortened to it.
-60 × reset_after, 20 × the slowest default time constant (the evidence's
-leak, 1.5 s): after it, decayed states differ from an hour's by < 1e-8."""
+a recording plays through in full by default (s); longer gaps are
+shortened to it. 20 × the default reset_after (0.5 s); the slowest default
+decay, the evidence's leak (1.5 s), leaves less than 2e-3 of what it held
+(of at most 8 nats) after the rest of it, the confidences (0.15 s) and the
+smoothed object poses (0.5 s) nothing a float holds."""
+
+
+def MaxGap(reset_after: float) -> float:
+    """The gap bound for an estimator that loses the hand after
+    `reset_after` (s): MAX_GAP, or 20 × reset_after when that is longer."""
+    return max(MAX_GAP, 20.0 * reset_after)
 
 
 @dataclasses.dataclass(frozen=True)

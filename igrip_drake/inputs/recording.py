@@ -72,9 +72,12 @@ class Recording:
     """Streams of hand positions and object poses, in SI and world frame.
 
     Attributes:
-      times: (N,) capture timestamps (s), strictly increasing.
-      received_times: (N,) when each frame became available (s), >= times;
-        equal to `times` when the file does not say (no latency).
+      times: (N,) capture timestamps (s), strictly increasing, on any clock
+        (a run plays them from the first frame, long gaps shortened:
+        play_clock.py).
+      received_times: (N,) when each frame became available (s), >= times,
+        not necessarily increasing (latency jitter); equal to `times` when
+        the file does not say (no latency).
       hands: hand name -> (N, 3) p_WH (m); rows of NaN where the hand is
         missing in that frame.
       hand_confidence: hand name -> (N,) in [0, 1] (1 when not given, NaN

@@ -27,6 +27,7 @@ from igrip_drake.estimator.diagrams.igrip_estimator import (
 )
 from igrip_drake.estimator.systems.intent_metrics import IntentMetricsParams
 from igrip_drake.estimator.systems.object_pose_source import ObjectPoseSource
+from igrip_drake.inputs.play_clock import MaxGap
 from igrip_drake.inputs.systems.recording_source import RecordingSource
 from igrip_drake.visualization.systems.intent_visualizer import IntentVisualizer
 
@@ -85,7 +86,9 @@ def AddScenarioEstimator(
     """The scenario's sources and the estimator, in `builder`.
 
     RecordingSource → ObjectPoseSource → `scene_graph`, and the hands'
-    streams → AddIgripEstimator; every hand output is exported as
+    streams → AddIgripEstimator (the source plays the recording from its
+    first frame, gaps over MaxGap(reset_after) shortened: play_clock.py);
+    every hand output is exported as
     "<hand>/<name>" (HAND_OUTPUTS), the objects' poses as "object_poses".
     With `meshcat`, AddIgripVisualizers draws them, and the rays' impact
     points are rendered (IntentMetricsParams.compute_impacts) unless the
@@ -95,9 +98,15 @@ def AddScenarioEstimator(
     """
     period = scenario.estimator.update_period
     if source is None:
+        reset_after = scenario.estimator.hand_state_estimator.reset_after
         source = builder.AddNamedSystem(
             "recording_source",
-            RecordingSource(inputs.recording, scenario.hands, update_period=period),
+            RecordingSource(
+                inputs.recording,
+                scenario.hands,
+                update_period=period,
+                max_gap=MaxGap(reset_after),
+            ),
         )
     poses = builder.AddNamedSystem(
         "object_pose_source",

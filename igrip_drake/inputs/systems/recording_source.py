@@ -21,22 +21,22 @@ from igrip_drake.inputs.recording import Recording
 
 @dataclasses.dataclass(frozen=True)
 class _Streams:
-    """A recording's streams as RecordingSource reads them, on its clock.
+    """A recording's streams as RecordingSource outputs them, on its clock.
 
-    Frames are indexed in capture order; `delivered` and `detections` are
-    tables by the number m of frames delivered so far (frames sorted by
-    delivery time, ties in capture order): row m holds what the first m
-    deliveries make available, whatever order they came in.
+    Frames are indexed in capture order, and each frame's wire vectors are
+    built once (row -1: what is output where there is no frame). The
+    `delivered` and `detections` tables are by the number m of frames
+    delivered so far (frames sorted by delivery time, ties in capture
+    order): row m holds what the first m deliveries make available,
+    whatever order they came in.
     """
 
     clock: PlayClock
     received: np.ndarray  # (N,) play delivery times, sorted
     delivered: np.ndarray  # (N + 1, BUFFER): newest frames by capture, -1
     detections: np.ndarray  # (N + 1, M): newest delivered detection, -1
-    times: np.ndarray  # (N,) play capture times
-    hands: dict[str, np.ndarray]
-    positions: np.ndarray
-    quaternions: np.ndarray
+    measurements: dict[str, np.ndarray]  # hand -> (N + 1, MEASUREMENT_SIZE)
+    observations: np.ndarray  # (N + 1, M, OBSERVATION_SIZE)
 
     @staticmethod
     def Of(
@@ -48,26 +48,48 @@ class _Streams:
         missing = [h for h in hands if h not in recording.hands]
         if missing:
             raise ValueError(f"the recording has no stream for hand(s) {missing}")
-        times = np.asarray(recording.times, dtype=float)
         received = np.asarray(recording.received_times, dtype=float)
-        clock = PlayClock.Of(times, received, max_gap, update_period)
+        clock = PlayClock.Of(recording.times, received, max_gap, update_period)
+        times = clock.Play(recording.times)
         order = np.argsort(received, kind="stable")
-        detected = np.asarray(recording.object_detected, dtype=bool)[order]
+        detected = np.asarray(recording.object_detected, dtype=bool)
         detections = np.maximum.accumulate(
-            np.where(detected, order[:, None], -1), axis=0
+            np.where(detected[order], order[:, None], -1), axis=0
         )
         return _Streams(
             clock=clock,
             received=clock.Play(received[order]),
             delivered=_NewestDelivered(order),
-            detections=np.vstack(
-                [np.full((1, detected.shape[1]), -1), detections]
-            ).astype(int),
-            times=clock.Play(times),
-            hands={h: np.asarray(recording.hands[h], dtype=float) for h in hands},
-            positions=np.asarray(recording.object_positions, dtype=float),
-            quaternions=np.asarray(recording.object_quaternions, dtype=float),
+            detections=np.vstack([np.full((1, detected.shape[1]), -1), detections]),
+            measurements={h: _Measurements(recording.hands[h], times) for h in hands},
+            observations=_Observations(recording, times, detected),
         )
+
+
+def _Measurements(p_WH: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Each frame's HandMeasurement (rows), and a last row of no frame."""
+    rows = np.zeros((len(times) + 1, MEASUREMENT_SIZE))
+    p_WH = np.vstack([np.asarray(p_WH, dtype=float), np.full((1, 3), np.nan)])
+    frames = HandMeasurement(rows.T)  # a view of the columns
+    frames.position = np.nan_to_num(p_WH).T
+    frames.timestamp = np.append(times, -np.inf)
+    frames.valid = np.all(np.isfinite(p_WH), axis=1)
+    return rows
+
+
+def _Observations(
+    recording: Recording, times: np.ndarray, detected: np.ndarray
+) -> np.ndarray:
+    """Each frame's ObjectObservation of each object (meaningful where
+    detected), and a last row of zeros (no detection)."""
+    n, m = detected.shape
+    values = np.zeros((n + 1, m, OBSERVATION_SIZE))
+    columns = ObjectObservation(np.moveaxis(values[:n], -1, 0))
+    columns.position = np.moveaxis(np.nan_to_num(recording.object_positions), -1, 0)
+    columns.quaternion = np.moveaxis(np.nan_to_num(recording.object_quaternions), -1, 0)
+    columns.timestamp = np.repeat(times[:, None], m, axis=1)
+    columns.detected = detected
+    return values
 
 
 def _NewestDelivered(order: np.ndarray) -> np.ndarray:
@@ -198,25 +220,10 @@ class RecordingSource(LeafSystem):
     def CalcMeasurements(self, hand: str, context: Context, output: BasicVector):
         streams = self._Data(context)
         frames = streams.delivered[self._Delivered(streams, context)]
-        rows = np.zeros((MEASUREMENT_BUFFER, MEASUREMENT_SIZE))
-        for k, frame in zip(frames, map(HandMeasurement, rows), strict=True):
-            if k < 0:
-                frame.timestamp = -np.inf
-                continue
-            p = streams.hands[hand][k]
-            frame.position = np.nan_to_num(p)
-            frame.timestamp = streams.times[k]
-            frame.valid = np.all(np.isfinite(p))
-        output.SetFromVector(rows.ravel())
+        output.SetFromVector(streams.measurements[hand][frames].ravel())
 
     def CalcObjectObservations(self, context: Context, output: BasicVector):
-        s = self._Data(context)
-        values = np.zeros((self._num_objects, OBSERVATION_SIZE))
-        for j, k in enumerate(s.detections[self._Delivered(s, context)]):
-            if k >= 0:
-                observation = ObjectObservation(values[j])
-                observation.position = s.positions[k, j]
-                observation.quaternion = s.quaternions[k, j]
-                observation.timestamp = s.times[k]
-                observation.detected = 1.0
+        streams = self._Data(context)
+        frames = streams.detections[self._Delivered(streams, context)]
+        values = streams.observations[frames, np.arange(self._num_objects)]
         output.SetFromVector(values.ravel())
