@@ -2,31 +2,44 @@
 plays from its first frame, and a long gap costs no more than MaxGap of
 simulated time, with the decisions of the run that plays all of it.
 
-Run as a script, it prints the wall times of the same data with and
-without an epoch offset or a 1 h gap (a benchmark, not a test):
+Run as a script, it prints the wall and CPU times of the same data with
+and without an epoch offset or a 1 h gap (a benchmark, not a test):
 
-    PYTHONPATH=. python tests/app/test_real_timestamps.py [--seconds S]
+    PYTHONPATH=. python tests/app/test_real_timestamps.py [--seconds S] [--rounds R]
 """
 
 import argparse
+import csv
 import dataclasses
 import math
+import os
+import time
 
 import numpy as np
 import pytest
 from pydrake.geometry import SceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from igrip_drake.app.diagrams.igrip_diagram import AddScenarioEstimator
-from igrip_drake.app.runner import ReusedDiagrams, RunResult, RunScenario
+from igrip_drake.app.diagrams.igrip_diagram import (
+    AddScenarioEstimator,
+    MakeIgripDiagram,
+)
+from igrip_drake.app.runner import (
+    LOGGED_OUTPUTS,
+    LoggedSimulator,
+    ReusedDiagrams,
+    RunResult,
+    RunScenario,
+)
 from igrip_drake.app.scenario import (
     LoadScenario,
     LoadScenarioInputs,
     ScenarioHands,
     ScenarioInputs,
 )
+from igrip_drake.cli import main
 from igrip_drake.inputs.play_clock import MAX_GAP
-from igrip_drake.inputs.recording import Recording
+from igrip_drake.inputs.recording import Recording, WriteRecording
 from igrip_drake.inputs.systems.recording_source import RecordingSource
 
 SCENARIO = """
@@ -160,6 +173,24 @@ def test_a_long_gap_is_jumped_over_with_the_full_runs_decisions():
     assert log.times[-1] > chosen + gap  # and the reach after it is played
 
 
+def test_igrip_run_plays_an_epoch_recording_with_an_hour_gap(tmp_path, capsys):
+    """The whole path (file, reader, CLI): a recording in epoch seconds with
+    a 1 h gap runs in a few seconds of simulated time, and its log is on the
+    recording's clock."""
+    scenario, inputs = Prepared()
+    middle = float(inputs.recording.times[80])
+    moved = Delayed(Delayed(inputs.recording, middle, 3600.0), -np.inf, EPOCH)
+    path, log = tmp_path / "epoch.jsonl", tmp_path / "log.csv"
+    WriteRecording(moved, path)
+    assert main(["run", "--recording", str(path), "--log_file", str(log)]) == 0
+    simulated = float(capsys.readouterr().out.split(" s simulated")[0].split()[-1])
+    span = inputs.recording.times[-1] - inputs.recording.times[0]
+    assert span < simulated < span + MAX_GAP + 1.0
+    with open(log) as f:
+        times = [float(row["time"]) for row in csv.DictReader(f)]
+    assert EPOCH <= min(times) and max(times) > EPOCH + 3600.0
+
+
 def test_a_run_never_spins_forever():
     """A time of inf (which the reader refuses) or an infinite duration
     stops before any simulation: the end is finite and bounded by the data."""
@@ -174,15 +205,10 @@ def test_a_run_never_spins_forever():
         RunScenario(forever, inputs=inputs)
 
 
-def Bench(seconds: float) -> None:
-    """Prints the wall time of one simulated session (the default
-    scenario's, cut to `seconds`) as is, in epoch seconds, and with a 1 h
-    gap in the middle (and both), each on a fresh diagram."""
-    scenario = LoadScenario(data="source: !Simulated {seed: 0}")
-    inputs = LoadScenarioInputs(scenario)
-    recording = inputs.recording
+def Cut(recording: Recording, seconds: float) -> Recording:
+    """The frames and trials of `recording` up to `seconds`."""
     keep = recording.times <= seconds
-    recording = dataclasses.replace(
+    return dataclasses.replace(
         recording,
         times=recording.times[keep],
         received_times=recording.received_times[keep],
@@ -193,26 +219,56 @@ def Bench(seconds: float) -> None:
         object_detected=recording.object_detected[keep],
         trials=[t for t in recording.trials if t.end_time <= seconds],
     )
+
+
+def Bench(seconds: float, rounds: int) -> None:
+    """Prints the wall and CPU times of running one simulated session (the
+    default scenario's, cut to `seconds`) as is, in epoch seconds, with a
+    1 h gap in the middle, and both; each on its own diagram (not timed),
+    the variants in turn `rounds` times, the fastest round of each."""
+    scenario = LoadScenario(data="source: !Simulated {seed: 0}")
+    inputs = LoadScenarioInputs(scenario)
+    scenario.hands = ScenarioHands(scenario, inputs.recording.hands)
+    recording = Cut(inputs.recording, seconds)
     middle = float(recording.times[len(recording.times) // 2])
+    hour = Delayed(recording, middle, 3600.0)
     variants = {
         "as recorded": recording,
         "epoch seconds": Delayed(recording, -np.inf, EPOCH),
-        "1 h gap": Delayed(recording, middle, 3600.0),
-        "epoch + 1 h gap": Delayed(Delayed(recording, middle, 3600.0), -np.inf, EPOCH),
+        "1 h gap": hour,
+        "epoch + 1 h gap": Delayed(hour, -np.inf, EPOCH),
     }
-    print(f"{recording.num_frames} frames, hands {list(recording.hands)}")
-    print(f"{'variant':<16} {'span (s)':>10} {'simulated':>10} {'wall (s)':>9}")
-    for name, variant in variants.items():
-        run = RunScenario(scenario, inputs=ScenarioInputs(variant, inputs.objects))
-        span = variant.times[-1] - variant.times[0]
-        print(
-            f"{name:<16} {span:>10.1f} {run.simulated_time:>10.1f}"
-            f" {run.wall_time:>9.2f}",
-            flush=True,
-        )
+    print(
+        f"{recording.num_frames} frames, hands {scenario.hands},"
+        f" load average {os.getloadavg()[0]:.1f}"
+    )
+    best = {name: (np.inf, np.inf, 0.0) for name in variants}
+    for _ in range(rounds):
+        for name, variant in variants.items():
+            prepared = ScenarioInputs(variant, inputs.objects)
+            diagram = MakeIgripDiagram(scenario, None, inputs=prepared)
+            logged = LoggedSimulator(diagram, scenario, LOGGED_OUTPUTS)
+            cpu = time.process_time()
+            run = logged.Run(scenario, prepared)
+            cpu = time.process_time() - cpu
+            wall, old_cpu, _ = best[name]
+            best[name] = (
+                min(wall, run.wall_time),
+                min(old_cpu, cpu),
+                run.simulated_time,
+            )
+    print(
+        f"{'variant':<16} {'span (s)':>9} {'simulated':>9}"
+        f" {'wall (s)':>8} {'cpu (s)':>8}"
+    )
+    for name, (wall, cpu, simulated) in best.items():
+        span = variants[name].times[-1] - variants[name].times[0]
+        print(f"{name:<16} {span:>9.1f} {simulated:>9.1f} {wall:>8.2f} {cpu:>8.2f}")
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=Bench.__doc__)
-    parser.add_argument("--seconds", type=float, default=30.0)
-    Bench(parser.parse_args().seconds)
+    parser.add_argument("--seconds", type=float, default=15.0)
+    parser.add_argument("--rounds", type=int, default=2)
+    arguments = parser.parse_args()
+    Bench(arguments.seconds, arguments.rounds)
