@@ -142,7 +142,8 @@ class Scenario:
       estimator: the estimator's parameters.
       device: the assistive hand of `igrip device-demo`.
       visualization: how a run is drawn in Meshcat, when it is.
-      duration: simulated time (s); 0 plays the whole source.
+      duration: simulated time (s, from the first frame: play time,
+        inputs/play_clock.py); 0 plays the whole source.
       base_dir: the folder relative paths are resolved against (set by
         LoadScenario to the scenario file's folder).
     """

@@ -123,9 +123,10 @@ class RecordingSource(LeafSystem):
     A frame is delivered at its `received` time (capture time + latency),
     in whatever order the frames are received (`received` may be
     non-monotonic: latency jitter). The source plays the recording on its
-    PlayClock: context time 0 is the first frame's capture, and gaps longer
-    than `max_gap` without any frame are shortened (play_clock.py); every
-    time it outputs (the frames' capture timestamps) is a play time. The
+    PlayClock: context time 0 is the first frame's capture (with
+    `update_period`, the tick at or before it), and gaps longer than
+    `max_gap` without any frame are shortened (play_clock.py); every time
+    it outputs (the frames' capture timestamps) is a play time. The
     outputs are pure functions of the context time and of the streams, an
     abstract parameter (SetRecording plays another recording in the same
     diagram).
@@ -144,8 +145,9 @@ class RecordingSource(LeafSystem):
     Args:
       recording: the Recording (SI, world frame, on any clock).
       hands: the hands to output ("left", "right").
-      update_period: the estimator's tick (s): gaps are shortened by whole
-        ticks (PlayClock.Of); None shortens them to max_gap exactly.
+      update_period: the estimator's tick (s): play time 0 is a tick of the
+        recorded clock and gaps are shortened by whole ticks (PlayClock.Of);
+        None: play time 0 is the first capture, gaps become max_gap.
       max_gap: the longest gap played in full (s); np.inf plays every gap.
     """
 
