@@ -9,6 +9,7 @@ than `max_gap` seconds in which no frame is captured or delivered is
 shortened to about `max_gap` (by a whole number of estimator ticks, so that
 the frames keep their phase to the ticks). A recording that starts within
 a tick of 0 thus plays on its own clock.
+
 Nothing happens in the skipped time: the estimator loses the hand after
 HandStateEstimatorParams.reset_after (0.5 s), and by `max_gap` (MaxGap:
 20 × reset_after, at least 10 s) its decaying states (evidence,
@@ -35,8 +36,8 @@ MAX_GAP = 10.0
 a recording plays through in full by default (s); longer gaps are
 shortened to it. 20 × the default reset_after (0.5 s); the slowest default
 decay, the evidence's leak (1.5 s), leaves less than 2e-3 of what it held
-(of at most 8 nats) after the rest of it, the confidences (0.15 s) and the
-smoothed object poses (0.5 s) nothing a float holds."""
+(of at most 8 nats) after the rest of it, the confidences (0.15 s) 1e-27,
+the smoothed object poses (0.5 s) 2e-9."""
 
 
 def MaxGap(reset_after: float) -> float:
