@@ -171,6 +171,16 @@ def test_a_long_gap_is_jumped_over_with_the_full_runs_decisions():
     initial = scenario.estimator.hand_state_estimator.initial_velocity_std**2
     assert 0.2 * initial < velocity_variance <= initial
     assert log.times[-1] > chosen + gap  # and the reach after it is played
+    # Inside the gap, once reset_after has passed with no frame (counted from
+    # the last delivery, up to its latency after the capture), the hand is
+    # not tracked and holds no target: the camera-stall rule.
+    reset_after = scenario.estimator.hand_state_estimator.reset_after
+    inside = (log.times > chosen + 0.2 + reset_after + 0.3) & (
+        log.times < chosen + 0.2 + gap - 1.0
+    )
+    assert inside.sum() > 0.5 * (MAX_GAP - reset_after) / PERIOD
+    assert np.all(log.outputs["hand_tracking"][inside, 0] == 0.0)
+    assert np.all(log.outputs["target_object_index"][inside, 0] == -1)
 
 
 def test_igrip_run_plays_an_epoch_recording_with_an_hour_gap(tmp_path, capsys):
