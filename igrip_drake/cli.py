@@ -22,6 +22,13 @@ from igrip_drake.app.arguments import (
     Commands,
     ScenarioFromArguments,
 )
+from igrip_drake.app.gate import (
+    CheckArguments,
+    InputFile,
+    InputFolder,
+    OutputFile,
+    OutputFolder,
+)
 from igrip_drake.app.progress import ProgressBar
 from igrip_drake.app.scenario import Recorded, ScenarioError, Simulated
 from igrip_drake.inputs.models import ModelError
@@ -152,14 +159,14 @@ def _Screenshot(args: argparse.Namespace) -> int:
     except ValueError:
         raise ReplayError(f"--size: expected WIDTHxHEIGHT, got {args.size!r}") from None
     ScreenshotHtml(
-        Path(args.html),
+        Path(args.replay),
         Path(args.output),
         time=args.time,
         size=(width, height),
         hide_controls=not args.show_controls,
     )
     at = f" at {args.time:g} s" if args.time is not None else ""
-    print(f"igrip: screenshot of {args.html}{at} written to {args.output}")
+    print(f"igrip: screenshot of {args.replay}{at} written to {args.output}")
     return 0
 
 
@@ -233,8 +240,6 @@ def _Evaluate(args: argparse.Namespace) -> int:
         folder = Path(args.recordings)
         if args.scenario_file is None:  # the recordings' objects and hands
             base.objects, base.hands = [], []
-        if not folder.is_dir():
-            raise ScenarioError(f"{folder}: no such folder of recordings")
         try:
             tasks = RecordingTasks(base, folder)
         except FileNotFoundError as e:
@@ -320,6 +325,7 @@ def _RunCommand(commands: Commands) -> None:
     AddOptions(run, *SCENARIO_OPTIONS)
     run.add_argument(
         "--recording",
+        type=InputFile,
         metavar="PATH",
         help="play this recording (JSON Lines, see README) instead of the"
         " scenario's source",
@@ -331,7 +337,12 @@ def _SimulateCommand(commands: Commands) -> None:
     simulate = AddCommand(commands, "simulate", _Simulate)
     AddOptions(simulate, *SCENARIO_OPTIONS, "--seed")
     simulate.add_argument(
-        "--output", "-o", required=True, metavar="PATH", help="recording to write"
+        "--output",
+        "-o",
+        type=OutputFile,
+        required=True,
+        metavar="PATH",
+        help="recording to write",
     )
 
 
@@ -344,7 +355,10 @@ def _EvaluateCommand(commands: Commands) -> None:
     evaluate = AddCommand(commands, "evaluate", _Evaluate)
     AddOptions(evaluate, *SCENARIO_OPTIONS)
     evaluate.add_argument(
-        "--recordings", metavar="DIR", help="evaluate these recordings (*.jsonl)"
+        "--recordings",
+        type=InputFolder,
+        metavar="DIR",
+        help="evaluate these recordings (*.jsonl)",
     )
     evaluate.add_argument("--participants", type=int, default=11, metavar="N")
     evaluate.add_argument(
@@ -364,11 +378,14 @@ def _EvaluateCommand(commands: Commands) -> None:
     )
     evaluate.add_argument(
         "--out",
+        type=OutputFolder,
         default="out/evaluation",
         metavar="DIR",
         help="report.md, trials.csv, plots (default out/evaluation)",
     )
-    evaluate.add_argument("--json", metavar="PATH", help="also write the summary JSON")
+    evaluate.add_argument(
+        "--json", type=OutputFile, metavar="PATH", help="also write the summary JSON"
+    )
     AddOptions(evaluate, "--quiet")
 
 
@@ -379,9 +396,14 @@ def _ModelsCommand(commands: Commands) -> None:
 
 def _ScreenshotCommand(commands: Commands) -> None:
     screenshot = AddCommand(commands, "screenshot", _Screenshot)
-    screenshot.add_argument("html", metavar="HTML", help="the replay")
+    screenshot.add_argument("replay", type=InputFile, metavar="HTML", help="the replay")
     screenshot.add_argument(
-        "--output", "-o", required=True, metavar="PNG", help="screenshot to write"
+        "--output",
+        "-o",
+        type=OutputFile,
+        required=True,
+        metavar="PNG",
+        help="screenshot to write",
     )
     screenshot.add_argument(
         "--time",
@@ -448,6 +470,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of `igrip`; returns the exit status."""
     args = _Parser().parse_args(argv)
     try:
+        CheckArguments(args)  # the paths, before any work
         return args.handler(args)
     except USER_ERRORS as e:
         print(f"igrip: error: {e}", file=sys.stderr)

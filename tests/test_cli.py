@@ -251,4 +251,4 @@ def test_a_missing_file_is_one_line_naming_it(tmp_path, capsys):
     missing = tmp_path / "nowhere.jsonl"
     assert main(["run", "--recording", str(missing), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == f"igrip: error: {missing}: No such file or directory"
+    assert err == f"igrip: error: --recording: {missing}: no such file"

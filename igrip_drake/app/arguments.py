@@ -16,6 +16,13 @@ import inspect
 from collections.abc import Callable
 from pathlib import Path
 
+from igrip_drake.app.gate import (
+    CheckNumber,
+    CheckScenarioFiles,
+    InputError,
+    InputFile,
+    OutputFile,
+)
 from igrip_drake.app.scenario import (
     DEFAULT_SCENARIO_FILE,
     LoadScenario,
@@ -28,7 +35,9 @@ from igrip_drake.estimator.confidence import SELECTOR_METHODS
 
 OPTIONS: dict[str, dict] = {
     "--scenario_file": dict(
-        metavar="PATH", help="scenario YAML (default: the embedded simulated scene)"
+        type=InputFile,
+        metavar="PATH",
+        help="scenario YAML (default: the embedded simulated scene)",
     ),
     "--scenario_name": dict(
         metavar="NAME",
@@ -55,6 +64,7 @@ OPTIONS: dict[str, dict] = {
         help="watch it live in Meshcat (prints the URL; real time by default)",
     ),
     "--html": dict(
+        type=OutputFile,
         metavar="PATH",
         help="write the run as a self-contained HTML replay (plays offline)",
     ),
@@ -64,15 +74,20 @@ OPTIONS: dict[str, dict] = {
         help="pace the run at R times real time (default: 1 with --meshcat,"
         " otherwise as fast as possible)",
     ),
-    "--log_file": dict(metavar="PATH", help="write a per-frame CSV log here"),
+    "--log_file": dict(
+        type=OutputFile, metavar="PATH", help="write a per-frame CSV log here"
+    ),
     "--write_recording": dict(
+        type=OutputFile,
         metavar="PATH",
         help="also write the input streams (e.g. the simulated ones, or what came"
         " in live) as a recording, which `igrip run --recording` replays",
     ),
     "--quiet": dict(action="store_true", help="no progress bar"),
 }
-"""The options several subcommands take: name -> add_argument's keywords."""
+"""The options several subcommands take: name -> add_argument's keywords.
+A path's `type` says what it names (igrip_drake.app.gate, which checks it
+before the subcommand runs)."""
 
 SCENARIO_OPTIONS = (
     "--scenario_file",
@@ -116,22 +131,41 @@ def ScenarioFromArguments(
 ) -> Scenario:
     """The scenario the arguments name (`default_name` of the embedded file
     if none), with --scenario_text applied on top, then --recording, --seed
-    --duration and --selector (those of them the subcommand takes)."""
-    if args.scenario_file is None:
-        scenario = LoadScenario(
-            filename=DEFAULT_SCENARIO_FILE,
-            scenario_name=args.scenario_name or default_name,
-        )
-    else:
-        scenario = LoadScenario(
-            filename=args.scenario_file, scenario_name=args.scenario_name
-        )
+    --duration and --selector (those of them the subcommand takes).
+
+    The input gate for the scenario: the options' numbers, the scenario's
+    fields (LoadScenario) and the files it names (CheckScenarioFiles) are
+    checked here, before anything is read or simulated; InputError or
+    ScenarioError otherwise.
+    """
+    _CheckNumbers(args)
+    file = args.scenario_file or DEFAULT_SCENARIO_FILE
+    name = args.scenario_name or (None if args.scenario_file else default_name)
+    scenario = LoadScenario(filename=file, scenario_name=name)
     if args.scenario_text:
         try:
             scenario = LoadScenario(data=args.scenario_text, defaults=scenario)
         except ScenarioError as e:
             message = str(e).replace("<scenario data>", "--scenario_text", 1)
             raise ScenarioError(message) from None
+    _ApplyOptions(scenario, args)
+    given = (args.scenario_file, args.scenario_text and "--scenario_text")
+    where = " with ".join(str(w) for w in given if w) or str(file)
+    CheckScenarioFiles(scenario, where)
+    return scenario
+
+
+def _CheckNumbers(args: argparse.Namespace) -> None:
+    """The numbers of the scenario options a subcommand takes."""
+    CheckNumber(getattr(args, "duration", None), "--duration", low=0, unit="s")
+    CheckNumber(getattr(args, "realtime_rate", None), "--realtime_rate", low=0)
+    seed = getattr(args, "seed", None)
+    if seed is not None and not 0 <= seed < 2**63:
+        raise InputError(f"--seed: expected an integer in [0, 2^63), got {seed}")
+
+
+def _ApplyOptions(scenario: Scenario, args: argparse.Namespace) -> None:
+    """Applies --recording, --seed, --duration, --selector to `scenario`."""
     if getattr(args, "recording", None):
         scenario.source = Recorded(file=str(Path(args.recording).resolve()))
         if args.scenario_file is None:
@@ -145,4 +179,3 @@ def ScenarioFromArguments(
         scenario.duration = args.duration
     if getattr(args, "selector", None):
         scenario.estimator.target_selector.method = args.selector
-    return scenario

@@ -38,6 +38,7 @@ from igrip_drake.app.arguments import (
     ScenarioFromArguments,
 )
 from igrip_drake.app.diagrams.igrip_diagram import AddScenarioEstimator
+from igrip_drake.app.gate import InputFile
 from igrip_drake.app.runner import (
     LOGGED_OUTPUTS,
     AddHandLoggers,
@@ -635,6 +636,7 @@ def AddLiveCommands(commands: Commands) -> None:
     )
     live.add_argument(
         "--play",
+        type=InputFile,
         metavar="RECORDING",
         help="also play this recording onto --channel from within the loop's own"
         " diagram, in lockstep with it (with --lcm_url memq://, every frame comes"
@@ -642,7 +644,7 @@ def AddLiveCommands(commands: Commands) -> None:
     )
     publish = AddCommand(commands, "publish", _Publish)
     _LcmOptions(publish)
-    publish.add_argument("--recording", required=True, metavar="PATH")
+    publish.add_argument("--recording", type=InputFile, required=True, metavar="PATH")
     publish.add_argument(
         "--realtime_rate", type=float, default=1.0, metavar="R", help="default 1"
     )

@@ -16,10 +16,10 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw
 
+from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
 from igrip_drake.device.diagrams.assistive_hand import DeviceParams
 from igrip_drake.estimator.objects import ObjectModel, PlacedObject
 from igrip_drake.estimator.params import EstimatorParams
-from igrip_drake.estimator.ray_casting import RAY_BACKENDS
 from igrip_drake.inputs.models import ModelError, PrepareObjectModel
 from igrip_drake.inputs.recording import HANDS, ReadRecording, Recording
 from igrip_drake.simulation.simulator import (
@@ -31,6 +31,9 @@ from igrip_drake.simulation.simulator import (
 from igrip_drake.visualization.systems.intent_visualizer import IntentVisualizerParams
 
 DEFAULT_SCENARIO_FILE = Path(__file__).parent / "scenarios" / "default.yaml"
+
+INFINITE_FIELDS = ("estimator.intent_metrics.distance_threshold",)
+"""The scenario's numbers that may be ±inf (every other one must be finite)."""
 
 
 class ScenarioError(Exception):
@@ -188,12 +191,17 @@ def LoadScenario(
     where = str(filename) if filename is not None else "<scenario data>"
     if (filename is None) == (data is None):
         raise ScenarioError("LoadScenario: give exactly one of filename or data")
-    if filename is not None and not Path(filename).is_file():
-        raise ScenarioError(f"{where}: no such scenario file")
+    if filename is not None:
+        data = _ReadScenarioFile(Path(filename))
+    try:
+        CheckYamlNodes(
+            data, Scenario, child_name=scenario_name, infinite_ok=INFINITE_FIELDS
+        )
+    except YamlNodeError as e:
+        raise ScenarioError(f"{where}:{e}") from None
     try:
         scenario = yaml_load_typed(
             schema=Scenario,
-            filename=str(filename) if filename is not None else None,
             data=data,
             child_name=scenario_name,
             defaults=defaults if defaults is not None else Scenario(),
@@ -212,6 +220,19 @@ def LoadScenario(
         scenario.hands = ScenarioHands(scenario)
     _Validate(scenario, where)
     return scenario
+
+
+def _ReadScenarioFile(path: Path) -> str:
+    if not path.is_file():
+        if path.is_dir():
+            raise ScenarioError(f"{path}: a folder, not a scenario file")
+        raise ScenarioError(f"{path}: no such scenario file")
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read ({e.strerror or e})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a UTF-8 text file") from None
 
 
 def _Validate(scenario: Scenario, where: str) -> None:
@@ -258,6 +279,8 @@ def _CheckSource(scenario: Scenario) -> Problems:
     names = [o.name for o in scenario.objects]
     if not names:
         yield "objects", "a simulated scene needs at least one object"
+    if not 0 <= source.seed < 2**63:
+        yield "source.seed", f"expected an integer in [0, 2^63), got {source.seed}"
     for i, trial in enumerate(source.trials):
         if trial.hand not in scenario.hands:
             yield (
@@ -284,16 +307,12 @@ def _CheckEstimator(scenario: Scenario) -> Problems:
                 "expected 4 non-negative weights (rays, distance derivative,"
                 " distance, future distance) with a positive sum",
             )
-    if estimator.trajectory_predictor.num_points < 1:
-        yield "estimator.trajectory_predictor.num_points", "expected at least 1"
-    if estimator.intent_metrics.rays_across < 2:
-        yield "estimator.intent_metrics.rays_across", "expected at least 2"
-    backend = estimator.intent_metrics.ray_backend
-    if backend not in RAY_BACKENDS:
-        yield (
-            "estimator.intent_metrics.ray_backend",
-            f"expected one of {', '.join(RAY_BACKENDS)}, got {backend!r}",
-        )
+    for block in (estimator.trajectory_predictor, estimator.intent_metrics):
+        try:
+            block.Check()
+        except ValueError as e:  # "block.field: message"
+            field, _, message = str(e).partition(": ")
+            yield f"estimator.{field}", message
 
 
 def _CheckVisualization(scenario: Scenario) -> Problems:
@@ -357,6 +376,18 @@ def PrepareObject(scenario: Scenario, placement: ObjectPlacement) -> ObjectModel
     return model
 
 
+def _PlaceObject(scenario: Scenario, i: int) -> PlacedObject:
+    """The i-th placement's model at its placement; ModelError names the
+    field."""
+    placement = scenario.objects[i]
+    try:
+        model = PrepareObject(scenario, placement)
+    except ModelError as e:
+        field = f"objects[{i}].{'mesh' if placement.mesh else 'name'}"
+        raise ModelError(f"{field}: {e}") from None
+    return PlacedObject(model, placement.X_WR(model))
+
+
 def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
     """Simulates or reads the scenario's source and prepares its objects.
 
@@ -366,11 +397,7 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
     source = scenario.source
     if isinstance(source, Simulated):
         scenario.hands = ScenarioHands(scenario)
-        placed = [
-            PlacedObject(model, placement.X_WR(model))
-            for placement in scenario.objects
-            for model in [PrepareObject(scenario, placement)]
-        ]
+        placed = [_PlaceObject(scenario, i) for i in range(len(scenario.objects))]
         try:
             recording = SimulateSession(
                 placed, source.trials, source.simulator, seed=source.seed
@@ -380,6 +407,11 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
         return ScenarioInputs(recording, placed)
     path = scenario.Resolve(source.file)
     recording = ReadRecording(path)
+    if not recording.object_names:
+        raise ScenarioError(
+            f"{path}: the recording has no objects; i-GRIP needs at least one"
+            " to estimate a target"
+        )
     scenario.hands = ScenarioHands(scenario, recording.hands)
     missing = [h for h in scenario.hands if h not in recording.hands]
     if missing:

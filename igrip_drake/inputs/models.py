@@ -45,6 +45,15 @@ PIPELINE_VERSION = 2
 AXIS_SNAP_DEG = 10.0
 """The long axis snaps to an axis of the source frame O within this angle."""
 
+MAX_OBJECT_SIZE = 2.0
+"""The largest extent (m) of an object model: an object a hand reaches for.
+A larger mesh is refused (most likely it is in millimetres)."""
+
+MIN_FLATNESS = 1e-3
+"""A mesh whose thinnest principal extent is below this fraction of its
+largest is flat (a sheet, a single triangle): it bounds no volume, so it
+cannot be a proximity geometry, and is refused."""
+
 PROXIMITY_MODES = ("auto", "mesh", "convex_hull")
 MESH_SUFFIXES = (".obj", ".stl", ".ply")
 DEFAULT_RGBA = (0.7, 0.7, 0.7, 1.0)
@@ -253,6 +262,12 @@ def PrepareObjectModel(
             raise ModelError(f"{folder}: cache entry unreadable right after writing")
     else:
         _logger.debug("%s: loaded from the cache %s", entry.name, folder)
+    size = max(info.get("extents_R", [0.0]))  # also an entry cached before
+    if not size <= MAX_OBJECT_SIZE:
+        raise ModelError(
+            f"{source}: the object is {size:.3g} m across, more than"
+            f" {MAX_OBJECT_SIZE:g} m (is the mesh in millimetres?)"
+        )
     return _MakeModel(entry, folder, info)
 
 
@@ -366,7 +381,25 @@ def _LoadMesh(path: Path) -> trimesh.Trimesh:
         raise ModelError(f"{path}: the file holds no triangle mesh")
     if not np.all(np.isfinite(mesh.vertices)):
         raise ModelError(f"{path}: the mesh has non-finite vertices")
+    _CheckVolume(np.asarray(mesh.vertices, dtype=float), path)
     return trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces)
+
+
+def _CheckVolume(p_OV: np.ndarray, path: Path) -> None:
+    """Refuses vertices that bound no volume (MIN_FLATNESS)."""
+    centred = p_OV - p_OV.mean(axis=0)
+    if len(p_OV) < 4:
+        raise ModelError(
+            f"{path}: {len(p_OV)} vertices bound no volume; a proximity geometry"
+            " must be a solid"
+        )
+    _, _, axes = np.linalg.svd(centred, full_matrices=False)
+    spans = np.ptp(centred @ axes.T, axis=0)
+    if not spans.min() > MIN_FLATNESS * spans.max():
+        raise ModelError(
+            f"{path}: the mesh is flat ({spans.min():.3g} m thick, {spans.max():.3g}"
+            " m across); a proximity geometry must be a solid"
+        )
 
 
 def _Decimate(mesh: trimesh.Trimesh, target_faces: int) -> trimesh.Trimesh:
@@ -442,10 +475,14 @@ def _ConvexHull(mesh: trimesh.Trimesh, path: Path) -> trimesh.Trimesh:
     try:
         hull = mesh.convex_hull
     except Exception as e:  # qhull fails on flat or degenerate input.
+        # trimesh falls back on optional modules for degenerate hulls; their
+        # absence says nothing about the mesh.
         first_line = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        detail = f" ({type(e).__name__}: {first_line})"
+        if isinstance(e, ImportError):
+            detail = ""
         raise ModelError(
-            f"{path}: cannot compute the convex hull; is the mesh flat?"
-            f" ({type(e).__name__}: {first_line})"
+            f"{path}: cannot compute the convex hull; is the mesh degenerate?{detail}"
         ) from e
     return trimesh.Trimesh(vertices=hull.vertices, faces=hull.faces)
 

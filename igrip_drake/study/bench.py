@@ -560,6 +560,9 @@ def Bench(args: argparse.Namespace) -> int:
     (e.g. `git worktree add /tmp/base main`) in the same session,
     alternating, and prints the ratios.
     """
+    from igrip_drake.app.gate import CheckNumber
+
+    CheckNumber(args.duration, "--duration", low=0, low_open=True, unit="s")
     root = Path(args.compare) if args.compare else None
     if root is not None and not (root / "igrip_drake").is_dir():
         print(f"igrip: error: --compare {root}: no igrip_drake there", file=sys.stderr)
@@ -590,6 +593,7 @@ def Bench(args: argparse.Namespace) -> int:
 def AddBenchParser(commands) -> argparse.ArgumentParser:
     """Adds `igrip bench` to the CLI's subparsers."""
     from igrip_drake.app.arguments import AddCommand
+    from igrip_drake.app.gate import InputFolder, OutputFile
 
     bench = AddCommand(commands, "bench", Bench)
     bench.add_argument("--hands", type=_Counts, default=(1, 2), metavar="1,2")
@@ -617,7 +621,11 @@ def AddBenchParser(commands) -> argparse.ArgumentParser:
         help="the extra objects in rows behind the four (in the cones' way,"
         " default) or in columns to either side",
     )
-    bench.add_argument("--compare", metavar="ROOT", help="another checkout to bench")
-    bench.add_argument("--json", metavar="PATH", help="also write the results")
+    bench.add_argument(
+        "--compare", type=InputFolder, metavar="ROOT", help="another checkout to bench"
+    )
+    bench.add_argument(
+        "--json", type=OutputFile, metavar="PATH", help="also write the results"
+    )
     bench.add_argument("--quiet", action="store_true", help="no progress")
     return bench

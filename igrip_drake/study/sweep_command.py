@@ -50,10 +50,11 @@ def Sweep(args) -> int:
 def AddSweepParser(commands) -> None:
     """Adds `igrip sweep` to the CLI's subparsers."""
     from igrip_drake.app.arguments import AddCommand
+    from igrip_drake.app.gate import InputFile, OutputFolder
 
     sweep = AddCommand(commands, "sweep", Sweep)
-    sweep.add_argument("grid", metavar="GRID.yaml")
-    sweep.add_argument("--out", default="out/sweep", metavar="DIR")
+    sweep.add_argument("grid", type=InputFile, metavar="GRID.yaml")
+    sweep.add_argument("--out", type=OutputFolder, default="out/sweep", metavar="DIR")
     sweep.add_argument("--jobs", type=int, metavar="N", help="local processes")
     sweep.add_argument(
         "--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)"

@@ -25,15 +25,21 @@ from igrip_drake.estimator.wires import (
     Tracked,
 )
 
+MAX_RAYS_ACROSS = 256
+"""The most rays across a cone: a cone is a rays_across² render (and mask)
+per future point per tick, so 256 is already 65 536 pixels a cone; 100 000
+would need 149 GiB."""
+
 
 @dataclasses.dataclass
 class IntentMetricsParams:
     """Parameters of IntentMetrics.
 
     Attributes:
-      cone_angle_deg: full aperture of each cone of rays (deg).
+      cone_angle_deg: full aperture of each cone of rays (deg), in (0, 180).
       rays_across: rays across the cone's diameter (the render's width and
-        height in pixels; the cone keeps the pixels of the inscribed circle).
+        height in pixels; the cone keeps the pixels of the inscribed circle),
+        2 to MAX_RAYS_ACROSS.
       max_range: rays stop at this range (m): an object 2 m away must not
         count like one at 5 cm.
       min_speed: no rays from a future point slower than this (m/s): its
@@ -73,6 +79,27 @@ class IntentMetricsParams:
     merge_distance: float = 0.0
     merge_angle_deg: float = 2.0
     distance_threshold: float = 0.3
+
+    def Check(self) -> None:
+        """Raises ValueError "intent_metrics.FIELD: ..." for the first field
+        out of its range."""
+        if self.ray_backend not in RAY_BACKENDS:
+            raise ValueError(
+                f"intent_metrics.ray_backend: expected one of {RAY_BACKENDS},"
+                f" got {self.ray_backend!r}"
+            )
+        if not 2 <= self.rays_across <= MAX_RAYS_ACROSS:
+            raise ValueError(
+                f"intent_metrics.rays_across: expected 2 to {MAX_RAYS_ACROSS},"
+                f" got {self.rays_across}"
+            )
+        if not 0 < self.cone_angle_deg < 180:
+            raise ValueError("intent_metrics.cone_angle_deg: expected 0 to 180 (deg)")
+        finite = ("max_range", "min_speed", "merge_distance", "merge_angle_deg")
+        for name in (*finite, "distance_threshold"):
+            value = getattr(self, name)
+            if not value >= 0 or (name in finite and not np.isfinite(value)):
+                raise ValueError(f"intent_metrics.{name}: expected a value ≥ 0")
 
 
 @dataclasses.dataclass
@@ -171,11 +198,7 @@ class IntentMetrics(LeafSystem):
         ray_caster: RayCaster | None = None,
     ):
         super().__init__()
-        if params.ray_backend not in RAY_BACKENDS:
-            raise ValueError(
-                f"intent_metrics.ray_backend: expected one of {RAY_BACKENDS},"
-                f" got {params.ray_backend!r}"
-            )
+        params.Check()
         if ray_caster is None:
             if params.ray_backend != "render":
                 raise ValueError(

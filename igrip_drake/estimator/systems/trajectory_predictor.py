@@ -13,13 +13,18 @@ from igrip_drake.estimator.wires import (
     Tracked,
 )
 
+MAX_FUTURE_POINTS = 64
+"""The most future points a prediction may have: each casts a cone of rays
+and queries distances at every tick, so a few hundred make a tick take
+seconds (the paper uses 5)."""
+
 
 @dataclasses.dataclass
 class TrajectoryPredictorParams:
     """Parameters of TrajectoryPredictor.
 
     Attributes:
-      num_points: future points per prediction.
+      num_points: future points per prediction, 1 to MAX_FUTURE_POINTS.
       horizon_per_speed: horizon (s) per unit of hand speed (m/s): a hand at
         0.5 m/s looks 0.5·horizon_per_speed seconds ahead.
       max_horizon: the cap of the horizon (s); an extrapolation seconds long
@@ -32,6 +37,22 @@ class TrajectoryPredictorParams:
     horizon_per_speed: float = 0.8
     max_horizon: float = 0.4
     acceleration_decay: float = 0.15
+
+    def Check(self) -> None:
+        """Raises ValueError "trajectory_predictor.FIELD: ..." for the first
+        field out of its range."""
+        if not 1 <= self.num_points <= MAX_FUTURE_POINTS:
+            raise ValueError(
+                f"trajectory_predictor.num_points: expected 1 to {MAX_FUTURE_POINTS},"
+                f" got {self.num_points}"
+            )
+        for name in ("horizon_per_speed", "max_horizon", "acceleration_decay"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(
+                    f"trajectory_predictor.{name}: expected a finite value ≥ 0,"
+                    f" got {value}"
+                )
 
 
 class TrajectoryPredictor(LeafSystem):
@@ -64,6 +85,7 @@ class TrajectoryPredictor(LeafSystem):
 
     def __init__(self, params: TrajectoryPredictorParams):
         super().__init__()
+        params.Check()
         self._params = params
         self._state, self._tracking = DeclareHandEstimateInputPorts(self)
         self._trajectory = self.DeclareVectorOutputPort(
