@@ -1,0 +1,485 @@
+"""The input gate: each bad path or number a user can give is one stderr
+line naming the file or field, exit status 2, no traceback, and no work
+done before it (the run, the simulation, the study are stubbed to fail)."""
+
+import json
+import os
+
+import pytest
+import trimesh
+
+from igrip_drake.app import gate, runner, scenario
+from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
+from igrip_drake.cli import main
+from igrip_drake.estimator.systems.intent_metrics import (
+    MAX_RAYS_ACROSS,
+    IntentMetricsParams,
+)
+from igrip_drake.estimator.systems.trajectory_predictor import (
+    TrajectoryPredictorParams,
+)
+from igrip_drake.inputs.recording import ReadRecording
+
+MUSTARD = ["--scenario_name", "mustard_pinch", "--quiet", "--duration", "0.5"]
+
+
+def _Reach(name: str, mesh: str = "") -> str:
+    """--scenario_text of one right-hand reach to the object `name`."""
+    mesh = f", mesh: {mesh}" if mesh else ""
+    return (
+        f"{{objects: [{{name: {name}{mesh}}}], source: !Simulated"
+        f" {{trials: [{{hand: right, target: {name}, grip: palmar}}]}}}}"
+    )
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """A folder with a small recording, one without objects, a file in the
+    way, bad YAML and degenerate meshes."""
+    d = tmp_path_factory.mktemp("gate")
+    main(["simulate", "--scenario_name", "mustard_pinch", "-o", str(d / "rec.jsonl")])
+    lines = []
+    for line in (d / "rec.jsonl").read_text().splitlines():
+        entry = json.loads(line)
+        if entry["type"] == "header":
+            entry["objects"] = []
+        elif entry["type"] == "frame":
+            entry["objects"] = {}
+        else:
+            continue  # the trials name an object
+        lines.append(json.dumps(entry))
+    (d / "no_objects.jsonl").write_text("\n".join(lines) + "\n")
+    (d / "a_file").write_text("in the way\n")
+    (d / "syntax.yaml").write_text("hands: [left\nfoo: 1\n")
+    (d / "python.yaml").write_text("hands: !!python/object/apply:os.system [ls]\n")
+    (d / "string.yaml").write_text(
+        "objects:\n- {name: 006_mustard_bottle, position: '102'}\n"
+    )
+    (d / "recorded.yaml").write_text("source: !Recorded {file: missing.jsonl}\n")
+    trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]).export(
+        d / "triangle.stl"
+    )
+    trimesh.creation.box((0.1, 0.1, 0.0)).export(d / "flat.stl")
+    trimesh.creation.box((100.0, 100.0, 100.0)).export(d / "huge.stl")
+    return d
+
+
+# (id, argv with {d} for the folder, what stderr must name, what must not have
+# started: "inputs" (reading or simulating the source), "simulation" (of the
+# source) or "run" (of the estimator); see no_work).
+CASES = [
+    (
+        "recording missing",
+        ["run", "--recording", "{d}/no.jsonl"],
+        "--recording: {d}/no.jsonl: no such file",
+        "inputs",
+    ),
+    (
+        "recording is a folder",
+        ["run", "--recording", "{d}"],
+        "--recording: {d}: is a folder",
+        "inputs",
+    ),
+    (
+        "!Recorded file missing",
+        ["run", "--scenario_file", "{d}/recorded.yaml"],
+        "recorded.yaml: source.file: {d}/missing.jsonl: no such file",
+        "inputs",
+    ),
+    (
+        "scenario missing",
+        ["run", "--scenario_file", "{d}/no.yaml"],
+        "--scenario_file: {d}/no.yaml: no such file",
+        "inputs",
+    ),
+    (
+        "scenario is a folder",
+        ["run", "--scenario_file", "{d}"],
+        "--scenario_file: {d}: is a folder",
+        "inputs",
+    ),
+    (
+        "YAML syntax error",
+        ["run", "--scenario_file", "{d}/syntax.yaml"],
+        "{d}/syntax.yaml:2:4: expected ',' or ']'",
+        "inputs",
+    ),
+    (
+        "YAML syntax error in --scenario_text",
+        ["run", "--scenario_text", "{estimator: ["],
+        "--scenario_text:1:14: expected the node content",
+        "inputs",
+    ),
+    (
+        "!!python tag",
+        ["run", "--scenario_file", "{d}/python.yaml"],
+        "{d}/python.yaml:1:8: hands: the tag !!python/object/apply:os.system",
+        "inputs",
+    ),
+    (
+        "position '102'",
+        ["run", "--scenario_file", "{d}/string.yaml"],
+        "{d}/string.yaml:2:40: objects[0].position: expected a list, got '102'",
+        "inputs",
+    ),
+    (
+        "position abc",
+        [
+            "run",
+            *MUSTARD,
+            "--scenario_text",
+            "{objects: [{name: 006_mustard_bottle, position: abc}]}",
+        ],
+        "objects[0].position: expected a list, got 'abc'",
+        "inputs",
+    ),
+    (
+        "position NaN",
+        [
+            "run",
+            *MUSTARD,
+            "--scenario_text",
+            "{objects: [{name: 006_mustard_bottle, position: [.nan, 0, 0]}]}",
+        ],
+        "objects[0].position[0]: expected a finite number, got '.nan'",
+        "inputs",
+    ),
+    (
+        "position 1e400",
+        [
+            "run",
+            *MUSTARD,
+            "--scenario_text",
+            "{objects: [{name: 006_mustard_bottle, position: [1e400, 0, 0]}]}",
+        ],
+        "objects[0].position[0]: expected a finite number, got '1e400'",
+        "inputs",
+    ),
+    (
+        "hands: right",
+        ["run", *MUSTARD, "--scenario_text", "{hands: right}"],
+        "--scenario_text:1:9: hands: expected a list, got 'right'",
+        "inputs",
+    ),
+    (
+        "int too large for a float",
+        [
+            "run",
+            *MUSTARD,
+            "--scenario_text",
+            "{estimator: {update_period: 1" + "0" * 400 + "}}",
+        ],
+        "estimator.update_period: '1000",
+        "inputs",
+    ),
+    (
+        "update_period 0",
+        ["run", *MUSTARD, "--scenario_text", "{estimator: {update_period: 0}}"],
+        "--scenario_text: estimator.update_period: expected a positive period",
+        "inputs",
+    ),
+    (
+        "update_period inf",
+        ["run", *MUSTARD, "--scenario_text", "{estimator: {update_period: .inf}}"],
+        "estimator.update_period: expected a finite number, got '.inf'",
+        "inputs",
+    ),
+    (
+        "num_points 1000000",
+        [
+            "run",
+            *MUSTARD,
+            "--scenario_text",
+            "{estimator: {trajectory_predictor: {num_points: 1000000}}}",
+        ],
+        "estimator.trajectory_predictor.num_points: expected 1 to 64, got 1000000",
+        "inputs",
+    ),
+    (
+        "rays_across 100000",
+        [
+            "run",
+            *MUSTARD,
+            "--scenario_text",
+            "{estimator: {intent_metrics: {rays_across: 100000}}}",
+        ],
+        f"estimator.intent_metrics.rays_across: expected 2 to {MAX_RAYS_ACROSS}",
+        "inputs",
+    ),
+    (
+        "--duration inf",
+        ["run", *MUSTARD, "--duration", "inf"],
+        "--duration: expected a finite number ≥ 0 (s), got inf",
+        "inputs",
+    ),
+    (
+        "--duration nan",
+        ["run", *MUSTARD, "--duration", "nan"],
+        "--duration: expected a finite number ≥ 0 (s), got nan",
+        "inputs",
+    ),
+    (
+        "--duration -1",
+        ["run", *MUSTARD, "--duration", "-1"],
+        "--duration: expected a finite number ≥ 0 (s), got -1",
+        "inputs",
+    ),
+    (
+        "--realtime_rate inf",
+        ["run", *MUSTARD, "--realtime_rate", "inf"],
+        "--realtime_rate: expected a finite number ≥ 0, got inf",
+        "inputs",
+    ),
+    (
+        "--seed -1",
+        [
+            "simulate",
+            "--scenario_name",
+            "mustard_pinch",
+            "--seed",
+            "-1",
+            "-o",
+            "{d}/x.jsonl",
+        ],
+        "--seed: expected an integer in [0, 2^63), got -1",
+        "inputs",
+    ),
+    (
+        "unknown catalogue object",
+        ["run", *MUSTARD, "--scenario_text", _Reach("999_nothing")],
+        "--scenario_text: objects[0].name: '999_nothing' is not a catalogue object",
+        "inputs",
+    ),
+    (
+        "mesh missing",
+        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}/no.stl")],
+        "--scenario_text: objects[0].mesh: {d}/no.stl: no such file",
+        "inputs",
+    ),
+    (
+        "mesh is a folder",
+        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}")],
+        "--scenario_text: objects[0].mesh: {d}: is a folder",
+        "inputs",
+    ),
+    (
+        "mesh flat",
+        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}/flat.stl")],
+        "objects[0].mesh: {d}/flat.stl: the mesh is flat",
+        "simulation",
+    ),
+    (
+        "mesh single triangle",
+        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}/triangle.stl")],
+        "objects[0].mesh: {d}/triangle.stl: 3 vertices bound no volume",
+        "simulation",
+    ),
+    (
+        "mesh huge",
+        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}/huge.stl")],
+        "objects[0].mesh: {d}/huge.stl: the object is",
+        "simulation",
+    ),
+    (
+        "recording without objects",
+        ["run", "--recording", "{d}/no_objects.jsonl"],
+        "{d}/no_objects.jsonl: the recording has no objects",
+        "run",
+    ),
+    (
+        "recording without objects, --log_file",
+        ["run", "--recording", "{d}/no_objects.jsonl", "--log_file", "{d}/out/log.csv"],
+        "{d}/no_objects.jsonl: the recording has no objects",
+        "run",
+    ),
+    (
+        "--log_file inside a file",
+        ["run", *MUSTARD, "--log_file", "{d}/a_file/log.csv"],
+        "--log_file: {d}/a_file/log.csv: cannot create the folder (a file is in",
+        "inputs",
+    ),
+    (
+        "--log_file a folder",
+        ["run", *MUSTARD, "--log_file", "{d}"],
+        "--log_file: {d}: is a folder",
+        "inputs",
+    ),
+    (
+        "--log_file in /proc",
+        ["run", *MUSTARD, "--log_file", "/proc/igrip.csv"],
+        "--log_file: /proc/igrip.csv: cannot write",
+        "inputs",
+    ),
+    (
+        "--html a folder",
+        ["run", *MUSTARD, "--html", "{d}"],
+        "--html: {d}: is a folder",
+        "inputs",
+    ),
+    (
+        "--html inside a file",
+        ["device-demo", *MUSTARD, "--html", "{d}/a_file/x.html"],
+        "--html: {d}/a_file/x.html: cannot create the folder",
+        "inputs",
+    ),
+    (
+        "--write_recording a folder",
+        ["run", *MUSTARD, "--write_recording", "{d}"],
+        "--write_recording: {d}: is a folder",
+        "inputs",
+    ),
+    (
+        "simulate -o inside a file",
+        ["simulate", "--scenario_name", "mustard_pinch", "-o", "{d}/a_file/x.jsonl"],
+        "--output: {d}/a_file/x.jsonl: cannot create the folder",
+        "inputs",
+    ),
+    (
+        "evaluate --json a folder",
+        ["evaluate", "--participants", "1", "--trials", "1", "--json", "{d}"],
+        "--json: {d}: is a folder",
+        "inputs",
+    ),
+    (
+        "evaluate --out a file",
+        ["evaluate", "--participants", "1", "--trials", "1", "--out", "{d}/a_file"],
+        "--out: {d}/a_file: is a file; expected a folder",
+        "inputs",
+    ),
+    (
+        "evaluate --recordings missing",
+        ["evaluate", "--recordings", "{d}/none"],
+        "--recordings: {d}/none: no such folder",
+        "inputs",
+    ),
+    (
+        "sweep grid missing",
+        ["sweep", "{d}/grid.yaml"],
+        "grid: {d}/grid.yaml: no such file",
+        "inputs",
+    ),
+    (
+        "sweep --out a file",
+        ["sweep", "{d}/syntax.yaml", "--out", "{d}/a_file"],
+        "--out: {d}/a_file: is a file",
+        "inputs",
+    ),
+    (
+        "bench --json a folder",
+        ["bench", "--json", "{d}"],
+        "--json: {d}: is a folder",
+        "inputs",
+    ),
+    (
+        "bench --duration nan",
+        ["bench", "--duration", "nan"],
+        "--duration: expected a finite number > 0 (s), got nan",
+        "inputs",
+    ),
+    (
+        "screenshot of a missing replay",
+        ["screenshot", "{d}/none.html", "-o", "{d}/x.png"],
+        "replay: {d}/none.html: no such file",
+        "inputs",
+    ),
+]
+
+
+def _Fail(*args, **kwargs):
+    raise AssertionError("work started before the input was checked")
+
+
+@pytest.fixture
+def no_work(monkeypatch, request):
+    """Stubs what must not start: the run always; the simulation for
+    "simulation" and "inputs" rows; reading the source for "inputs" rows."""
+    stage = request.param
+    monkeypatch.setattr(runner, "RunScenario", _Fail)
+    monkeypatch.setattr(runner.LoggedSimulator, "Run", _Fail)
+    from igrip_drake.study import bench, cohort, sweep
+
+    monkeypatch.setattr(cohort, "RunStudy", _Fail)
+    monkeypatch.setattr(sweep, "RunSweep", _Fail)
+    monkeypatch.setattr(bench, "RunBench", _Fail)
+    if stage in ("simulation", "inputs"):
+        monkeypatch.setattr(scenario, "SimulateSession", _Fail)
+    if stage == "inputs":
+        monkeypatch.setattr(scenario, "LoadScenarioInputs", _Fail)
+        monkeypatch.setattr(scenario, "ReadRecording", _Fail)
+
+
+@pytest.mark.parametrize(
+    "argv, expected, no_work",
+    [
+        pytest.param(argv, expected, stage, id=name)
+        for name, argv, expected, stage in CASES
+    ],
+    indirect=["no_work"],
+)
+def test_bad_input_is_one_line_before_any_work(files, argv, expected, no_work, capsys):
+    d = str(files)
+    status = main([a.replace("{d}", d) for a in argv])
+    err = capsys.readouterr().err.strip()
+    assert status == 2, err
+    assert "\n" not in err and "Traceback" not in err, err
+    assert err.startswith("igrip: error: "), err
+    assert expected.replace("{d}", d) in err
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root reads and writes anything")
+def test_unreadable_and_unwritable_paths(tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    (locked / "rec.jsonl").write_text("{}\n")
+    (locked / "rec.jsonl").chmod(0)
+    locked.chmod(0o500)
+    try:
+        assert main(["run", "--recording", str(locked / "rec.jsonl")]) == 2
+        assert "--recording: " in capsys.readouterr().err
+        assert main(["simulate", "-o", str(locked / "out.jsonl")]) == 2
+        assert "--output: " in capsys.readouterr().err
+    finally:
+        locked.chmod(0o700)
+
+
+def test_output_folders_are_created_and_probes_leave_nothing(tmp_path, capsys):
+    out = tmp_path / "new" / "folder" / "sim.jsonl"
+    assert main(["simulate", "--scenario_name", "mustard_pinch", "-o", str(out)]) == 0
+    assert ReadRecording(out).num_frames > 0
+    probe = tmp_path / "deep" / "log.csv"
+    assert gate.PrepareOutputFile(probe, "--log_file") == probe
+    assert probe.parent.is_dir() and not probe.exists()
+    kept = tmp_path / "kept.csv"
+    kept.write_text("data\n")
+    gate.PrepareOutputFile(kept, "--log_file")
+    assert kept.read_text() == "data\n"
+
+
+def test_yaml_nodes_follow_the_schema():
+    schema = scenario.Scenario
+    CheckYamlNodes(
+        "a: &a {hands: [left]}\nb: {<<: *a, duration: 2}\n", schema, child_name="b"
+    )
+    with pytest.raises(YamlNodeError, match=r"^2:23: duration: expected a finite"):
+        text = "a: &a {hands: [left]}\nb: {<<: *a, duration: .nan}\n"
+        CheckYamlNodes(text, schema, child_name="b")
+    with pytest.raises(YamlNodeError, match=r"^1:9: source: expected one of !Recorded"):
+        CheckYamlNodes("source: !Simulatd {}", schema)
+    with pytest.raises(YamlNodeError, match="source.seed: expected a number"):
+        CheckYamlNodes("source: !Simulated {seed: [1]}", schema)
+    text = "estimator: {intent_metrics: {distance_threshold: .inf}}"
+    CheckYamlNodes(text, schema, infinite_ok=scenario.INFINITE_FIELDS)
+    with pytest.raises(YamlNodeError, match="distance_threshold: expected a finite"):
+        CheckYamlNodes(text, schema)
+
+
+def test_params_check_their_ranges():
+    TrajectoryPredictorParams().Check()
+    IntentMetricsParams().Check()
+    with pytest.raises(ValueError, match="trajectory_predictor.num_points"):
+        TrajectoryPredictorParams(num_points=0).Check()
+    with pytest.raises(ValueError, match="intent_metrics.rays_across"):
+        IntentMetricsParams(rays_across=MAX_RAYS_ACROSS + 1).Check()
+    with pytest.raises(ValueError, match="intent_metrics.max_range"):
+        IntentMetricsParams(max_range=float("nan")).Check()
+    IntentMetricsParams(distance_threshold=float("inf")).Check()
