@@ -388,6 +388,29 @@ def _PlaceObject(scenario: Scenario, i: int) -> PlacedObject:
     return PlacedObject(model, placement.X_WR(model))
 
 
+def CheckRecordingFits(scenario: Scenario, path: Path, recording: Recording) -> None:
+    """Raises ScenarioError naming `path` unless the recording has objects,
+    a stream for each of the scenario's hands and, when the scenario lists
+    objects, the same ones."""
+    if not recording.object_names:
+        raise ScenarioError(
+            f"{path}: the recording has no objects; i-GRIP needs at least one"
+            " to estimate a target"
+        )
+    missing = [h for h in scenario.hands if h not in recording.hands]
+    if missing:
+        raise ScenarioError(
+            f"{path}: no stream for the scenario's hand(s) {missing}"
+            f" (the recording has {list(recording.hands)})"
+        )
+    names = [o.name for o in scenario.objects]
+    if names and set(names) != set(recording.object_names):
+        raise ScenarioError(
+            f"{path}: objects {sorted(recording.object_names)} differ from the"
+            f" scenario's objects {sorted(names)}"
+        )
+
+
 def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
     """Simulates or reads the scenario's source and prepares its objects.
 
@@ -407,24 +430,9 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
         return ScenarioInputs(recording, placed)
     path = scenario.Resolve(source.file)
     recording = ReadRecording(path)
-    if not recording.object_names:
-        raise ScenarioError(
-            f"{path}: the recording has no objects; i-GRIP needs at least one"
-            " to estimate a target"
-        )
     scenario.hands = ScenarioHands(scenario, recording.hands)
-    missing = [h for h in scenario.hands if h not in recording.hands]
-    if missing:
-        raise ScenarioError(
-            f"{path}: no stream for the scenario's hand(s) {missing}"
-            f" (the recording has {list(recording.hands)})"
-        )
+    CheckRecordingFits(scenario, path, recording)
     placements = {o.name: o for o in scenario.objects}
-    if placements and set(placements) != set(recording.object_names):
-        raise ScenarioError(
-            f"{path}: objects {sorted(recording.object_names)} differ from the"
-            f" scenario's objects {sorted(placements)}"
-        )
     placed = []
     for j, name in enumerate(recording.object_names):
         placement = placements.get(name, ObjectPlacement(name=name))

@@ -28,6 +28,7 @@ import numpy as np
 
 from igrip_drake.app.runner import HandLog, ReusedDiagrams, RunResult
 from igrip_drake.app.scenario import (
+    CheckRecordingFits,
     LoadScenarioInputs,
     ObjectPlacement,
     PrepareObject,
@@ -315,18 +316,8 @@ def _CheckRecording(base: Scenario, path: Path) -> None:
     """Raises ScenarioError (or RecordingError) if `path` cannot be run with
     the base scenario's objects and hands."""
     recording = ReadRecording(path)
-    missing = [h for h in base.hands if h not in recording.hands]
-    if missing:
-        raise ScenarioError(
-            f"{path}: no stream for the scenario's hand(s) {missing}"
-            f" (the recording has {list(recording.hands)})"
-        )
+    CheckRecordingFits(base, path, recording)
     names = [o.name for o in base.objects]
-    if names and set(names) != set(recording.object_names):
-        raise ScenarioError(
-            f"{path}: objects {sorted(recording.object_names)} differ from the"
-            f" scenario's objects {sorted(names)}"
-        )
     # Without a scenario's objects, the recording's come from the catalogue.
     # (The reader has checked that every trial's target is an object.)
     catalogue = LoadCatalogue()

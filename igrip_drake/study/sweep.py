@@ -37,6 +37,7 @@ from igrip_drake.app.scenario import (
     Scenario,
     ScenarioError,
 )
+from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
 from igrip_drake.study.cohort import (
     CohortParams,
     CohortTasks,
@@ -81,8 +82,13 @@ def LoadSweep(path: Path) -> SweepSpec:
     """Reads GRID.yaml strictly; ScenarioError names the file and field."""
     if not path.is_file():
         raise ScenarioError(f"{path}: no such sweep file")
+    text = path.read_text(encoding="utf-8-sig")
     try:
-        spec = yaml_load_typed(schema=SweepSpec, filename=str(path))
+        CheckYamlNodes(text, SweepSpec)
+    except YamlNodeError as e:
+        raise ScenarioError(f"{path}:{e}") from None
+    try:
+        spec = yaml_load_typed(schema=SweepSpec, data=text)
     except (RuntimeError, ValueError, TypeError) as e:
         raise ScenarioError(f"{path}: {str(e).strip().splitlines()[0]}") from None
     if not spec.grid:

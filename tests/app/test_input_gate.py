@@ -365,6 +365,30 @@ CASES = [
         "inputs",
     ),
     (
+        "sweep grid YAML syntax error",
+        ["sweep", "{d}/syntax.yaml", "--out", "{d}/sweep"],
+        "{d}/syntax.yaml:2:4: expected ',' or ']'",
+        "inputs",
+    ),
+    (
+        "evaluate a folder with a recording without objects",
+        ["evaluate", "--recordings", "{d}", "--out", "{d}/evaluation"],
+        "{d}/no_objects.jsonl: the recording has no objects",
+        "run",
+    ),
+    (
+        "live --play missing",
+        ["live", "--lcm_url", "memq://", "--play", "{d}/no.jsonl"],
+        "--play: {d}/no.jsonl: no such file",
+        "inputs",
+    ),
+    (
+        "publish --recording a folder",
+        ["publish", "--lcm_url", "memq://", "--recording", "{d}"],
+        "--recording: {d}: is a folder",
+        "inputs",
+    ),
+    (
         "bench --json a folder",
         ["bench", "--json", "{d}"],
         "--json: {d}: is a folder",
