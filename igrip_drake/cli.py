@@ -28,6 +28,7 @@ from igrip_drake.app.gate import (
     InputFolder,
     OutputFile,
     OutputFolder,
+    RemoveCreatedFolders,
 )
 from igrip_drake.app.progress import ProgressBar
 from igrip_drake.app.scenario import Recorded, ScenarioError, Simulated
@@ -469,19 +470,23 @@ def _Parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of `igrip`; returns the exit status."""
     args = _Parser().parse_args(argv)
+    created: list[Path] = []  # output folders the gate made
+    status = 2
     try:
-        CheckArguments(args)  # the paths, before any work
-        return args.handler(args)
+        CheckArguments(args, created)  # the paths, before any work
+        status = args.handler(args)
     except USER_ERRORS as e:
         print(f"igrip: error: {e}", file=sys.stderr)
-        return 2
     except OSError as e:  # a file named on the command line (or in a scenario)
         where = f"{e.filename}: " if e.filename else ""
         print(f"igrip: error: {where}{e.strerror or e}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("igrip: interrupted", file=sys.stderr)
-        return 130
+        status = 130
+    finally:
+        if status != 0:
+            RemoveCreatedFolders(created)
+    return status
 
 
 if __name__ == "__main__":

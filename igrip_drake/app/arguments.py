@@ -151,7 +151,8 @@ def ScenarioFromArguments(
     _ApplyOptions(scenario, args)
     given = (args.scenario_file, args.scenario_text and "--scenario_text")
     where = " with ".join(str(w) for w in given if w) or str(file)
-    CheckScenarioFiles(scenario, where)
+    # `evaluate --recordings` replaces the scenario's source.
+    CheckScenarioFiles(scenario, where, source=not getattr(args, "recordings", None))
     return scenario
 
 

@@ -12,7 +12,8 @@ an output must not be a folder (a file), its folder is created if missing
 creating it (and removing it again if it did not exist). The paths inside a
 scenario (a `!Recorded` file, object meshes) and its catalogue names are
 checked by `CheckScenarioFiles`, the numbers of the options by
-`CheckNumber`.
+`CheckNumber`. A command that fails removes the (empty) folders the
+gate created (RemoveCreatedFolders).
 """
 
 from __future__ import annotations
@@ -72,9 +73,13 @@ def CheckInputFolder(path: str | Path, what: str) -> Path:
     return path
 
 
-def _MakeFolder(folder: Path, what: str, path: Path) -> None:
+def _MakeFolder(folder: Path, what: str, path: Path, created: list[Path]) -> None:
+    """Creates `folder` and its missing parents, appending them to `created`
+    (the outermost first)."""
+    missing = [f for f in (folder, *folder.parents) if not f.exists()]
     try:
         folder.mkdir(parents=True, exist_ok=True)
+        created.extend(reversed(missing))
     except OSError as e:
         reason = e.strerror or str(e)
         if isinstance(e, (FileExistsError, NotADirectoryError)):
@@ -84,14 +89,17 @@ def _MakeFolder(folder: Path, what: str, path: Path) -> None:
         ) from None
 
 
-def PrepareOutputFile(path: str | Path, what: str) -> Path:
-    """`path`, once its folder exists and a file can be written there (tried:
-    created and removed again if it was not there, opened for appending if
-    it was, so nothing is lost); else InputError "`what`: PATH: ..."."""
+def PrepareOutputFile(
+    path: str | Path, what: str, created: list[Path] | None = None
+) -> Path:
+    """`path`, once its folder exists (the folders it creates are appended to
+    `created`) and a file can be written there (tried: created and removed
+    again if it was not there, opened for appending if it was, so nothing is
+    lost); else InputError "`what`: PATH: ..."."""
     path = Path(path).expanduser()
     if path.is_dir():
         raise InputError(f"{what}: {path}: is a folder; expected a file name")
-    _MakeFolder(path.parent, what, path)
+    _MakeFolder(path.parent, what, path, created if created is not None else [])
     existed = path.exists()
     try:
         with open(path, "a"):
@@ -103,13 +111,15 @@ def PrepareOutputFile(path: str | Path, what: str) -> Path:
     return path
 
 
-def PrepareOutputFolder(path: str | Path, what: str) -> Path:
-    """`path`, created if missing, once a file can be written in it; else
-    InputError."""
+def PrepareOutputFolder(
+    path: str | Path, what: str, created: list[Path] | None = None
+) -> Path:
+    """`path`, created if missing (with its parents, appended to `created`),
+    once a file can be written in it; else InputError."""
     path = Path(path).expanduser()
     if path.exists() and not path.is_dir():
         raise InputError(f"{what}: {path}: is a file; expected a folder")
-    _MakeFolder(path, what, path)
+    _MakeFolder(path, what, path, created if created is not None else [])
     try:
         with tempfile.TemporaryFile(dir=path):
             pass
@@ -118,22 +128,32 @@ def PrepareOutputFolder(path: str | Path, what: str) -> Path:
     return path
 
 
-_CHECKS = {
-    InputFile: CheckInputFile,
-    InputFolder: CheckInputFolder,
-    OutputFile: PrepareOutputFile,
-    OutputFolder: PrepareOutputFolder,
-}
-
-
-def CheckArguments(args: argparse.Namespace) -> None:
+def CheckArguments(args: argparse.Namespace, created: list[Path]) -> None:
     """Checks every path option of the parsed `args` (those of an InputFile,
     InputFolder, OutputFile or OutputFolder type), in the order given;
-    raises the first problem as one InputError naming the option."""
+    raises the first problem as one InputError naming the option. The
+    folders it creates for outputs are appended to `created`, for
+    RemoveCreatedFolders if the command then fails."""
     for dest, value in vars(args).items():
-        check = _CHECKS.get(type(value))
-        if check is not None:
-            check(value, _OptionName(dest))
+        what = _OptionName(dest)
+        if isinstance(value, InputFile):
+            CheckInputFile(value, what)
+        elif isinstance(value, InputFolder):
+            CheckInputFolder(value, what)
+        elif isinstance(value, OutputFile):
+            PrepareOutputFile(value, what, created)
+        elif isinstance(value, OutputFolder):
+            PrepareOutputFolder(value, what, created)
+
+
+def RemoveCreatedFolders(created: list[Path]) -> None:
+    """Removes the folders CheckArguments created that are still empty (a
+    failed command leaves nothing behind)."""
+    for folder in reversed(created):
+        try:
+            folder.rmdir()
+        except OSError:
+            pass  # not empty (written into), or gone
 
 
 POSITIONAL_ARGUMENTS = ("grid", "replay")
@@ -171,11 +191,11 @@ def CheckNumber(
     raise InputError(f"{what}: expected a finite number{where}{unit}, got {value:g}")
 
 
-def CheckScenarioFiles(scenario: Scenario, where: str) -> None:
-    """Checks the files a scenario names (its `!Recorded` file, its objects'
-    meshes) and its catalogue names, before anything is read or simulated;
-    InputError "`where`: FIELD: ..." otherwise."""
-    if isinstance(scenario.source, Recorded) and scenario.source.file:
+def CheckScenarioFiles(scenario: Scenario, where: str, source: bool = True) -> None:
+    """Checks the files a scenario names (its `!Recorded` file unless not
+    `source`, its objects' meshes) and its catalogue names, before anything
+    is read or simulated; InputError "`where`: FIELD: ..." otherwise."""
+    if source and isinstance(scenario.source, Recorded) and scenario.source.file:
         CheckInputFile(scenario.Resolve(scenario.source.file), f"{where}: source.file")
     catalogue = None
     for i, placement in enumerate(scenario.objects):

@@ -32,6 +32,9 @@ from igrip_drake.visualization.systems.intent_visualizer import IntentVisualizer
 
 DEFAULT_SCENARIO_FILE = Path(__file__).parent / "scenarios" / "default.yaml"
 
+SCENE_EXTENT = 10.0
+"""How far from W's origin (the table) an object may stand (m): a room."""
+
 INFINITE_FIELDS = ("estimator.intent_metrics.distance_threshold",)
 """The scenario's numbers that may be ±inf (every other one must be finite)."""
 
@@ -265,6 +268,12 @@ def _CheckObjects(scenario: Scenario) -> Problems:
             if len(getattr(o, key)) != 3:
                 got = len(getattr(o, key))
                 yield f"objects[{i}].{key}", f"expected 3 numbers, got {got}"
+        if not all(abs(v) <= SCENE_EXTENT for v in o.position):
+            yield (
+                f"objects[{i}].position",
+                f"expected coordinates within ±{SCENE_EXTENT:g} m of W's origin,"
+                f" got {list(o.position)}",
+            )
     names = [o.name for o in scenario.objects]
     if len(set(names)) != len(names):
         yield "objects", "an object name is listed twice"

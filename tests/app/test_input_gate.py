@@ -156,6 +156,17 @@ CASES = [
         "inputs",
     ),
     (
+        "position 1e300",
+        [
+            "run",
+            *MUSTARD,
+            "--scenario_text",
+            "{objects: [{name: 006_mustard_bottle, position: [1e300, 0, 0]}]}",
+        ],
+        "--scenario_text: objects[0].position: expected coordinates within ±10 m",
+        "inputs",
+    ),
+    (
         "hands: right",
         ["run", *MUSTARD, "--scenario_text", "{hands: right}"],
         "--scenario_text:1:9: hands: expected a list, got 'right'",
@@ -466,10 +477,16 @@ def test_unreadable_and_unwritable_paths(tmp_path, capsys):
         locked.chmod(0o700)
 
 
-def test_output_folders_are_created_and_probes_leave_nothing(tmp_path, capsys):
+def test_output_folders_are_created_and_probes_leave_nothing(files, tmp_path, capsys):
     out = tmp_path / "new" / "folder" / "sim.jsonl"
     assert main(["simulate", "--scenario_name", "mustard_pinch", "-o", str(out)]) == 0
     assert ReadRecording(out).num_frames > 0
+    # A command that fails after the gate removes the folders it made.
+    log = tmp_path / "logs" / "deeper" / "log.csv"
+    argv = ["run", "--recording", str(files / "no_objects.jsonl"), "--log_file"]
+    assert main([*argv, str(log), "--quiet"]) == 2
+    assert "no objects" in capsys.readouterr().err
+    assert not (tmp_path / "logs").exists()
     probe = tmp_path / "deep" / "log.csv"
     assert gate.PrepareOutputFile(probe, "--log_file") == probe
     assert probe.parent.is_dir() and not probe.exists()
