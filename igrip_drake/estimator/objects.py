@@ -99,3 +99,12 @@ class TrackedObject:
     @property
     def name(self) -> str:
         return self.model.name
+
+
+def WorldPoses(query, frame_ids) -> np.ndarray:
+    """(N, 3, 4) the poses X_WF = [R_WF | p_WF] of the frames `frame_ids`
+    in a SceneGraph QueryObject `query`, in order (one call per frame, the
+    least pydrake offers; the callers then work on all objects at once)."""
+    return np.array(
+        [query.GetPoseInWorld(f).GetAsMatrix34() for f in frame_ids], dtype=float
+    ).reshape(-1, 3, 4)

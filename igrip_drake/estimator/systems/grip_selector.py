@@ -8,7 +8,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from igrip_drake.estimator.objects import TrackedObject
+from igrip_drake.estimator.objects import TrackedObject, WorldPoses
 from igrip_drake.estimator.wires import (
     FUTURE_POINT_SIZE,
     NO_GRIP,
@@ -45,6 +45,33 @@ class GripSelectorParams:
     time_constant: float = 0.1
 
 
+def ArrivalHeights(
+    p_RH: np.ndarray,
+    v_RH: np.ndarray,
+    radius,
+    clearance: float,
+    max_lookahead: float,
+) -> np.ndarray:
+    """ArrivalHeight for many objects at once: the hand's position p_RH and
+    velocity v_RH (…, 3) in each object's frame R, the radii (…) ; (…)."""
+    p_RH, v_RH = np.asarray(p_RH, dtype=float), np.asarray(v_RH, dtype=float)
+    x, y, z = np.moveaxis(p_RH, -1, 0)
+    horizontal = np.hypot(x, y)
+    centred = horizontal < 1e-9
+    approach_speed = np.divide(
+        -(x * v_RH[..., 0] + y * v_RH[..., 1]),
+        horizontal,
+        out=np.zeros_like(horizontal),
+        where=~centred,
+    )
+    gap = horizontal - (np.asarray(radius, dtype=float) + clearance)
+    # Written as the negation of "keep the height" so that NaN inputs
+    # extrapolate (to NaN) exactly as the scalar rule does.
+    keep = centred | (approach_speed <= 1e-3) | (gap <= 0.0)
+    lookahead = np.divide(gap, approach_speed, out=np.zeros_like(gap), where=~keep)
+    return np.where(keep, z, z + v_RH[..., 2] * np.minimum(lookahead, max_lookahead))
+
+
 def ArrivalHeight(
     p_RH: np.ndarray,
     v_RH: np.ndarray,
@@ -59,15 +86,23 @@ def ArrivalHeight(
     tells early where the hand will meet the object: above its top for a
     pinch, at its body for a palmar grasp. Extrapolates at most
     `max_lookahead` seconds; a hand not approaching the axis keeps its height.
+    (One object of ArrivalHeights, the kernel GripSelector runs.)
     """
-    horizontal = np.hypot(p_RH[0], p_RH[1])
-    if horizontal < 1e-9:
-        return float(p_RH[2])
-    approach_speed = -(p_RH[0] * v_RH[0] + p_RH[1] * v_RH[1]) / horizontal
-    gap = horizontal - (radius + clearance)
-    if approach_speed <= 1e-3 or gap <= 0.0:
-        return float(p_RH[2])
-    return float(p_RH[2] + v_RH[2] * min(gap / approach_speed, max_lookahead))
+    return float(ArrivalHeights(p_RH, v_RH, radius, clearance, max_lookahead))
+
+
+def ClassifyGrips(z, previous, palmar, pinch) -> np.ndarray:
+    """ClassifyGrip for many objects at once: heights z (…), previous grips
+    (…), zones palmar and pinch as (…, 2) [lo, hi]; the grips (…, int)."""
+    z = np.asarray(z, dtype=float)
+    palmar, pinch = np.asarray(palmar, dtype=float), np.asarray(pinch, dtype=float)
+    previous = np.asarray(previous).astype(int)
+    nearest = np.where(
+        np.abs(z - pinch[..., 0]) < np.abs(z - palmar[..., 1]), PINCH, PALMAR
+    )
+    between = np.where(previous != NO_GRIP, previous, nearest)
+    in_pinch = (pinch[..., 0] <= z) & (z <= pinch[..., 1])
+    return np.where(in_pinch, PINCH, np.where(z <= palmar[..., 1], PALMAR, between))
 
 
 def ClassifyGrip(z: float, previous: int, palmar, pinch) -> int:
@@ -76,14 +111,9 @@ def ClassifyGrip(z: float, previous: int, palmar, pinch) -> int:
     In the pinch band → pinch; in the palmar band or below it → palmar;
     elsewhere (the gap between the bands, or above the pinch band's top)
     the previous grip stays, or the nearest band's grip if there is none.
+    (One object of ClassifyGrips, the kernel GripSelector runs.)
     """
-    if pinch[0] <= z <= pinch[1]:
-        return PINCH
-    if z <= palmar[1]:
-        return PALMAR
-    if previous != NO_GRIP:
-        return previous
-    return PINCH if abs(z - pinch[0]) < abs(z - palmar[1]) else PALMAR
+    return int(ClassifyGrips(z, previous, palmar, pinch))
 
 
 class GripSelector(LeafSystem):
@@ -147,8 +177,10 @@ class GripSelector(LeafSystem):
         self._params = params
         self._n = len(objects)
         self._frame_ids = [o.frame_id for o in objects]
-        self._zones = [o.model.grip_zones for o in objects]
-        self._radii = [o.model.radius for o in objects]
+        zones = [o.model.grip_zones for o in objects]
+        self._palmar = np.array([z.palmar for z in zones], dtype=float).reshape(-1, 2)
+        self._pinch = np.array([z.pinch for z in zones], dtype=float).reshape(-1, 2)
+        self._radii = np.array([o.model.radius for o in objects], dtype=float)
         self._update_period = update_period
         self._target = self.DeclareVectorInputPort("target_object_index", 1)
         self._trajectory = self.DeclareVectorInputPort(
@@ -206,23 +238,17 @@ class GripSelector(LeafSystem):
         return context.get_discrete_state(group).get_value()
 
     def _Heights(self, context: Context) -> np.ndarray:
-        """The reference height in every object frame (unsmoothed)."""
-        query: QueryObject = self._query.Eval(context)
-        X_RW = [query.GetPoseInWorld(f).inverse() for f in self._frame_ids]
+        """The reference height in every object frame (unsmoothed), for all
+        objects at once: p_R = R_WRᵀ(p_W − p_WR), v_R = R_WRᵀ v_W."""
+        X_WR = WorldPoses(self._query.Eval(context), self._frame_ids)
+        R_WR, p_WR = X_WR[:, :, :3], X_WR[:, :, 3]
         x = HandState(self._state_input.Eval(context))
         p = self._params
         if p.reference_point == "heading":
-            return np.array(
-                [
-                    ArrivalHeight(
-                        X.multiply(x.position),
-                        X.rotation().multiply(x.velocity),
-                        radius,
-                        p.approach_clearance,
-                        p.max_lookahead,
-                    )
-                    for X, radius in zip(X_RW, self._radii, strict=True)
-                ]
+            p_RH = np.einsum("nji,nj->ni", R_WR, x.position - p_WR)
+            v_RH = np.einsum("nji,j->ni", R_WR, x.velocity)
+            return ArrivalHeights(
+                p_RH, v_RH, self._radii, p.approach_clearance, p.max_lookahead
             )
         if p.reference_point == "hand":
             p_WQ = x.position
@@ -230,7 +256,7 @@ class GripSelector(LeafSystem):
             future = FuturePositions(self._trajectory.Eval(context))
             last = p.reference_point == "future_end"
             p_WQ = future[-1] if last else future.mean(axis=0)
-        return np.array([X.multiply(p_WQ)[2] for X in X_RW])
+        return np.einsum("nj,nj->n", R_WR[:, :, 2], p_WQ - p_WR)
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
         if not Tracked(self._tracking.Eval(context)):
@@ -243,14 +269,8 @@ class GripSelector(LeafSystem):
         if self._Group(context, self._heights_valid)[0] > 0.5:
             alpha = 1.0 - np.exp(-self._update_period / self._params.time_constant)
             heights = smoothed + alpha * (heights - smoothed)
-        grips = np.array(
-            [
-                ClassifyGrip(z, g, zones.palmar, zones.pinch)
-                for z, g, zones in zip(heights, previous, self._zones, strict=True)
-            ],
-            dtype=float,
-        )
-        discrete_state.set_value(self._grips_group, grips)
+        grips = ClassifyGrips(heights, previous, self._palmar, self._pinch)
+        discrete_state.set_value(self._grips_group, grips.astype(float))
         discrete_state.set_value(self._heights_group, heights)
         discrete_state.set_value(self._heights_valid, [1.0])
 

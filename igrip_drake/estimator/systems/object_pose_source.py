@@ -4,6 +4,7 @@ import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
     FramePoseVector,
@@ -18,18 +19,20 @@ from pydrake.geometry import (
     Rgba,
     SceneGraph,
 )
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from igrip_drake.estimator.objects import PlacedObject, TrackedObject
 from igrip_drake.estimator.wires import (
     OBSERVATION_SIZE,
     POSE_SIZE,
-    ObjectObservation,
-    ObjectPose,
-    PoseMatrix,
     PoseVector,
 )
+
+# Columns of an observation row (ObjectObservation's fields, by position:
+# the fusion works on all objects' rows at once).
+_POSITION, _QUATERNION = slice(0, 3), slice(3, POSE_SIZE)
+_TIMESTAMP, _DETECTED = POSE_SIZE, POSE_SIZE + 1
 
 
 @dataclasses.dataclass
@@ -99,7 +102,13 @@ class ObjectPoseSource(LeafSystem):
         super().__init__()
         self._params = params
         self._n = len(objects)
-        self._X_OR = [RigidTransform(o.model.X_OR) for o in objects]
+        # X_OR as the maps _Detected applies to all detections at once.
+        X_OR = [RigidTransform(o.model.X_OR) for o in objects]
+        p_OR = np.array([X.translation() for X in X_OR]).reshape(-1, 3)
+        self._rotate_p_OR = QuaternionRotationForms(p_OR)
+        self._times_q_OR = QuaternionRightProducts(
+            np.array([X.rotation().ToQuaternion().wxyz() for X in X_OR]).reshape(-1, 4)
+        )
         self._source_id = scene_graph.RegisterSource("igrip_objects")
         self._tracked = [
             self._Register(scene_graph, placed, label=i + 1)
@@ -193,54 +202,127 @@ class ObjectPoseSource(LeafSystem):
         context.SetDiscreteState(self._jumps_group, np.zeros(self._n))
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
-        poses = self._Poses(context).copy()
-        times = context.get_discrete_state(self._times_group).get_value().copy()
-        jumps = context.get_discrete_state(self._jumps_group).get_value().copy()
+        """Fuses every object's fresh detection at once (numpy over objects;
+        the per-object rule is _Fused's docstring)."""
         observations = self._observations.Eval(context).reshape(
             self._n, OBSERVATION_SIZE
         )
-        for j, observation in enumerate(map(ObjectObservation, observations)):
-            stamp = observation.timestamp
-            if observation.detected < 0.5 or not stamp > times[j]:
-                continue
-            dt = stamp - times[j] if np.isfinite(times[j]) else np.inf
-            times[j] = stamp
-            poses[j], jumps[j] = self._Fused(
-                poses[j], jumps[j], observation, self._X_OR[j], dt
-            )
-        discrete_state.set_value(self._poses_group, poses.ravel())
-        discrete_state.set_value(self._times_group, times)
-        discrete_state.set_value(self._jumps_group, jumps)
+        times = context.get_discrete_state(self._times_group).get_value()
+        stamps = observations[:, _TIMESTAMP]
+        # `not stamp > time` (rather than <=) so that a NaN stamp is stale.
+        fresh = (observations[:, _DETECTED] >= 0.5) & (stamps > times)
+        if not fresh.any():
+            return  # discrete_state already holds the current values.
+        j = np.flatnonzero(fresh)
+        dt = np.full(len(j), np.inf)
+        seen = np.isfinite(times[j])
+        dt[seen] = stamps[j][seen] - times[j][seen]
+        poses = self._Poses(context)
+        jumps = context.get_discrete_state(self._jumps_group).get_value()
+        fused, fused_jumps = self._Fused(poses[j], jumps[j], observations[j], j, dt)
+        new_poses = discrete_state.get_mutable_value(self._poses_group)
+        new_poses.reshape(self._n, POSE_SIZE)[j] = fused
+        discrete_state.get_mutable_value(self._times_group)[j] = stamps[j]
+        discrete_state.get_mutable_value(self._jumps_group)[j] = fused_jumps
+
+    def _Detected(self, observations: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """(n, POSE_SIZE) the detected X_WR = X_WO·X_OR of objects `j`, from
+        their observations' X_WO (n, OBSERVATION_SIZE), quaternions of any
+        norm: p_WR = p_WO + R_WO·p_OR and q_WR = q_WO ⊗ q_OR / |q_WO|.
+
+        Both are pydrake's: R_WO·p_OR is the quadratic form of q_WO held in
+        self._rotate_p_OR, and ⊗ q_OR the linear map self._times_q_OR (see
+        QuaternionRotationForms and QuaternionRightProducts).
+        """
+        q = observations[:, _QUATERNION]
+        p_WO = observations[:, _POSITION]
+        squared = np.einsum("na,na->n", q, q)
+        p_WR = (
+            p_WO
+            + np.einsum("na,nb,niab->ni", q, q, self._rotate_p_OR[j]) / squared[:, None]
+        )
+        q_WR = np.einsum("nab,nb->na", self._times_q_OR[j], q)
+        q_WR /= np.sqrt(squared)[:, None]
+        return np.concatenate([p_WR, q_WR], axis=1)
 
     def _Fused(
         self,
-        pose: np.ndarray,
-        jumps: float,
-        observation: ObjectObservation,
-        X_OR: RigidTransform,
-        dt: float,
-    ) -> tuple[np.ndarray, float]:
-        """The held pose X_WR and the pending jumps after a new detection,
-        `dt` (s) after the previous one."""
+        poses: np.ndarray,
+        jumps: np.ndarray,
+        observations: np.ndarray,
+        j: np.ndarray,
+        dt: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The held poses X_WR (n, POSE_SIZE) and pending jumps (n) of
+        objects `j` after their new detections (`observations`, n rows),
+        `dt` (s, n) after their previous ones.
+
+        Per object: a detection farther than jump_distance from the held
+        position is one more pending jump, and ignored until jump_count of
+        them in a row, then adopted outright (alpha = 1); a near one is
+        blended in with alpha = 1 − exp(−dt/time_constant) (first order).
+        The detected quaternion is taken on the held one's side (q and −q
+        are the same rotation) before the blend, which is renormalised.
+        """
         p = self._params
-        X_WR = PoseMatrix(observation.pose).multiply(X_OR)
-        detected = PoseVector(X_WR.GetAsMatrix4())
-        held, new = ObjectPose(pose), ObjectPose(detected)
-        if np.linalg.norm(new.position - held.position) > p.jump_distance:
-            jumps += 1
-            if jumps < p.jump_count:
-                return pose, jumps
-            alpha = 1.0  # the object moved: adopt the detection.
-        else:
-            alpha = 1.0 - np.exp(-dt / p.time_constant)
-        if new.quaternion @ held.quaternion < 0.0:
-            new.quaternion = -new.quaternion  # the same rotation, near side.
-        fused = ObjectPose(pose + alpha * (detected - pose))
-        fused.quaternion = fused.quaternion / np.linalg.norm(fused.quaternion)
-        return fused[:], 0.0
+        detected = self._Detected(observations, j)
+        far = np.linalg.norm(detected[:, :3] - poses[:, :3], axis=1) > p.jump_distance
+        jumps = np.where(far, jumps + 1, 0.0)
+        waiting = far & (jumps < p.jump_count)
+        alpha = np.where(far, 1.0, 1.0 - np.exp(-dt / p.time_constant))
+        flip = np.einsum("na,na->n", detected[:, 3:], poses[:, 3:]) < 0.0
+        detected[flip, 3:] *= -1.0  # the same rotation, near side.
+        fused = poses + alpha[:, None] * (detected - poses)
+        fused[:, 3:] /= np.linalg.norm(fused[:, 3:], axis=1, keepdims=True)
+        fused[waiting] = poses[waiting]
+        jumps[~waiting] = 0.0
+        return fused, jumps
 
     def CalcGeometryPose(self, context: Context, value: AbstractValue) -> None:
-        poses = FramePoseVector()
-        for frame_id, pose in zip(self._frame_ids, self._Poses(context), strict=True):
-            poses.set_value(frame_id, PoseMatrix(pose))
-        value.set_value(poses)
+        poses = value.get_mutable_value()
+        held = self._Poses(context)
+        quaternions = held[:, 3:] / np.linalg.norm(held[:, 3:], axis=1, keepdims=True)
+        for frame_id, p, q in zip(
+            self._frame_ids, held[:, :3], quaternions, strict=True
+        ):
+            poses.set_value(frame_id, RigidTransform(Quaternion(q), p))
+
+
+def QuaternionRotationForms(p: np.ndarray) -> np.ndarray:
+    """(…, 3, 4, 4) symmetric A with R(q)·p = [qᵀA_i q]_i / |q|² for any
+    quaternion q ≠ 0 (wxyz) and R(q) pydrake's RotationMatrix(Quaternion),
+    for points p (…, 3).
+
+    A rotation's matrix is a homogeneous quadratic form in its quaternion's
+    components (R(q)|q|² = Σ_ab q_a q_b C_ab), so the forms are known from
+    pydrake at the ten unit quaternions e_a and (e_a + e_b)/√2 (polarisation:
+    C_aa = R(e_a), C_ab = R((e_a + e_b)/√2) − (C_aa + C_bb)/2). Fusing many
+    detections at once then needs no per-object rotation, and no copy of
+    the formula.
+    """
+    basis = np.eye(4)
+    C = np.empty((4, 4, 3, 3))
+    for a in range(4):
+        C[a, a] = RotationMatrix(Quaternion(basis[a])).matrix()
+    for a in range(4):
+        for b in range(a + 1, 4):
+            u = (basis[a] + basis[b]) / np.sqrt(2.0)
+            R = RotationMatrix(Quaternion(u)).matrix()
+            C[a, b] = C[b, a] = R - (C[a, a] + C[b, b]) / 2.0
+    return np.einsum("abik,...k->...iab", C, p)
+
+
+def QuaternionRightProducts(q_right: np.ndarray) -> np.ndarray:
+    """(…, 4, 4) M with M·q = q ⊗ q_right (wxyz), for quaternions q_right
+    (…, 4).
+
+    The quaternion product is linear in its left factor, so M's columns are
+    pydrake's products e_a ⊗ q_right of the basis quaternions.
+    """
+    flat = np.reshape(q_right, (-1, 4))
+    M = np.empty((len(flat), 4, 4))
+    for n, q in enumerate(flat):
+        right = Quaternion(q / np.linalg.norm(q))
+        for a, e in enumerate(np.eye(4)):
+            M[n, :, a] = Quaternion(e).multiply(right).wxyz()
+    return M.reshape(*np.shape(q_right)[:-1], 4, 4)
