@@ -53,9 +53,18 @@ class RayCaster(Protocol):
     """What IntentMetrics needs of a ray backend."""
 
     def Cast(
-        self, query: QueryObject, X_WC: Sequence[RigidTransform], ranges: bool
+        self,
+        query: QueryObject,
+        X_WC: Sequence[RigidTransform],
+        ranges: bool,
+        X_WR: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """(objects (K, n) int, depths (K, n) or None) for the K poses."""
+        """(objects (K, n) int, depths (K, n) or None) for the K poses.
+
+        X_WR: the objects' poses (N, 3, 4) as `query` has them (objects.
+        WorldPoses), when the caller has read them already; None reads
+        them from `query` if needed.
+        """
 
 
 class RenderRayCaster:
@@ -91,8 +100,13 @@ class RenderRayCaster:
         self._object_of_label[labels] = np.arange(len(objects))
 
     def Cast(
-        self, query: QueryObject, X_WC: Sequence[RigidTransform], ranges: bool
+        self,
+        query: QueryObject,
+        X_WC: Sequence[RigidTransform],
+        ranges: bool,
+        X_WR: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
+        """RayCaster.Cast (the renderer poses the objects itself)."""
         world = query.inspector().world_frame_id()
         objects = np.empty((len(X_WC), int(self._mask.sum())), dtype=int)
         depths = np.empty(objects.shape) if ranges else None

@@ -6,14 +6,17 @@ uses it when ``intent_metrics.ray_backend: exact`` (the app layer injects
 it: the estimator imports pydrake, numpy and filterpy only). It lives with
 the object models because it reads their meshes.
 
-Each object's mesh (in its frame R) gets one Embree scene, built once; each
-tick the rays are moved into each nearby object's frame R (X_WR from
-QueryObject), cast from the near clipping plane to the far one (the render
-camera's planes, along z_C), and the nearest hit over objects kept. A
-broad phase skips, per cone, the objects whose bounding sphere (about R's
-origin) lies outside the cone's depth range and aperture, so objects away
-from the cones cost nothing. (The render's near plane also hides what lies
-within NEAR_CLIP = 5 mm of the origin; so does this.)
+The objects' meshes (each in its frame R, shifted apart) make one Embree
+scene, built once. Each tick a broad phase, on all objects and cones at
+once, keeps the (object, ray) pairs whose ray may meet the object's
+bounding sphere (about R's origin): the cone's depth range and aperture,
+then the ray's line and reach. Those rays are moved into their object's
+(shifted) frame R (X_WR from QueryObject), cast in one Embree call from
+the near clipping plane to the far one (the render camera's planes, along
+z_C), and the nearest hit over objects kept, so objects away from the
+cones cost nothing and near ones no call of their own. (The render's near
+plane also hides what lies within NEAR_CLIP = 5 mm of the origin; so does
+this.)
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from embreex.mesh_construction import TriangleMesh
 from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform
 
-from igrip_drake.estimator.objects import TrackedObject
+from igrip_drake.estimator.objects import TrackedObject, WorldPoses
 from igrip_drake.estimator.ray_casting import NEAR_CLIP, ConeRays_C
 
 MESHES = ("visual", "proximity")
@@ -35,6 +38,13 @@ MESHES = ("visual", "proximity")
 
 class ExactRayCaster:
     """Casts the cone rays against the objects' meshes (Embree).
+
+    All the meshes share one Embree scene, each in its own frame R shifted
+    by a fixed offset (a grid `spacing` apart, wide enough that a ray moved
+    into one object's shifted frame can reach no other mesh), so one call
+    casts every ray that may hit any object. The shift costs float32
+    precision: coordinates of a few metres, about 1e-6 m (against about
+    1e-7 m within 1 m of R's origin).
 
     Args:
       objects: the tracked objects, in the order of the object indices.
@@ -47,25 +57,41 @@ class ExactRayCaster:
         if mesh not in MESHES:
             raise ValueError(f"mesh: expected one of {MESHES}, got {mesh!r}")
         self._rays_C = ConeRays_C(params)
+        self._squared_lengths = np.sum(self._rays_C**2, axis=1)  # |d|²
         self._max_range = params.max_range
         # The widest ray's angle from the axis (the cone's corner pixel).
         widest = float(np.linalg.norm(self._rays_C[:, :2], axis=1).max())
         self._tan_widest, self._sec_widest = widest, float(np.hypot(1.0, widest))
+        # The farthest (m) a ray reaches from its cone's origin.
+        self._length = self._max_range * self._sec_widest
         self._frame_ids = [o.frame_id for o in objects]
-        self._scenes = []
-        radii = []
+        meshes = []
         for o in objects:
             path = o.model.visual_mesh if mesh == "visual" else o.model.proximity_mesh
-            m = trimesh.load(str(path), force="mesh", process=False)
-            scene = rtcore_scene.EmbreeScene()
+            meshes.append(trimesh.load(str(path), force="mesh", process=False))
+        self._radii = np.array(
+            [np.linalg.norm(m.vertices, axis=1).max() for m in meshes]
+        ).reshape(-1)
+        self._offsets = self._Offsets(len(meshes))
+        self._scene = rtcore_scene.EmbreeScene()
+        for m, offset in zip(meshes, self._offsets, strict=True):
             TriangleMesh(
-                scene=scene,
-                vertices=np.asarray(m.vertices, dtype=np.float32),
+                scene=self._scene,
+                vertices=np.asarray(m.vertices + offset, dtype=np.float32),
                 indices=np.asarray(m.faces, dtype=np.int32),
             )
-            self._scenes.append(scene)
-            radii.append(float(np.linalg.norm(m.vertices, axis=1).max()))
-        self._radii = np.array(radii)
+
+    def _Offsets(self, count: int) -> np.ndarray:
+        """(count, 3) the meshes' shifts, on a grid centred on 0. A ray kept
+        for object j leaves from within length + r_j of R_j's origin (from
+        farther it cannot reach the bounding sphere, _RaysNear), so it stays
+        within 2·length + r_j of it: a spacing over 2·length + 2·max r keeps
+        it off every other mesh."""
+        r = float(self._radii.max(initial=0.0))
+        spacing = 2.0 * self._length + 2.0 * r + 0.1
+        side = max(1, int(np.ceil(count ** (1.0 / 3.0))))
+        grid = np.stack(np.unravel_index(np.arange(count), (side,) * 3), axis=1)
+        return (grid - (side - 1) / 2.0) * spacing
 
     def _InCones(
         self, origins: np.ndarray, axes: np.ndarray, p_WR: np.ndarray
@@ -79,46 +105,66 @@ class ExactRayCaster:
         reach = np.maximum(along, 0.0) * self._tan_widest + r * self._sec_widest
         return (along >= -r) & (along <= self._max_range + r) & (lateral <= reach)
 
-    def _RaysNear(self, cones, origins, directions, p_WR, j):
-        """(cone, ray) indices of the rays of `cones` (bool, K) whose line
-        passes within object j's bounding sphere."""
-        k = np.flatnonzero(cones)
-        d = directions[k]  # (k, n, 3)
-        c = (p_WR - origins[k])[:, None, :]
-        t = np.sum(c * d, axis=2) / np.sum(d * d, axis=2)
-        miss = np.sum((c - t[..., None] * d) ** 2, axis=2)
-        kk, i = np.nonzero(miss <= self._radii[j] ** 2)
-        return k[kk], i
+    def _RaysNear(
+        self, origins: np.ndarray, R_WC: np.ndarray, X_WR: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """The rays that may hit an object, for the (object j, cone k) pairs
+        of _InCones: (j, k) per pair, and (pair, ray) index arrays of its
+        rays whose line passes within the object's bounding sphere, from
+        within reach of it.
+
+        With c = p_WR − p_WC in C and a ray's direction d (unit z), the
+        line's squared miss distance is |c|² − (c·d)²/|d|²: one product of
+        the pairs' c with every ray's direction."""
+        p_WR = X_WR[:, :, 3]
+        j, k = np.nonzero(self._InCones(origins, R_WC[:, :, 2], p_WR))
+        c_C = np.einsum("pji,pj->pi", R_WC[k], p_WR[j] - origins[k])
+        along = c_C @ self._rays_C.T  # (P, n)
+        squared = np.einsum("pi,pi->p", c_C, c_C)[:, None]
+        miss = squared - along**2 / self._squared_lengths
+        r = self._radii[j][:, None]
+        pair, i = np.nonzero((miss <= r**2) & (squared <= (self._length + r) ** 2))
+        return j, k, pair, i
 
     def Cast(
-        self, query: QueryObject, X_WC: Sequence[RigidTransform], ranges: bool
+        self,
+        query: QueryObject,
+        X_WC: Sequence[RigidTransform],
+        ranges: bool,
+        X_WR: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
+        """RayCaster.Cast."""
         K, n = len(X_WC), len(self._rays_C)
-        origins = np.array([X.translation() for X in X_WC]).reshape(-1, 3)
-        R_WC = np.array([X.rotation().matrix() for X in X_WC]).reshape(-1, 3, 3)
-        directions = np.einsum("kij,nj->kni", R_WC, self._rays_C)  # unit z_C
-        poses = [query.GetPoseInWorld(f) for f in self._frame_ids]
-        p_WR = np.array([X.translation() for X in poses]).reshape(-1, 3)
-        near = self._InCones(origins, R_WC[:, :, 2], p_WR)
+        X = np.array([X.GetAsMatrix34() for X in X_WC]).reshape(-1, 3, 4)
+        origins, R_WC = X[:, :, 3], X[:, :, :3]
+        if X_WR is None:
+            X_WR = WorldPoses(query, self._frame_ids)
         best = np.full((K, n), np.inf)
         objects = np.full((K, n), -1, dtype=int)
-        for j in np.flatnonzero(near.any(axis=1)):
-            k, i = self._RaysNear(near[j], origins, directions, p_WR[j], j)
-            if len(k) == 0:
-                continue
-            R_RW = poses[j].rotation().matrix().T
-            directions_R = directions[k, i] @ R_RW.T
-            # Rays start on the near clipping plane (depth NEAR_CLIP); with
-            # unit-z directions the ray parameter is the depth along z_C.
-            starts_R = (origins[k] - p_WR[j]) @ R_RW.T + NEAR_CLIP * directions_R
-            found = self._scenes[j].run(
-                starts_R.astype(np.float32),
-                directions_R.astype(np.float32),
-                dists=np.full(len(k), self._max_range - NEAR_CLIP, np.float32),
-                output=1,
-            )
-            depth = found["tfar"].astype(float) + NEAR_CLIP
-            closer = (found["geomID"] >= 0) & (depth < best[k, i])
-            best[k[closer], i[closer]] = depth[closer]
-            objects[k[closer], i[closer]] = j
+        j, k, pair, i = self._RaysNear(origins, R_WC, X_WR)
+        if len(pair) == 0:
+            return objects, (best if ranges else None)
+        # Per pair, C and the cone's origin in the object's frame R.
+        R_WR, p_WR = X_WR[j, :, :3], X_WR[j, :, 3]
+        R_RC = np.matmul(R_WR.transpose(0, 2, 1), R_WC[k])
+        p_RC = np.einsum("pji,pj->pi", R_WR, origins[k] - p_WR)
+        directions_R = np.einsum("mab,mb->ma", R_RC[pair], self._rays_C[i])
+        # Rays start on the near clipping plane (depth NEAR_CLIP); with
+        # unit-z directions the ray parameter is the depth along z_C.
+        starts_R = p_RC[pair] + NEAR_CLIP * directions_R + self._offsets[j[pair]]
+        found = self._scene.run(
+            starts_R.astype(np.float32),
+            directions_R.astype(np.float32),
+            dists=np.full(len(pair), self._max_range - NEAR_CLIP, np.float32),
+            output=1,
+        )
+        hit = found["geomID"] >= 0
+        depth = found["tfar"][hit].astype(float) + NEAR_CLIP
+        j, k, i = j[pair[hit]], k[pair[hit]], i[hit]
+        # The nearest hit of each ray (the lower object index on a tie).
+        order = np.lexsort((j, depth))
+        _, first = np.unique(k[order] * n + i[order], return_index=True)
+        nearest = order[first]
+        best[k[nearest], i[nearest]] = depth[nearest]
+        objects[k[nearest], i[nearest]] = j[nearest]
         return objects, (best if ranges else None)

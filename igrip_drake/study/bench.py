@@ -340,7 +340,7 @@ class BenchParams:
       backends: ray backends of this checkout ("render", "exact").
       duration: seconds of the default session per configuration.
       compare_root: another checkout whose package is benched beside this
-        one (render backend only), or None.
+        one (with the same backends, so it must have them), or None.
       repeats: rounds over all configurations (interleaved).
       clock: "cpu" (the process's CPU time: on a shared machine, what the
         estimator costs whatever the other jobs do) or "wall".
@@ -359,7 +359,7 @@ class BenchParams:
 
 def _Plan(params: BenchParams, here: Path) -> list[tuple[str, Path, dict]]:
     """(code label, root, child config) in run order: for each hands ×
-    objects, the compared checkout first, then this one's backends."""
+    objects × backend, the compared checkout first, then this one."""
     plan = []
     for _ in range(params.repeats):
         for hands in params.hands:
@@ -369,11 +369,10 @@ def _Plan(params: BenchParams, here: Path) -> list[tuple[str, Path, dict]]:
                     "objects": objects,
                     "duration": params.duration,
                 }
-                if params.compare_root is not None:
-                    plan.append(
-                        ("base", params.compare_root, dict(config, backend="render"))
-                    )
                 for backend in params.backends:
+                    if params.compare_root is not None:
+                        base = dict(config, backend=backend)
+                        plan.append(("base", params.compare_root, base))
                     child = dict(config, backend=backend)
                     if backend == "render" and "exact" in params.backends:
                         child["compare_backends"] = True
@@ -457,7 +456,7 @@ def _Ratios(rows: list[dict]) -> dict:
     by = {(r["code"], r["hands"], r["objects"], r["backend"]): r for r in rows}
     ratios = {}
     for (code, hands, objects, backend), row in by.items():
-        base = by.get(("base", hands, objects, "render"))
+        base = by.get(("base", hands, objects, backend))
         if code == "this" and base is not None:
             ratios[f"speedup {backend} {hands}h×{objects}"] = (
                 row["ticks_per_s"] / base["ticks_per_s"]

@@ -10,7 +10,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from igrip_drake.estimator.cones import ConeCameraRotation
-from igrip_drake.estimator.objects import TrackedObject
+from igrip_drake.estimator.objects import TrackedObject, WorldPoses
 from igrip_drake.estimator.ray_casting import (
     RAY_BACKENDS,
     ConeRays_C,
@@ -274,12 +274,11 @@ class IntentMetrics(LeafSystem):
             self._num_points, FUTURE_POINT_SIZE
         )
         p_WH, v_WH = x.position, x.velocity
-        poses = [query.GetPoseInWorld(f) for f in self._frame_ids]
-        p_WR = np.array([X.translation() for X in poses]).reshape(-1, 3)
-        R_WR = np.array([X.rotation().matrix() for X in poses]).reshape(-1, 3, 3)
+        X_WR = WorldPoses(query, self._frame_ids)
+        R_WR, p_WR = X_WR[:, :, :3], X_WR[:, :, 3]
         metrics = np.empty((NUM_METRICS, self._num_objects))
         metrics[0], origins, directions, impacts, impact_objects = self._CastRays(
-            query, future
+            query, future, X_WR
         )
         metrics[1] = self._AxisDistanceDerivatives(p_WR, R_WR, p_WH, v_WH)
         metrics[2] = self._Distances(query, p_WH, p_WR, R_WR)
@@ -313,15 +312,15 @@ class IntentMetrics(LeafSystem):
             last = k
         return origins, axes, poses, cast_index
 
-    def _CastRays(self, query: QueryObject, future: np.ndarray):
-        """Casts the cones; returns (hit fractions, origins, directions,
-        impacts, ids)."""
+    def _CastRays(self, query: QueryObject, future: np.ndarray, X_WR: np.ndarray):
+        """Casts the cones (the objects at X_WR, (N, 3, 4), as `query` has
+        them); returns (hit fractions, origins, directions, impacts, ids)."""
         origins, directions, poses, cast_index = self._Cones(future)
         hits = np.zeros(self._num_objects)
         impacts, impact_objects = [], []
         if poses:
             ranges = self._params.compute_impacts
-            objects, depths = self._caster.Cast(query, poses, ranges)
+            objects, depths = self._caster.Cast(query, poses, ranges, X_WR)
             rows = objects[cast_index]
             hits = np.bincount(rows[rows >= 0], minlength=self._num_objects)
             for c in cast_index if ranges else ():
