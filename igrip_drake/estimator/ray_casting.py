@@ -34,7 +34,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.sensors import CameraInfo
 
 from igrip_drake.estimator.cones import ConeMask, PixelRays_C
-from igrip_drake.estimator.objects import TrackedObject
+from igrip_drake.estimator.objects import TrackedObject, WorldPoses
 
 NEAR_CLIP = 0.005
 """Rays start this far (m, along z_C) from their origin."""
@@ -47,6 +47,39 @@ def ConeRays_C(params) -> np.ndarray:
     z_C is the point d·ray), for IntentMetricsParams `params`."""
     n = params.rays_across
     return PixelRays_C(n, n, np.radians(params.cone_angle_deg))[ConeMask(n, n)]
+
+
+def WidestRay(rays_C: np.ndarray) -> tuple[float, float]:
+    """(tan, sec) of the widest angle between the axis z_C and the rays
+    `rays_C` (n, 3, unit z): the cone's corner pixel."""
+    tan = float(np.linalg.norm(rays_C[:, :2], axis=1).max())
+    return tan, float(np.hypot(1.0, tan))
+
+
+def ConesMeetSpheres(
+    origins: np.ndarray,
+    axes: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    widest: tuple[float, float],
+    max_range: float,
+) -> np.ndarray:
+    """(N, K) bool: whether sphere j (centres (N, 3), radii (N)) may meet
+    cone k's rays (origins (K, 3), unit axes (K, 3), the widest ray's (tan,
+    sec) from WidestRay, depth up to max_range along the axis).
+
+    Conservative, for a broad phase: the sphere's centre must lie within r
+    of the depth range [0, max_range] along the axis, and no farther from
+    the axis than the widest ray's lateral reach at its depth plus r·sec (a
+    sphere beyond that misses every ray).
+    """
+    tan_widest, sec_widest = widest
+    c = centres[:, None, :] - origins[None, :, :]  # (N, K, 3)
+    along = np.einsum("nki,ki->nk", c, axes)
+    lateral = np.linalg.norm(c - along[..., None] * axes, axis=2)
+    r = radii[:, None]
+    reach = np.maximum(along, 0.0) * tan_widest + r * sec_widest
+    return (along >= -r) & (along <= max_range + r) & (lateral <= reach)
 
 
 class RayCaster(Protocol):
@@ -74,6 +107,12 @@ class RenderRayCaster:
     rays_across pixels across; a pixel inside the inscribed circle is a ray,
     its label the first object it hits (far clip: max_range).
 
+    Without ranges, a cone that no object's bounding sphere meets
+    (ConesMeetSpheres, the spheres about R's origin holding the bounding
+    cylinder, hence the visual mesh) sees no object: it is not rendered,
+    and all its rays are "none" (-1), as its image would say. With ranges
+    it is, for the depth of whatever else it sees.
+
     Args:
       objects: the tracked objects, in the order of the object indices.
       params: IntentMetricsParams (cone_angle_deg, rays_across, max_range,
@@ -94,6 +133,15 @@ class RenderRayCaster:
         )
         self._mask = ConeMask(n, n)
         self._max_range = params.max_range
+        self._widest = WidestRay(ConeRays_C(params))
+        self._frame_ids = [o.frame_id for o in objects]
+        self._radii = np.array(
+            [
+                np.hypot(o.model.radius, max(-o.model.z_min_R, o.model.z_max_R))
+                for o in objects
+            ],
+            dtype=float,
+        )
         labels = [o.render_label for o in objects]
         # Object index per label value (+1, so that index 0 is "other").
         self._object_of_label = np.full(max(labels, default=0) + 2, -1, dtype=int)
@@ -108,10 +156,11 @@ class RenderRayCaster:
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """RayCaster.Cast (the renderer poses the objects itself)."""
         world = query.inspector().world_frame_id()
-        objects = np.empty((len(X_WC), int(self._mask.sum())), dtype=int)
+        objects = np.full((len(X_WC), int(self._mask.sum())), -1, dtype=int)
         depths = np.empty(objects.shape) if ranges else None
         last = len(self._object_of_label) - 1
-        for k, X in enumerate(X_WC):
+        for k in self._Seen(query, X_WC, ranges, X_WR):
+            X = X_WC[k]
             image = query.RenderLabelImage(self._label_camera, world, X)
             labels = np.asarray(image.data)[..., 0][self._mask]
             # Empty, unlabelled and unknown labels all fall on "last" (-1).
@@ -123,3 +172,21 @@ class RenderRayCaster:
                 d[~(np.isfinite(d) & (d <= self._max_range))] = np.inf
                 depths[k] = d
         return objects, depths
+
+    def _Seen(self, query, X_WC, ranges: bool, X_WR) -> np.ndarray:
+        """The indices of the cones to render: all with ranges, else those
+        some object's bounding sphere meets."""
+        if ranges or not self._frame_ids:
+            return np.arange(len(X_WC) if ranges else 0)
+        if X_WR is None:
+            X_WR = WorldPoses(query, self._frame_ids)
+        X = np.array([X.GetAsMatrix34() for X in X_WC]).reshape(-1, 3, 4)
+        meets = ConesMeetSpheres(
+            X[:, :, 3],
+            X[:, :, 2],
+            X_WR[:, :, 3],
+            self._radii,
+            self._widest,
+            self._max_range,
+        )
+        return np.flatnonzero(meets.any(axis=0))

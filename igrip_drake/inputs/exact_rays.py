@@ -31,7 +31,12 @@ from pydrake.geometry import QueryObject
 from pydrake.math import RigidTransform
 
 from igrip_drake.estimator.objects import TrackedObject, WorldPoses
-from igrip_drake.estimator.ray_casting import NEAR_CLIP, ConeRays_C
+from igrip_drake.estimator.ray_casting import (
+    NEAR_CLIP,
+    ConeRays_C,
+    ConesMeetSpheres,
+    WidestRay,
+)
 
 MESHES = ("visual", "proximity")
 
@@ -59,11 +64,9 @@ class ExactRayCaster:
         self._rays_C = ConeRays_C(params)
         self._squared_lengths = np.sum(self._rays_C**2, axis=1)  # |d|²
         self._max_range = params.max_range
-        # The widest ray's angle from the axis (the cone's corner pixel).
-        widest = float(np.linalg.norm(self._rays_C[:, :2], axis=1).max())
-        self._tan_widest, self._sec_widest = widest, float(np.hypot(1.0, widest))
+        self._widest = WidestRay(self._rays_C)
         # The farthest (m) a ray reaches from its cone's origin.
-        self._length = self._max_range * self._sec_widest
+        self._length = self._max_range * self._widest[1]
         self._frame_ids = [o.frame_id for o in objects]
         meshes = []
         for o in objects:
@@ -93,31 +96,28 @@ class ExactRayCaster:
         grid = np.stack(np.unravel_index(np.arange(count), (side,) * 3), axis=1)
         return (grid - (side - 1) / 2.0) * spacing
 
-    def _InCones(
-        self, origins: np.ndarray, axes: np.ndarray, p_WR: np.ndarray
-    ) -> np.ndarray:
-        """(N, K) bool: whether object j's bounding sphere (about R's origin)
-        may meet cone k (a conservative test: depth range and aperture)."""
-        c = p_WR[:, None, :] - origins[None, :, :]  # (N, K, 3)
-        along = np.einsum("nki,ki->nk", c, axes)
-        lateral = np.linalg.norm(c - along[..., None] * axes, axis=2)
-        r = self._radii[:, None]
-        reach = np.maximum(along, 0.0) * self._tan_widest + r * self._sec_widest
-        return (along >= -r) & (along <= self._max_range + r) & (lateral <= reach)
-
     def _RaysNear(
         self, origins: np.ndarray, R_WC: np.ndarray, X_WR: np.ndarray
     ) -> tuple[np.ndarray, ...]:
-        """The rays that may hit an object, for the (object j, cone k) pairs
-        of _InCones: (j, k) per pair, and (pair, ray) index arrays of its
-        rays whose line passes within the object's bounding sphere, from
-        within reach of it.
+        """The rays that may hit an object: (j, k) of the (object, cone)
+        pairs that may meet (ConesMeetSpheres), and (pair, ray) index
+        arrays of the pairs' rays whose line passes within the object's
+        bounding sphere, from within reach of it.
 
         With c = p_WR − p_WC in C and a ray's direction d (unit z), the
         line's squared miss distance is |c|² − (c·d)²/|d|²: one product of
         the pairs' c with every ray's direction."""
         p_WR = X_WR[:, :, 3]
-        j, k = np.nonzero(self._InCones(origins, R_WC[:, :, 2], p_WR))
+        j, k = np.nonzero(
+            ConesMeetSpheres(
+                origins,
+                R_WC[:, :, 2],
+                p_WR,
+                self._radii,
+                self._widest,
+                self._max_range,
+            )
+        )
         c_C = np.einsum("pji,pj->pi", R_WC[k], p_WR[j] - origins[k])
         along = c_C @ self._rays_C.T  # (P, n)
         squared = np.einsum("pi,pi->p", c_C, c_C)[:, None]
