@@ -65,3 +65,29 @@ def test_exact_backend_in_intent_metrics(make_scene, scene_objects):
     render, exact = Metrics("render"), Metrics("exact")
     assert render[0, 0] > 0.2
     np.testing.assert_allclose(exact, render, atol=0.01)
+
+
+def test_the_render_skips_only_cones_that_see_no_object(make_scene, scene_objects):
+    # Cones toward the objects, beside them, away from them and beyond the
+    # range: the labels without ranges (cones that no bounding sphere
+    # meets are not rendered) equal the labels of every cone rendered.
+    params = IntentMetricsParams()
+    scene = make_scene(lambda objects: IntentMetrics(objects, 3, params))
+    query = scene.system.get_query_object_input_port().Eval(scene.system_context)
+    mustard = scene_objects[0].X_WR[:3, 3]
+    toward = Cones(mustard, [[0.0, -0.3, 0.0], [0.3, 0.1, 0.05]])
+    away = [
+        RigidTransform(RotationMatrix(ConeCameraRotation(axis)), mustard + offset)
+        for offset, axis in (
+            ([0.0, -0.3, 0.0], [0.0, -1.0, 0.0]),
+            ([0.0, -0.3, 0.0], [1.0, 0.0, 0.0]),
+            ([0.0, -0.9, 0.0], [0.0, 1.0, 0.0]),
+        )
+    ]
+    caster = RenderRayCaster(scene.objects, params)
+    poses = toward + away
+    labels, _ = caster.Cast(query, poses, ranges=False)
+    rendered, _ = caster.Cast(query, poses, ranges=True)
+    assert np.array_equal(labels, rendered)
+    assert (labels[:2] >= 0).sum() > 100 and np.all(labels[2:] == -1)
+    assert list(caster._Seen(query, poses, False, None)) == [0, 1]

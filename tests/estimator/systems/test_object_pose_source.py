@@ -1,12 +1,18 @@
+import dataclasses
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.geometry import Role, SceneGraph
 from pydrake.math import RigidTransform
 
+from igrip_drake.estimator.objects import PlacedObject
 from igrip_drake.estimator.systems.object_pose_source import (
     ObjectPoseSource,
     ObjectPoseSourceParams,
+    QuaternionRightProducts,
+    QuaternionRotationForms,
 )
 from igrip_drake.estimator.wires import OBSERVATION_SIZE, PoseVector
 
@@ -103,3 +109,68 @@ def test_object_poses_is_the_pose_state_group(source, scene_objects):
     assert system.num_discrete_state_groups() == 3
     assert_allclose(poses.ravel(), context.get_discrete_state(0).get_value())
     assert not system.HasDirectFeedthrough(0, 1)
+
+
+def RandomRotations(rng, count):
+    from pydrake.math import RotationMatrix
+
+    q = rng.normal(size=(count, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return q, [RotationMatrix(Quaternion(v)) for v in q]
+
+
+def test_the_batch_quaternion_maps_are_pydrakes():
+    rng = np.random.default_rng(2)
+    q, R = RandomRotations(rng, 50)
+    p = rng.normal(size=(50, 3))
+    forms = QuaternionRotationForms(p)
+    scaled = q * rng.uniform(0.5, 2.0, size=(50, 1))  # any norm
+    rotated = np.einsum("na,nb,niab->ni", scaled, scaled, forms)
+    rotated /= np.sum(scaled**2, axis=1, keepdims=True)
+    assert_allclose(
+        rotated, [r.multiply(v) for r, v in zip(R, p, strict=True)], atol=1e-12
+    )
+    q_right, _ = RandomRotations(rng, 50)
+    products = np.einsum("nab,nb->na", QuaternionRightProducts(q_right), q)
+    expected = [
+        Quaternion(a).multiply(Quaternion(b)).wxyz()
+        for a, b in zip(q, q_right, strict=True)
+    ]
+    assert_allclose(products, expected, atol=1e-12)
+
+
+def test_fusing_many_objects_at_once_is_fusing_each(object_models):
+    # Tilted objects (X_OR with a rotation matters), detected or not, stale
+    # or fresh, jumping or not: every object's fused pose is the one it has
+    # in a system holding it alone.
+    rng = np.random.default_rng(3)
+    placed = []
+    for i, model in enumerate(list(object_models.values()) * 2):
+        model = dataclasses.replace(model, name=f"{model.name}#{i}")
+        _, (R,) = RandomRotations(rng, 1)
+        placed.append(
+            PlacedObject(model, RigidTransform(R, rng.normal(size=3)).GetAsMatrix4())
+        )
+    params = ObjectPoseSourceParams()
+    together = ObjectPoseSource(SceneGraph(), placed, params, 0.1)
+    alone = [ObjectPoseSource(SceneGraph(), [o], params, 0.1) for o in placed]
+    ticks = []
+    for k in range(30):
+        rows = []
+        for o in placed:
+            jump = rng.random() < 0.2
+            row = Observation(o, rng.normal(0, 0.08 if jump else 0.01, 3), 0.1 * k)
+            row[3:7] *= rng.choice([-1.0, 1.0]) * rng.uniform(0.9, 1.1)
+            row[8] = float(rng.random() < 0.8)
+            row[7] -= 0.2 * (rng.random() < 0.2)  # stale
+            rows.append(row)
+        ticks.append(rows)
+    poses, context = Run(together, ticks)
+    for j, system in enumerate(alone):
+        pose, single = Run(system, [[rows[j]] for rows in ticks])
+        assert_allclose(poses[j], pose[0], atol=1e-14)
+        for group in (1, 2):
+            assert_allclose(
+                context.get_discrete_state(group).get_value()[j],
+                single.get_discrete_state(group).get_value()[0],
+            )
