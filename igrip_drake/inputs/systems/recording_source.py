@@ -16,6 +16,9 @@ from igrip_drake.estimator.wires import (
 )
 from igrip_drake.inputs.recording import Recording
 
+_OBSERVED = {name: i for i, name in enumerate(ObjectObservation.get_fields())}
+"""Column of each ObjectObservation field in a row of object_observations."""
+
 
 @dataclasses.dataclass(frozen=True)
 class _Streams:
@@ -152,11 +155,12 @@ class RecordingSource(LeafSystem):
         newest = self._NewestFrame(context)
         values = np.zeros((self._num_objects, OBSERVATION_SIZE))
         if newest >= 0:
-            for j, k in enumerate(s.last_detection[newest]):
-                if k >= 0:
-                    observation = ObjectObservation(values[j])
-                    observation.position = s.positions[k, j]
-                    observation.quaternion = s.quaternions[k, j]
-                    observation.timestamp = s.times[k]
-                    observation.detected = 1.0
+            # All objects at once: object j's newest detection is frame k.
+            k = s.last_detection[newest]
+            j = np.flatnonzero(k >= 0)
+            k = k[j]
+            values[j, _OBSERVED["x"] : _OBSERVED["z"] + 1] = s.positions[k, j]
+            values[j, _OBSERVED["qw"] : _OBSERVED["qz"] + 1] = s.quaternions[k, j]
+            values[j, _OBSERVED["timestamp"]] = s.times[k]
+            values[j, _OBSERVED["detected"]] = 1.0
         output.SetFromVector(values.ravel())
