@@ -53,23 +53,21 @@ def ArrivalHeights(
     max_lookahead: float,
 ) -> np.ndarray:
     """ArrivalHeight for many objects at once: the hand's position p_RH and
-    velocity v_RH (…, 3) in each object's frame R, the radii (…) ; (…)."""
-    p_RH, v_RH = np.asarray(p_RH, dtype=float), np.asarray(v_RH, dtype=float)
-    x, y, z = np.moveaxis(p_RH, -1, 0)
+    velocity v_RH (…, 3) in each object's frame R, the radii (…); (…).
+
+    ArrivalHeight's rule, its tests for keeping the height gathered into
+    `keep`: a NaN fails them all and extrapolates (to NaN), as in the rule.
+    """
+    p, v = np.asarray(p_RH, dtype=float), np.asarray(v_RH, dtype=float)
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
     horizontal = np.hypot(x, y)
-    centred = horizontal < 1e-9
-    approach_speed = np.divide(
-        -(x * v_RH[..., 0] + y * v_RH[..., 1]),
-        horizontal,
-        out=np.zeros_like(horizontal),
-        where=~centred,
-    )
-    gap = horizontal - (np.asarray(radius, dtype=float) + clearance)
-    # Written as the negation of "keep the height" so that NaN inputs
-    # extrapolate (to NaN) exactly as the scalar rule does.
-    keep = centred | (approach_speed <= 1e-3) | (gap <= 0.0)
-    lookahead = np.divide(gap, approach_speed, out=np.zeros_like(gap), where=~keep)
-    return np.where(keep, z, z + v_RH[..., 2] * np.minimum(lookahead, max_lookahead))
+    # Centred hands divide by zero; `keep` discards what that gives.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        approach_speed = -(x * v[..., 0] + y * v[..., 1]) / horizontal
+        gap = horizontal - (np.asarray(radius, dtype=float) + clearance)
+        keep = (horizontal < 1e-9) | (approach_speed <= 1e-3) | (gap <= 0.0)
+        ahead = z + v[..., 2] * np.minimum(gap / approach_speed, max_lookahead)
+    return np.where(keep, z, ahead)
 
 
 def ArrivalHeight(
