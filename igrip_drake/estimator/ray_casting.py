@@ -82,6 +82,28 @@ def ConesMeetSpheres(
     return (along >= -r) & (along <= max_range + r) & (lateral <= reach)
 
 
+def CylinderSpheres(
+    objects: Sequence[TrackedObject],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Spheres whose union holds each object's bounding cylinder (hence its
+    visual mesh, whose vertices define the cylinder): (owner object index,
+    centre's z on the axis z_R, radius) per sphere.
+
+    Object j's cylinder (radius r, height h) is cut into m = ⌈h / 2r⌉
+    slabs of height h/m, each inside the sphere of radius √(r² + (h/2m)²)
+    about its centre: tall objects get several spheres, tighter than one.
+    """
+    owners, z_R, radii = [], [], []
+    for j, o in enumerate(objects):
+        r, z_min, z_max = o.model.radius, o.model.z_min_R, o.model.z_max_R
+        m = max(1, int(np.ceil((z_max - z_min) / (2.0 * max(r, 1e-3)))))
+        slab = (z_max - z_min) / m
+        owners += [j] * m
+        z_R += [z_min + slab * (i + 0.5) for i in range(m)]
+        radii += [float(np.hypot(r, slab / 2.0))] * m
+    return np.array(owners, dtype=int), np.array(z_R), np.array(radii)
+
+
 class RayCaster(Protocol):
     """What IntentMetrics needs of a ray backend."""
 
@@ -107,11 +129,11 @@ class RenderRayCaster:
     rays_across pixels across; a pixel inside the inscribed circle is a ray,
     its label the first object it hits (far clip: max_range).
 
-    Without ranges, a cone that no object's bounding sphere meets
-    (ConesMeetSpheres, the spheres about R's origin holding the bounding
-    cylinder, hence the visual mesh) sees no object: it is not rendered,
-    and all its rays are "none" (-1), as its image would say. With ranges
-    it is, for the depth of whatever else it sees.
+    Without ranges, a cone that none of the spheres covering the objects'
+    bounding cylinders (CylinderSpheres; they hold the visual meshes) meets
+    (ConesMeetSpheres) sees no object: it is not rendered, and all its rays
+    are "none" (-1), as its image would say. With ranges it is, for the
+    depth of whatever else it sees.
 
     Args:
       objects: the tracked objects, in the order of the object indices.
@@ -135,13 +157,7 @@ class RenderRayCaster:
         self._max_range = params.max_range
         self._widest = WidestRay(ConeRays_C(params))
         self._frame_ids = [o.frame_id for o in objects]
-        self._radii = np.array(
-            [
-                np.hypot(o.model.radius, max(-o.model.z_min_R, o.model.z_max_R))
-                for o in objects
-            ],
-            dtype=float,
-        )
+        self._owners, self._z_R, self._radii = CylinderSpheres(objects)
         labels = [o.render_label for o in objects]
         # Object index per label value (+1, so that index 0 is "other").
         self._object_of_label = np.full(max(labels, default=0) + 2, -1, dtype=int)
@@ -181,12 +197,9 @@ class RenderRayCaster:
         if X_WR is None:
             X_WR = WorldPoses(query, self._frame_ids)
         X = np.array([X.GetAsMatrix34() for X in X_WC]).reshape(-1, 3, 4)
+        owners = X_WR[self._owners]
+        centres = owners[:, :, 3] + owners[:, :, 2] * self._z_R[:, None]
         meets = ConesMeetSpheres(
-            X[:, :, 3],
-            X[:, :, 2],
-            X_WR[:, :, 3],
-            self._radii,
-            self._widest,
-            self._max_range,
+            X[:, :, 3], X[:, :, 2], centres, self._radii, self._widest, self._max_range
         )
         return np.flatnonzero(meets.any(axis=0))
