@@ -170,7 +170,8 @@ class RenderRayCaster:
         ranges: bool,
         X_WR: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """RayCaster.Cast (the renderer poses the objects itself)."""
+        """RayCaster.Cast (the renderer poses the objects itself; X_WR only
+        serves the skip)."""
         world = query.inspector().world_frame_id()
         objects = np.full((len(X_WC), int(self._mask.sum())), -1, dtype=int)
         depths = np.empty(objects.shape) if ranges else None
@@ -191,7 +192,7 @@ class RenderRayCaster:
 
     def _Seen(self, query, X_WC, ranges: bool, X_WR) -> np.ndarray:
         """The indices of the cones to render: all with ranges, else those
-        some object's bounding sphere meets."""
+        that some sphere of CylinderSpheres meets."""
         if ranges or not self._frame_ids:
             return np.arange(len(X_WC) if ranges else 0)
         if X_WR is None:
