@@ -10,6 +10,7 @@ options several subcommands share are defined once, in
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -43,7 +44,7 @@ def _Run(args: argparse.Namespace) -> int:
     decided, against ground truth when the input has it. With no arguments:
     the default simulated scene.
     """
-    from igrip_drake.app.runner import RunScenario, WriteLog
+    from igrip_drake.app.runner import RUN_REPORT_OUTPUTS, RunScenario
     from igrip_drake.app.scenario import LoadScenarioInputs
     from igrip_drake.study.timeline import FormatTimeline
 
@@ -59,9 +60,10 @@ def _Run(args: argparse.Namespace) -> int:
         f" {', '.join(scenario.hands)}, {inputs.recording.duration:.1f} s"
         f" of data, {len(inputs.recording.trials)} ground-truth trial(s)"
     )
-    result, meshcat = _RunViewed(args, RunScenario, scenario, inputs, FormatTimeline)
+    log_file = Path(args.log_file) if args.log_file else None
+    run = functools.partial(RunScenario, outputs=RUN_REPORT_OUTPUTS, log_file=log_file)
+    _, meshcat = _RunViewed(args, run, scenario, inputs, FormatTimeline)
     if args.log_file:
-        WriteLog(result, Path(args.log_file))
         print(f"igrip: per-frame log written to {args.log_file}")
     if args.write_recording:
         print(f"igrip: input recording written to {args.write_recording}")

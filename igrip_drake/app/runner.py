@@ -4,11 +4,13 @@ and collects its per-hand outputs: the one run path of `igrip run`,
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -23,13 +25,23 @@ from igrip_drake.app.scenario import (
     ScenarioHands,
     ScenarioInputs,
 )
+from igrip_drake.app.systems.hand_log_writer import (
+    LOG_FILE_OUTPUTS,
+    AddHandLogWriter,
+    LogHeader,
+    LogRow,
+)
 from igrip_drake.estimator.diagrams.igrip_estimator import HAND_STATE_OUTPUTS
 from igrip_drake.estimator.objects import GRIPS
-from igrip_drake.estimator.wires import METRIC_NAMES, NUM_METRICS
 
 LOGGED_OUTPUTS = HAND_STATE_OUTPUTS
 """The hand outputs a run logs at each tick: those that read the systems'
 state, so logging them casts no extra rays."""
+
+RUN_REPORT_OUTPUTS = ("target_object_index", "grip")
+"""What `igrip run` keeps in memory per tick (its timeline and trial scores
+read the decisions only): 48 bytes a tick and hand, against about 2 kB for
+LOGGED_OUTPUTS; the per-frame log is streamed to its file instead."""
 
 MakeDiagram = Callable[..., Diagram]
 """A builder of a run's diagram: (scenario, meshcat, inputs=) -> Diagram
@@ -76,29 +88,47 @@ def RunScenario(
     meshcat: Meshcat | None = None,
     realtime_rate: float = 0.0,
     progress: Callable[[float, float], None] | None = None,
+    log_file: Path | None = None,
 ) -> RunResult:
     """Simulates a diagram of the scenario over its source, logging each
     hand's "<hand>/<name>" outputs for the `outputs` names at every
     estimator tick.
 
+    What is logged in memory grows with the run (a few kB a tick for all of
+    LOGGED_OUTPUTS); a long run keeps only what its report reads (`igrip
+    run`: RUN_REPORT_OUTPUTS) and streams the per-frame log to `log_file`.
+
     Args:
       scenario: what to run.
       make_diagram: the diagram's builder (the estimator's by default; the
         device demo's in RunDeviceDemo).
-      outputs: the per-hand outputs to log.
+      outputs: the per-hand outputs to log in memory (the result's hands).
       inputs: already prepared inputs (LoadScenarioInputs), if any.
       meshcat: drawn into when given (the caller starts it).
       realtime_rate: 1 paces the run at real time (for live viewing).
       progress: called with (simulated time, total) about once a second.
+      log_file: the per-frame CSV (HandLogWriter) written as the run goes,
+        if given (its folder is created).
     """
     if inputs is None:
         inputs = LoadScenarioInputs(scenario)
     hands = ScenarioHands(scenario, inputs.recording.hands)
     scenario = dataclasses.replace(scenario, hands=hands)
     system = make_diagram(scenario, meshcat, inputs=inputs)
-    logged = LoggedSimulator(system, scenario, outputs)
-    logged.simulator.set_target_realtime_rate(realtime_rate)
-    return logged.Run(scenario, inputs, progress)
+    with contextlib.ExitStack() as files:
+        stream = None
+        if log_file is not None:
+            log_file.parent.mkdir(parents=True, exist_ok=True)
+            stream = files.enter_context(open(log_file, "w", newline=""))
+        logged = LoggedSimulator(
+            system,
+            scenario,
+            outputs,
+            log_stream=stream,
+            object_names=[o.name for o in inputs.objects],
+        )
+        logged.simulator.set_target_realtime_rate(realtime_rate)
+        return logged.Run(scenario, inputs, progress)
 
 
 def AddHandLoggers(
@@ -135,16 +165,26 @@ class LoggedSimulator:
     """A Simulator of `system` with loggers of each hand's "<hand>/<name>"
     outputs at every tick; Run plays a scenario's input from t = 0."""
 
-    def __init__(self, system: Diagram, scenario: Scenario, names: Sequence[str]):
+    def __init__(
+        self,
+        system: Diagram,
+        scenario: Scenario,
+        names: Sequence[str],
+        *,
+        log_stream: TextIO | None = None,
+        object_names: Sequence[str] = (),
+    ):
+        """`log_stream`, if given, receives the per-frame CSV as the run
+        goes (HandLogWriter, of `object_names`)."""
         builder = DiagramBuilder()
         builder.AddSystem(system)
-        self.loggers = AddHandLoggers(
-            builder,
-            lambda hand, name: system.GetOutputPort(f"{hand}/{name}"),
-            scenario.hands,
-            names,
-            scenario.estimator.update_period,
-        )
+        port = lambda hand, name: system.GetOutputPort(f"{hand}/{name}")  # noqa: E731
+        period = scenario.estimator.update_period
+        self.loggers = AddHandLoggers(builder, port, scenario.hands, names, period)
+        if log_stream is not None:
+            AddHandLogWriter(
+                builder, port, scenario.hands, object_names, period, log_stream
+            )
         self.system = system
         self.simulator = Simulator(builder.Build())
 
@@ -231,49 +271,18 @@ class ReusedDiagrams:
 
 
 def WriteLog(result: RunResult, path: Path) -> None:
-    """Writes the per-frame CSV: one row per hand and tick.
-
-    Columns: time, hand, tracked, target, target_confidence, grip, p_none,
-    then per object <name>: confidence, probability, each metric and its
-    confidence, grip and hand height in the object frame; then the hand's
-    estimated position and velocity.
-    """
+    """Writes the per-frame CSV of a run kept in memory (its logs must hold
+    LOG_FILE_OUTPUTS): one row per hand and tick, the columns of LogHeader.
+    A run can also stream it as it goes (RunScenario's `log_file`)."""
     names = result.object_names
-    n = len(names)
-    header = ["time", "hand", "tracked", "target", "target_confidence", "grip"]
-    header += ["p_none"]
-    for name in names:
-        header += [f"confidence:{name}", f"p:{name}"]
-        header += [f"{m}:{name}" for m in METRIC_NAMES]
-        header += [f"{m}_confidence:{name}" for m in METRIC_NAMES]
-        header += [f"grip:{name}", f"height:{name}"]
-    header += ["px", "py", "pz", "vx", "vy", "vz"]
     path.parent.mkdir(parents=True, exist_ok=True)
     rows = []
     for hand, log in result.hands.items():
-        o = log.outputs
-        targets = log.target_names(names)
-        grips = log.grip_names()
-        metrics = o["last_intent_metrics"].reshape(-1, NUM_METRICS, n)
-        metric_conf = o["metric_confidences"].reshape(-1, NUM_METRICS, n)
         for k, t in enumerate(log.times):
-            row = [f"{t:.4f}", hand, int(o["hand_tracking"][k, 0])]
-            row += [targets[k] or "", f"{o['target_confidence'][k, 0]:.4f}"]
-            row += [grips[k] or "", f"{o['target_probabilities'][k, n]:.4f}"]
-            for j in range(n):
-                row += [
-                    f"{o['object_confidences'][k, j]:.4f}",
-                    f"{o['target_probabilities'][k, j]:.4f}",
-                ]
-                row += [f"{v:.5g}" for v in metrics[k, :, j]]
-                row += [f"{v:.4f}" for v in metric_conf[k, :, j]]
-                code = int(o["object_grips"][k, j])
-                row += [GRIPS[code - 1] if code > 0 else ""]
-                row += [f"{o['hand_heights'][k, j]:.4f}"]
-            row += [f"{v:.4f}" for v in o["estimated_hand_state"][k, :6]]
-            rows.append(row)
+            values = {name: log.outputs[name][k] for name in LOG_FILE_OUTPUTS}
+            rows.append(LogRow(t, hand, values, names))
     rows.sort(key=lambda r: (float(r[0]), r[1]))
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(header)
+        writer.writerow(LogHeader(names))
         writer.writerows(rows)

@@ -1,0 +1,157 @@
+"""Writes a run's per-frame CSV log as the run goes: one row per hand and
+tick, streamed to a file instead of kept in memory."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable, Mapping, Sequence
+from typing import TextIO
+
+import numpy as np
+from pydrake.systems.framework import (
+    Context,
+    DiagramBuilder,
+    InputPort,
+    LeafSystem,
+    OutputPort,
+)
+
+from igrip_drake.estimator.objects import GRIPS
+from igrip_drake.estimator.wires import METRIC_NAMES, NUM_METRICS
+
+LOG_FILE_OUTPUTS = (
+    "hand_tracking",
+    "target_object_index",
+    "target_confidence",
+    "grip",
+    "target_probabilities",
+    "object_confidences",
+    "last_intent_metrics",
+    "metric_confidences",
+    "object_grips",
+    "hand_heights",
+    "estimated_hand_state",
+)
+"""The per-hand outputs the log's columns are made of (LogHeader)."""
+
+
+def LogHeader(object_names: Sequence[str]) -> list[str]:
+    """The log's columns: time, hand, tracked, target, target_confidence,
+    grip, p_none, then per object <name>: confidence, probability, each
+    metric and its confidence, grip and hand height in the object frame;
+    then the hand's estimated position and velocity."""
+    header = ["time", "hand", "tracked", "target", "target_confidence", "grip"]
+    header += ["p_none"]
+    for name in object_names:
+        header += [f"confidence:{name}", f"p:{name}"]
+        header += [f"{m}:{name}" for m in METRIC_NAMES]
+        header += [f"{m}_confidence:{name}" for m in METRIC_NAMES]
+        header += [f"grip:{name}", f"height:{name}"]
+    header += ["px", "py", "pz", "vx", "vy", "vz"]
+    return header
+
+
+def _Grip(code: float) -> str:
+    code = int(code)
+    return GRIPS[code - 1] if code > 0 else ""
+
+
+def LogRow(
+    t: float,
+    hand: str,
+    values: Mapping[str, np.ndarray],
+    object_names: Sequence[str],
+) -> list[str]:
+    """One row of the log (LogHeader's columns) from one tick's `values`
+    (LOG_FILE_OUTPUTS name -> that output's vector)."""
+    names = object_names
+    n = len(names)
+    o = values
+    target = int(o["target_object_index"][0])
+    metrics = np.reshape(o["last_intent_metrics"], (NUM_METRICS, n))
+    metric_conf = np.reshape(o["metric_confidences"], (NUM_METRICS, n))
+    row = [f"{t:.4f}", hand, int(o["hand_tracking"][0])]
+    row += [names[target] if target >= 0 else "", f"{o['target_confidence'][0]:.4f}"]
+    row += [_Grip(o["grip"][0]), f"{o['target_probabilities'][n]:.4f}"]
+    for j in range(n):
+        row += [
+            f"{o['object_confidences'][j]:.4f}",
+            f"{o['target_probabilities'][j]:.4f}",
+        ]
+        row += [f"{v:.5g}" for v in metrics[:, j]]
+        row += [f"{v:.4f}" for v in metric_conf[:, j]]
+        row += [_Grip(o["object_grips"][j]), f"{o['hand_heights'][j]:.4f}"]
+    row += [f"{v:.4f}" for v in o["estimated_hand_state"][:6]]
+    return row
+
+
+class HandLogWriter(LeafSystem):
+    """Writes one CSV row per hand (in sorted hand order) at every tick, to
+    a text stream, as the run goes: the log of a long run costs no memory.
+
+    .. pydrake_system::
+
+        name: HandLogWriter
+        input_ports:
+        - <hand>/<name> (for each hand, each name of LOG_FILE_OUTPUTS)
+
+    The header (LogHeader) is written at construction. The system has no
+    state: its only effect is the rows it writes, at its periodic publish
+    (offset 0, as LogVectorOutput's), to a stream the caller opened and
+    closes (a file writer's side effect, as LcmPublisherSystem's send).
+
+    Args:
+      sizes: per hand, per name of LOG_FILE_OUTPUTS, the output's size.
+      object_names: the objects, in the estimator's order.
+      period: the tick (s).
+      stream: where the rows go (a text file opened with newline="").
+    """
+
+    def __init__(
+        self,
+        sizes: Mapping[str, Mapping[str, int]],
+        object_names: Sequence[str],
+        period: float,
+        stream: TextIO,
+    ):
+        super().__init__()
+        self._names = list(object_names)
+        self._ports: dict[str, dict[str, InputPort]] = {
+            hand: {
+                name: self.DeclareVectorInputPort(f"{hand}/{name}", by_name[name])
+                for name in LOG_FILE_OUTPUTS
+            }
+            for hand, by_name in sorted(sizes.items())
+        }
+        self._writer = csv.writer(stream)
+        self._writer.writerow(LogHeader(self._names))
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._Write)
+
+    def get_hand_input_port(self, hand: str, name: str) -> InputPort:
+        return self._ports[hand][name]
+
+    def _Write(self, context: Context) -> None:
+        t = context.get_time()
+        for hand, ports in self._ports.items():
+            values = {name: port.Eval(context) for name, port in ports.items()}
+            self._writer.writerow(LogRow(t, hand, values, self._names))
+
+
+def AddHandLogWriter(
+    builder: DiagramBuilder,
+    port: Callable[[str, str], OutputPort],
+    hands: Sequence[str],
+    object_names: Sequence[str],
+    period: float,
+    stream: TextIO,
+) -> HandLogWriter:
+    """A HandLogWriter of each hand's outputs `port(hand, name)` (for the
+    names of LOG_FILE_OUTPUTS), writing to `stream` every `period` (s)."""
+    sizes = {h: {n: port(h, n).size() for n in LOG_FILE_OUTPUTS} for h in hands}
+    writer = builder.AddNamedSystem(
+        "hand_log_writer", HandLogWriter(sizes, object_names, period, stream)
+    )
+    for hand in hands:
+        for name in LOG_FILE_OUTPUTS:
+            builder.Connect(port(hand, name), writer.get_hand_input_port(hand, name))
+    return writer
