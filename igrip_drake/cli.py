@@ -413,10 +413,12 @@ def _ImportCommands(commands: Commands) -> None:
 
 def _BenchCommands(commands: Commands) -> None:
     from igrip_drake.study.bench import AddBenchParser
+    from igrip_drake.study.soak import AddSoakParser
     from igrip_drake.study.sweep_command import AddSweepParser
 
     AddBenchParser(commands)
     AddSweepParser(commands)
+    AddSoakParser(commands)
 
 
 SUBCOMMANDS: tuple[Callable[[Commands], None], ...] = (
