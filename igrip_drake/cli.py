@@ -99,21 +99,12 @@ def _StartMeshcat(args: argparse.Namespace):
     """The Meshcat of `run --meshcat` / `--html`, recording; None without."""
     if not (args.meshcat or args.html):
         return None
-    import logging
+    from igrip_drake.visualization.replay import (
+        StartLocalMeshcat,
+        StartReplayRecording,
+    )
 
-    from pydrake.geometry import StartMeshcat
-
-    from igrip_drake.visualization.replay import StartReplayRecording
-
-    # Drake announces every Meshcat server; we print the URL only when it is
-    # meant to be opened.
-    logger = logging.getLogger("drake")
-    previous = logger.level
-    logger.setLevel(logging.WARNING)
-    try:
-        meshcat = StartMeshcat()
-    finally:
-        logger.setLevel(previous)
+    meshcat = StartLocalMeshcat(viewed=args.meshcat)
     if args.meshcat:
         print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
         if sys.stdin.isatty():

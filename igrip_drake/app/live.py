@@ -680,17 +680,16 @@ def _Live(args) -> int:
     scenario gives the objects (catalogue names or meshes), the hands and the
     estimator's parameters. Runs until Ctrl-C (or --duration).
     """
-    from pydrake.geometry import StartMeshcat
-
     from igrip_drake.app.runner import WriteLog
     from igrip_drake.inputs.recording import ReadRecording, WriteRecording
+    from igrip_drake.visualization.replay import StartLocalMeshcat
 
     scenario = ScenarioFromArguments(args)
     scenario.hands = ScenarioHands(scenario)
     played = ReadRecording(args.play) if args.play else None
     lcm = _Lcm(args.lcm_url)
     options = LiveOptions(channel=args.channel, duration=args.duration or 0.0)
-    meshcat = StartMeshcat() if args.meshcat else None
+    meshcat = StartLocalMeshcat(viewed=True) if args.meshcat else None
     if meshcat is not None:
         print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
     say = lambda line: print(line, flush=True)  # noqa: E731

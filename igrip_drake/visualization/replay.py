@@ -50,6 +50,33 @@ class ReplayError(Exception):
     """A replay or screenshot that could not be made (one-line message)."""
 
 
+def StartLocalMeshcat(*, viewed: bool) -> Meshcat:
+    """A Meshcat server on the loopback interface only (Drake's default
+    listens, unauthenticated, on every interface).
+
+    Args:
+      viewed: it is to be opened in a browser (`--meshcat`): on the first
+        free port from 7000, as Drake's default; a remote browser reaches it
+        through an SSH tunnel (`ssh -L 7000:localhost:7000`). Unviewed (only
+        to record a replay, `--html`): on a port the system picks, so that it
+        takes none a viewer would expect. Drake's INFO line announcing the
+        server is silenced either way (the caller prints the URL when it is
+        meant to be opened).
+    """
+    import logging
+
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    params = MeshcatParams(host="localhost", port=None if viewed else 0)
+    logger = logging.getLogger("drake")
+    previous = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat(params)
+    finally:
+        logger.setLevel(previous)
+
+
 def StartReplayRecording(meshcat: Meshcat, *, live: bool = True) -> None:
     """Starts recording what is drawn into `meshcat` (before Initialize).
 

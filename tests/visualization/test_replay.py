@@ -1,13 +1,13 @@
 """The HTML replay, end to end: a recorded run, its file, and how a headless
 Chromium renders it."""
 
+import argparse
 import base64
 import os
 import re
 
 import numpy as np
 import pytest
-from pydrake.geometry import Meshcat
 
 from igrip_drake.app.runner import RunScenario
 from igrip_drake.app.scenario import DEFAULT_SCENARIO_FILE, LoadScenario
@@ -15,6 +15,7 @@ from igrip_drake.visualization.replay import (
     FindChromium,
     ReplayError,
     ScreenshotHtml,
+    StartLocalMeshcat,
     StartReplayRecording,
     WriteReplay,
 )
@@ -30,12 +31,46 @@ def replay(tmp_path_factory):
         filename=DEFAULT_SCENARIO_FILE, scenario_name="mustard_pinch"
     )
     scenario.duration = DURATION
-    meshcat = Meshcat()
+    meshcat = StartLocalMeshcat(viewed=False)
     StartReplayRecording(meshcat, live=False)
     RunScenario(scenario, meshcat=meshcat)
     path = tmp_path_factory.mktemp("replay") / "replay.html"
     WriteReplay(meshcat, path)
     return path
+
+
+def ListeningAddresses(port: int) -> set[str]:
+    """The local addresses (hex, as /proc/net/tcp{,6} write them) of the
+    sockets listening on `port`."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(table) as f:
+            for line in f.readlines()[1:]:
+                local, state = line.split()[1], line.split()[3]
+                address, hex_port = local.split(":")
+                if state == "0A" and int(hex_port, 16) == port:
+                    found.add(address)
+    return found
+
+
+LOOPBACK = {"0100007F", "00000000000000000000000001000000"}
+"""127.0.0.1 and ::1 in /proc/net/tcp's byte order."""
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="Linux /proc")
+def test_the_html_replay_meshcat_listens_on_loopback_only():
+    from igrip_drake.cli import _StartMeshcat
+
+    # What `igrip run --html` starts (not viewed: a port of the system's).
+    args = argparse.Namespace(meshcat=False, html="replay.html")
+    meshcat = _StartMeshcat(args)
+    port = meshcat.port()
+    assert ListeningAddresses(port) and ListeningAddresses(port) <= LOOPBACK
+    assert meshcat.web_url().startswith("http://localhost:")
+    # A viewed one (`--meshcat`) too, on Drake's usual ports.
+    viewed = StartLocalMeshcat(viewed=True)
+    assert 7000 <= viewed.port() < 7100
+    assert ListeningAddresses(viewed.port()) <= LOOPBACK
 
 
 def EmbeddedCommands(html: str) -> bytes:
