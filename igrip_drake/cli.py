@@ -451,9 +451,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"{e.filename}: " if e.filename else ""
         print(f"igrip: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("igrip: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:  # a study's says what it did not finish
+        print(f"igrip: interrupted{f': {e}' if str(e) else ''}", file=sys.stderr)
+        return getattr(e, "exit_status", 130)
 
 
 if __name__ == "__main__":

@@ -304,7 +304,9 @@ def RunChild(config: dict) -> dict:
 
 
 _CHILD_CODE = """
-import importlib.util, json, sys
+import ctypes, importlib.util, json, signal, sys
+if sys.platform.startswith("linux"):  # die with the bench (PR_SET_PDEATHSIG)
+    ctypes.CDLL(None).prctl(1, signal.SIGTERM, 0, 0, 0)
 spec = importlib.util.spec_from_file_location("igrip_bench_child", sys.argv[1])
 bench = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(bench)

@@ -4,19 +4,109 @@ a Dask cluster (dask.distributed).
 Every task is a pure function of its own description (seeds included), and
 results come back in the tasks' order, so a study's figures do not depend on
 where, or on how many workers, it ran.
+
+A study stops cleanly: Ctrl-C or SIGTERM on the parent stops its local
+workers (they ignore Ctrl-C and leave it to the parent, and die with it
+even when it is killed outright) or cancels its Dask tasks, and raises
+StudyInterrupted, which says how many tasks were not run.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import functools
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from igrip_drake.app.scenario import ScenarioError
 
 Progress = Callable[[int, int], None]
+
+
+class StudyInterrupted(KeyboardInterrupt):
+    """A study stopped by Ctrl-C or SIGTERM, its workers stopped.
+
+    Attributes:
+      exit_status: 128 + the signal's number (130 for Ctrl-C, 143 for
+        SIGTERM), as a shell reports a process the signal ended.
+    """
+
+    def __init__(self, message: str, exit_status: int):
+        super().__init__(message)
+        self.exit_status = exit_status
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread as Ctrl-C is."""
+
+
+def _RaiseTerminated(signum, frame) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # once: not while stopping
+    raise _Terminated()
+
+
+@contextlib.contextmanager
+def _StopOnSignals(done: Callable[[], int], total: int) -> Iterator[None]:
+    """Within it, SIGTERM interrupts the main thread as Ctrl-C does; either
+    leaves it as a StudyInterrupted saying how many of the `total` tasks
+    were not `done()`."""
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _RaiseTerminated) if main else None
+    try:
+        yield
+    except KeyboardInterrupt as e:
+        if isinstance(e, StudyInterrupted):
+            raise
+        name, number = (
+            ("SIGTERM", signal.SIGTERM)
+            if isinstance(e, _Terminated)
+            else ("Ctrl-C", signal.SIGINT)
+        )
+        finished = done()
+        raise StudyInterrupted(
+            f"{name}: stopped the study after {finished} of {total} task(s);"
+            f" {total - finished} not run, no report written",
+            128 + number,
+        ) from None
+    finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def TerminateWithParent() -> None:
+    """Has the OS send this process SIGTERM when its parent dies, however
+    it dies (Linux's PR_SET_PDEATHSIG; elsewhere nothing); a worker's
+    initializer, or a child's preexec_fn."""
+    if not sys.platform.startswith("linux"):
+        return
+    parent = os.getppid()
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent died before the call
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _StartPool(context, jobs: int):
+    """A pool of `jobs` workers dying with this process, started with
+    Ctrl-C ignored, as they inherit it from their first instruction: Ctrl-C
+    reaches the whole process group, and the parent alone handles it (and
+    terminates the pool) instead of every worker printing a traceback."""
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        return context.Pool(jobs, initializer=TerminateWithParent)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
 
 
 def _Indexed(function: Callable, item: tuple[int, Any]) -> tuple[int, Any]:
@@ -57,12 +147,16 @@ def MapTasks(
                 progress(i + 1, len(tasks))
         return results, 1
     context = multiprocessing.get_context("spawn")
-    with context.Pool(jobs) as pool:
+    done = 0
+    # Leaving the pool's `with` by an exception terminates its workers.
+    with (
+        _StopOnSignals(lambda: done, len(tasks)),
+        _StartPool(context, jobs) as pool,
+    ):
         work = functools.partial(_Indexed, function)
-        for done, (i, r) in enumerate(
-            pool.imap_unordered(work, list(enumerate(tasks))), start=1
-        ):
+        for i, r in pool.imap_unordered(work, list(enumerate(tasks))):
             results[i] = r
+            done += 1
             if progress:
                 progress(done, len(tasks))
     return results, jobs
@@ -80,16 +174,23 @@ def _MapDask(function, tasks, scheduler, progress) -> tuple[list[Any], int]:
             raise ScenarioError(
                 f"--scheduler {scheduler}: cannot connect ({e})"
             ) from None
+    done = 0
+    futures = []
     try:
-        workers = max(1, sum(client.nthreads().values()))
-        futures = client.map(function, list(tasks), pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
-        results: list[Any] = [None] * len(tasks)
-        for done, future in enumerate(as_completed(futures), start=1):
-            results[index[future.key]] = future.result()
-            if progress:
-                progress(done, len(tasks))
+        with _StopOnSignals(lambda: done, len(tasks)):
+            workers = max(1, sum(client.nthreads().values()))
+            futures = client.map(function, list(tasks), pure=False)
+            index = {f.key: i for i, f in enumerate(futures)}
+            results: list[Any] = [None] * len(tasks)
+            for future in as_completed(futures):
+                results[index[future.key]] = future.result()
+                done += 1
+                if progress:
+                    progress(done, len(tasks))
         return results, workers
+    except StudyInterrupted:
+        client.cancel(futures)  # the cluster's workers stop them too
+        raise
     finally:
         if client is not scheduler:
             client.close()
