@@ -8,6 +8,7 @@ estimator tick (IntentSignal says what it holds).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -16,6 +17,7 @@ import time
 from collections.abc import Callable
 from fractions import Fraction
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 from drake import lcmt_drake_signal, lcmt_viewer_draw
@@ -39,7 +41,7 @@ from igrip_drake.app.arguments import (
 )
 from igrip_drake.app.diagrams.igrip_diagram import AddScenarioEstimator
 from igrip_drake.app.runner import (
-    LOGGED_OUTPUTS,
+    RUN_REPORT_OUTPUTS,
     AddHandLoggers,
     HandLogs,
     RunResult,
@@ -50,6 +52,7 @@ from igrip_drake.app.scenario import (
     ScenarioHands,
     ScenarioInputs,
 )
+from igrip_drake.app.systems.hand_log_writer import AddHandLogWriter
 from igrip_drake.app.systems.intent_signal import IntentSignal
 from igrip_drake.estimator.objects import PlacedObject
 from igrip_drake.estimator.params import EstimatorParams
@@ -98,8 +101,9 @@ class LiveResult:
     """What a live run saw and did.
 
     Attributes:
-      run: the logged outputs, as a RunResult (WriteLog writes it); its
-        recording is what came in (empty of frames if nothing did).
+      run: the decisions logged at each tick (RUN_REPORT_OUTPUTS), as a
+        RunResult (the per-frame log is streamed to RunLive's `log_file`);
+        its recording is what came in (empty of frames if nothing did).
       frames: the delivered frames, in order.
       latencies: per frame, message receive → publish of the first intent
         messages computed from it (s, wall clock).
@@ -196,9 +200,12 @@ def _BuildLiveDiagram(
     meshcat: Meshcat | None,
     add_systems=None,
     start: float = 0.0,
+    log_stream: TextIO | None = None,
 ) -> _LiveDiagram:
     """LcmInterfaceSystem → LcmSubscriberSystem → LcmPoseSource → the
-    scenario's estimator → per hand IntentSignal → LcmPublisherSystem."""
+    scenario's estimator → per hand IntentSignal → LcmPublisherSystem; the
+    decisions logged (RUN_REPORT_OUTPUTS), and the per-frame CSV streamed to
+    `log_stream` if given (HandLogWriter)."""
     builder = DiagramBuilder()
     builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     subscriber = builder.AddNamedSystem(
@@ -219,13 +226,10 @@ def _BuildLiveDiagram(
     period = scenario.estimator.update_period
     _AddIntentPublishers(builder, added.estimator.hands, names, lcm, period, origin_ms)
     hands = added.estimator.hands
-    loggers = AddHandLoggers(
-        builder,
-        lambda hand, name: hands[hand].outputs[name],
-        list(hands),
-        LOGGED_OUTPUTS,
-        period,
-    )
+    port = lambda hand, name: hands[hand].outputs[name]  # noqa: E731
+    loggers = AddHandLoggers(builder, port, list(hands), RUN_REPORT_OUTPUTS, period)
+    if log_stream is not None:
+        AddHandLogWriter(builder, port, list(hands), names, period, log_stream)
     monitor = builder.AddNamedSystem(
         "live_monitor", _LiveMonitor(options.source.poll_period, period)
     )
@@ -271,9 +275,11 @@ def RunLive(
     meshcat: Meshcat | None = None,
     say: Callable[[str], None] = print,
     add_systems: Callable[[DiagramBuilder, int, float], float | None] | None = None,
+    log_file: Path | None = None,
 ) -> LiveResult:
     """Runs the live loop at real time until SIGINT (or `options.duration`),
-    reporting each kind of problem once through `say`. `add_systems`
+    reporting each kind of problem once through `say`, and writing the
+    per-frame CSV to `log_file` (if given) as it goes. `add_systems`
     (builder, clock origin (Unix ms), start time (s)) may add systems to the
     diagram, e.g. a RecordingPublisher on an in-process ``memq://`` LCM
     (PlayLive), and return when the loop ends (s, the live clock) or None.
@@ -286,11 +292,28 @@ def RunLive(
     whatever the machine's load.
     """
     options = options or LiveOptions()
+    with contextlib.ExitStack() as files:
+        stream = None
+        if log_file is not None:
+            log_file.parent.mkdir(parents=True, exist_ok=True)
+            stream = files.enter_context(open(log_file, "w", newline=""))
+        return _RunLive(scenario, lcm, options, meshcat, say, add_systems, stream)
+
+
+def _RunLive(scenario, lcm, options, meshcat, say, add_systems, log_stream):
     objects = PlaceObjects(scenario)
     origin_ms = 1000 * math.floor(time.time())
     t_start = time.time() - origin_ms / 1000.0 + 0.05  # once built
     live = _BuildLiveDiagram(
-        scenario, objects, lcm, options, origin_ms, meshcat, add_systems, t_start
+        scenario,
+        objects,
+        lcm,
+        options,
+        origin_ms,
+        meshcat,
+        add_systems,
+        t_start,
+        log_stream,
     )
     simulator = Simulator(live.diagram)
     simulator.set_target_realtime_rate(1.0)
@@ -532,6 +555,7 @@ def PlayLive(
     meshcat: Meshcat | None = None,
     say: Callable[[str], None] = print,
     add_systems: Callable[[DiagramBuilder, int, float], None] | None = None,
+    log_file: Path | None = None,
 ) -> LiveResult:
     """`igrip live --play`: the live loop with `recording` played onto its
     channel from within its own diagram (a RecordingPublisher), at real
@@ -570,7 +594,13 @@ def PlayLive(
         return max(run_end, player.end_time + 2 * options.source.poll_period)
 
     return RunLive(
-        scenario, lcm, options, meshcat=meshcat, say=say, add_systems=add_player
+        scenario,
+        lcm,
+        options,
+        meshcat=meshcat,
+        say=say,
+        add_systems=add_player,
+        log_file=log_file,
     )
 
 
@@ -680,7 +710,6 @@ def _Live(args) -> int:
     scenario gives the objects (catalogue names or meshes), the hands and the
     estimator's parameters. Runs until Ctrl-C (or --duration).
     """
-    from igrip_drake.app.runner import WriteLog
     from igrip_drake.inputs.recording import ReadRecording, WriteRecording
     from igrip_drake.visualization.replay import StartLocalMeshcat
 
@@ -693,13 +722,14 @@ def _Live(args) -> int:
     if meshcat is not None:
         print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
     say = lambda line: print(line, flush=True)  # noqa: E731
+    log_file = Path(args.log_file) if args.log_file else None
+    viewed = dict(meshcat=meshcat, say=say, log_file=log_file)
     if played is None:
-        result = RunLive(scenario, lcm, options, meshcat=meshcat, say=say)
+        result = RunLive(scenario, lcm, options, **viewed)
     else:
-        result = PlayLive(scenario, played, lcm, options, meshcat=meshcat, say=say)
+        result = PlayLive(scenario, played, lcm, options, **viewed)
     _PrintSummary(result, args.report_latency)
     if args.log_file:
-        WriteLog(result.run, Path(args.log_file))
         print(f"igrip: per-frame log written to {args.log_file}")
     if args.write_recording:
         if result.frames:

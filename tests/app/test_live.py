@@ -21,7 +21,6 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.lcm import LcmSubscriberSystem
 
 from igrip_drake.app.live import PUBLISH_OFFSET, IntentChannel, PlayLive
-from igrip_drake.app.runner import WriteLog
 from igrip_drake.app.scenario import DEFAULT_SCENARIO_FILE, LoadScenario
 from igrip_drake.cli import main
 from igrip_drake.estimator.wires import GRIPS
@@ -143,13 +142,17 @@ def test_live_in_process_reproduces_run(reaches):
                 subscriber.get_output_port(), recorders[hand].get_input_port()
             )
 
+    live_log, written = folder / "live.csv", folder / "live.jsonl"
     result = PlayLive(
-        scenario, recording, lcm, say=lambda line: None, add_systems=add_systems
+        scenario,
+        recording,
+        lcm,
+        say=lambda line: None,
+        add_systems=add_systems,
+        log_file=live_log,  # streamed as the loop runs
     )
     assert len(result.frames) == recording.num_frames
     assert result.problems == {}  # nothing missing, superseded, late, ...
-    live_log, written = folder / "live.csv", folder / "live.jsonl"
-    WriteLog(result.run, live_log)
     WriteRecording(result.run.inputs.recording, written)
     live = Decisions(live_log, Shift(written, recording_path))
     AssertSameDecisions(live, Decisions(run_log), PERIOD + 0.002)
