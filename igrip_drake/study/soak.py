@@ -155,7 +155,11 @@ def AddSoakParser(commands) -> None:
     soak = AddCommand(commands, "soak", Soak)
     AddOptions(soak, *SCENARIO_OPTIONS, "--seed")
     soak.add_argument(
-        "--minutes", type=float, default=10.0, metavar="N", help="simulated minutes"
+        "--minutes",
+        type=float,
+        default=10.0,
+        metavar="N",
+        help="simulated minutes (default 10)",
     )
     soak.add_argument(
         "--tolerance",
