@@ -96,10 +96,15 @@ def TerminateWithParent() -> None:
 
 
 def _StartPool(context, jobs: int):
-    """A pool of `jobs` workers dying with this process, started with
-    Ctrl-C ignored, as they inherit it from their first instruction: Ctrl-C
-    reaches the whole process group, and the parent alone handles it (and
-    terminates the pool) instead of every worker printing a traceback."""
+    """A pool of `jobs` workers dying with this process.
+
+    Ctrl-C reaches the whole process group: the parent alone handles it
+    (and terminates the pool) instead of every worker printing a traceback.
+    So the workers start with Ctrl-C ignored, inherited from their first
+    instruction (an initializer would run only after their imports, seconds
+    later). A Ctrl-C in the instant they are started is lost: pressing it
+    again stops the study.
+    """
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 import igrip_drake
+from igrip_drake.study import engine
 
 ROOT = Path(igrip_drake.__file__).parent.parent
 
@@ -67,7 +68,8 @@ def test_a_signal_stops_the_workers_and_leaves_no_process(tmp_path, signum, to_g
         text=True,
     )
     try:
-        workers = lambda: len(_Children(study.pid)) >= 2  # noqa: E731
+        # The resource tracker and both workers: the pool is up.
+        workers = lambda: len(_Children(study.pid)) >= 3  # noqa: E731
         assert _WaitFor(workers, 60), "the pool's workers never started"
         time.sleep(1.0)  # into their first tasks
         sent = time.monotonic()
@@ -81,9 +83,31 @@ def test_a_signal_stops_the_workers_and_leaves_no_process(tmp_path, signum, to_g
     finally:
         if study.poll() is None:
             os.killpg(study.pid, signal.SIGKILL)
-            study.wait()
+            study.communicate()
     assert study.returncode == 128 + signum, err
     assert "0 of 2 task(s); 2 not run, no report written" in err, err
     assert "Traceback" not in err, err
     assert not (tmp_path / "out" / "report.md").exists()
     assert stopped < 10
+
+
+def _Ignored(pid: int) -> int:
+    """The mask of signals process `pid` ignores (/proc/<pid>/status)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigIgn:"):
+            return int(line.split()[1], 16)
+    raise AssertionError(f"no SigIgn for {pid}")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux /proc")
+def test_workers_ignore_ctrl_c_from_their_start_and_the_parent_does_not():
+    """So that Ctrl-C to the group never prints a worker's traceback, even
+    while workers import; the parent keeps its own handler."""
+    ctrl_c = 1 << (signal.SIGINT - 1)
+    pool = engine._StartPool(engine.multiprocessing.get_context("spawn"), 2)
+    try:
+        assert all(_Ignored(w.pid) & ctrl_c for w in pool._pool)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        pool.terminate()
+        pool.join()
