@@ -59,14 +59,20 @@ def test_a_signal_stops_the_workers_and_leaves_no_process(tmp_path, signum, to_g
     command += ["--participants", "2", "--trials", "24", "--idle", "0"]
     command += ["--jobs", "2", "--out", str(tmp_path / "out")]
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
-    study = subprocess.Popen(
-        command,
-        env=env,
-        start_new_session=True,  # its own session and process group
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    # Ctrl-C as from a terminal (a background job of a script starts with it
+    # ignored, and would pass that on).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        study = subprocess.Popen(
+            command,
+            env=env,
+            start_new_session=True,  # its own session and process group
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+    finally:
+        signal.signal(signal.SIGINT, previous)
     try:
         # The resource tracker and both workers: the pool is up.
         workers = lambda: len(_Children(study.pid)) >= 3  # noqa: E731
@@ -104,10 +110,15 @@ def test_workers_ignore_ctrl_c_from_their_start_and_the_parent_does_not():
     """So that Ctrl-C to the group never prints a worker's traceback, even
     while workers import; the parent keeps its own handler."""
     ctrl_c = 1 << (signal.SIGINT - 1)
-    pool = engine._StartPool(engine.multiprocessing.get_context("spawn"), 2)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        assert all(_Ignored(w.pid) & ctrl_c for w in pool._pool)
+        pool = engine._StartPool(engine.multiprocessing.get_context("spawn"), 2)
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        assert not _Ignored(os.getpid()) & ctrl_c
+        try:
+            assert all(_Ignored(w.pid) & ctrl_c for w in pool._pool)
+        finally:
+            pool.terminate()
+            pool.join()
     finally:
-        pool.terminate()
-        pool.join()
+        signal.signal(signal.SIGINT, previous)
