@@ -10,6 +10,7 @@ options several subcommands share are defined once, in
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -51,7 +52,7 @@ def _Run(args: argparse.Namespace) -> int:
     decided, against ground truth when the input has it. With no arguments:
     the default simulated scene.
     """
-    from igrip_drake.app.runner import RunScenario, WriteLog
+    from igrip_drake.app.runner import RUN_REPORT_OUTPUTS, RunScenario
     from igrip_drake.app.scenario import LoadScenarioInputs
     from igrip_drake.study.timeline import FormatTimeline
 
@@ -67,9 +68,10 @@ def _Run(args: argparse.Namespace) -> int:
         f" {', '.join(scenario.hands)}, {inputs.recording.duration:.1f} s"
         f" of data, {len(inputs.recording.trials)} ground-truth trial(s)"
     )
-    result, meshcat = _RunViewed(args, RunScenario, scenario, inputs, FormatTimeline)
+    log_file = Path(args.log_file) if args.log_file else None
+    run = functools.partial(RunScenario, outputs=RUN_REPORT_OUTPUTS, log_file=log_file)
+    _, meshcat = _RunViewed(args, run, scenario, inputs, FormatTimeline)
     if args.log_file:
-        WriteLog(result, Path(args.log_file))
         print(f"igrip: per-frame log written to {args.log_file}")
     if args.write_recording:
         print(f"igrip: input recording written to {args.write_recording}")
@@ -105,21 +107,12 @@ def _StartMeshcat(args: argparse.Namespace):
     """The Meshcat of `run --meshcat` / `--html`, recording; None without."""
     if not (args.meshcat or args.html):
         return None
-    import logging
+    from igrip_drake.visualization.replay import (
+        StartLocalMeshcat,
+        StartReplayRecording,
+    )
 
-    from pydrake.geometry import StartMeshcat
-
-    from igrip_drake.visualization.replay import StartReplayRecording
-
-    # Drake announces every Meshcat server; we print the URL only when it is
-    # meant to be opened.
-    logger = logging.getLogger("drake")
-    previous = logger.level
-    logger.setLevel(logging.WARNING)
-    try:
-        meshcat = StartMeshcat()
-    finally:
-        logger.setLevel(previous)
+    meshcat = StartLocalMeshcat(viewed=args.meshcat)
     if args.meshcat:
         print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
         if sys.stdin.isatty():
@@ -434,10 +427,12 @@ def _ImportCommands(commands: Commands) -> None:
 
 def _BenchCommands(commands: Commands) -> None:
     from igrip_drake.study.bench import AddBenchParser
+    from igrip_drake.study.soak import AddSoakParser
     from igrip_drake.study.sweep_command import AddSweepParser
 
     AddBenchParser(commands)
     AddSweepParser(commands)
+    AddSoakParser(commands)
 
 
 SUBCOMMANDS: tuple[Callable[[Commands], None], ...] = (
@@ -480,9 +475,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as e:  # a file named on the command line (or in a scenario)
         where = f"{e.filename}: " if e.filename else ""
         print(f"igrip: error: {where}{e.strerror or e}", file=sys.stderr)
-    except KeyboardInterrupt:
-        print("igrip: interrupted", file=sys.stderr)
-        status = 130
+    except KeyboardInterrupt as e:  # a study's says what it did not finish
+        print(f"igrip: interrupted{f': {e}' if str(e) else ''}", file=sys.stderr)
+        status = getattr(e, "exit_status", 130)
     finally:
         if status != 0:
             RemoveCreatedFolders(created)
