@@ -58,6 +58,25 @@ class TargetSelectorParams:
       commit_share: the share of all confidences the best object needs to
         commit (0: no such condition).
       none_confidence: pseudo-confidence of "no target" in the probabilities.
+      require_approach: the movement gate, our safety addition to the
+        paper's method (whose study scores only the movement between onset
+        and contact, so it never meets a still hand; a device does): an
+        object becomes the target (commit or switch) only once the hand has
+        moved toward it beyond its position noise, i.e. its recent progress
+        toward the object, A_j ← e^{−dt/τ_a} A_j − ḋ_j dt, exceeds
+        `approach_sigmas` standard deviations of a displacement's noise,
+        √2 σ_p (σ_p per horizontal axis, from the Kalman covariance). With
+        the slow weights the distances alone reach the commit threshold
+        within 4 cm of an object; without the gate a still hand there
+        commits. False: the paper's method as published.
+      approach_window: τ_a (s), the window of that progress: about half a
+        reach's duration (0.6–1.8 s) and longer than the position noise's
+        correlation time (0.05–0.2 s), so that a reach's progress (its speed
+        × τ_a) outgrows the noise, which stays within a displacement's noise
+        however long the window.
+      approach_sigmas: the gate's one-sided significance, in standard
+        deviations (3: a 0.13 % chance per independent window that noise
+        alone passes it).
     """
 
     method: str = "evidence"
@@ -86,6 +105,9 @@ class TargetSelectorParams:
     switch_margin: float = 0.1
     commit_share: float = 0.0
     none_confidence: float = 0.3
+    require_approach: bool = True
+    approach_window: float = 0.5
+    approach_sigmas: float = 3.0
 
 
 def MetricConfidences(
@@ -166,6 +188,7 @@ def NextTarget(
     commit_margin: float,
     switch_margin: float,
     commit_share: float = 0.0,
+    approached: np.ndarray | None = None,
 ) -> int:
     """Hysteresis on the argmax: the target index, or -1 for no target.
 
@@ -173,22 +196,26 @@ def NextTarget(
     `commit_threshold` with `commit_margin` over the runner-up and at least
     `commit_share` of all the objects' confidences. A target is
     released below `release_threshold`, and replaced only by an object ahead
-    of it by `switch_margin`.
+    of it by `switch_margin`. With `approached` (per object, bool: the
+    movement gate), only an object the hand has moved toward can become
+    the target, by commit or by switch.
     """
     if len(confidences) == 0:
         return -1
     order = np.argsort(confidences)[::-1]
     best = int(order[0])
     runner_up = confidences[order[1]] if len(order) > 1 else 0.0
+    eligible = approached is None or bool(approached[best])
     if current < 0:
         convincing = confidences[best] >= commit_threshold
         clear = confidences[best] - runner_up >= commit_margin
         total = float(np.sum(np.clip(confidences, 0.0, None)))
         dominant = total > 0 and confidences[best] >= commit_share * total
-        return best if convincing and clear and dominant else -1
+        return best if convincing and clear and dominant and eligible else -1
     if confidences[current] < release_threshold:
         return -1
-    if best != current and confidences[best] >= confidences[current] + switch_margin:
+    ahead = confidences[best] >= confidences[current] + switch_margin
+    if best != current and ahead and eligible:
         return best
     return current
 
@@ -203,11 +230,18 @@ class SelectorState:
       velocity: the hand's velocity averaged over `speed_time_constant`,
         whose norm drives the transport weights (noise averages out of it,
         a real movement does not).
+      progress: (N,) A_j, the recent progress toward each object (m), the
+        movement gate's statistic (see `require_approach`).
     """
 
     confidences: np.ndarray
     target: int = NO_TARGET
     velocity: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    progress: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.progress is None:
+            self.progress = np.zeros(len(self.confidences))
 
     @staticmethod
     def Initial(num_objects: int) -> "SelectorState":
@@ -239,6 +273,7 @@ def SelectorStep(
     v_WH: np.ndarray,
     tracked: bool,
     velocity_std: float = 0.0,
+    position_std: float = 0.0,
 ) -> tuple[SelectorState, np.ndarray]:
     """One tick of TargetSelector: (the next state, metric confidences).
 
@@ -255,6 +290,8 @@ def SelectorStep(
         axis): the transport weights see only the speed beyond
         `speed_uncertainty_gain` of it (after a dropout the filter knows its
         velocity is a guess).
+      position_std: σ_p, the estimate's horizontal position standard
+        deviation (m, per axis), the movement gate's noise.
     """
     p = params
     alpha = 1.0 - np.exp(-period / p.time_constant)
@@ -281,6 +318,8 @@ def SelectorStep(
         slow_weights=np.array(p.slow_weights),
     )
     smoothed = state.confidences + alpha * (weights @ per_metric - state.confidences)
+    forget = np.exp(-period / p.approach_window)
+    progress = forget * state.progress - np.asarray(metrics[1]) * period
     target = NextTarget(
         state.target,
         smoothed,
@@ -289,8 +328,13 @@ def SelectorStep(
         commit_margin=p.commit_margin,
         switch_margin=p.switch_margin,
         commit_share=p.commit_share,
+        approached=(
+            evidence.Approached(progress, position_std, p.approach_sigmas)
+            if p.require_approach
+            else None
+        ),
     )
-    return SelectorState(smoothed, target, velocity), per_metric
+    return SelectorState(smoothed, target, velocity, progress), per_metric
 
 
 def VelocityStd(covariance: np.ndarray) -> np.ndarray:
@@ -341,6 +385,7 @@ def ReplaySelector(
             states[k, 3:6],
             bool(tracked[k]),
             float(velocity_std[k]),
+            evidence.HorizontalPositionStd(covariances[k]),
         )
         targets[k] = state.target
         probabilities[k] = TargetProbabilities(

@@ -73,13 +73,24 @@ bounded below by 0 (idle motion does not bank evidence against a reach to
 come), and its largest at most Λ_max (a reach can be abandoned within
 finite evidence; the others are lowered by as much, so the odds between
 objects stay), with λ_j = exp(−dt / τ_leak) the hazard that the goal is
-abandoned (Baker et al.'s changing goals). Arrival: within
-`arrival_distance` of j's mesh (now or at the predicted points) a reach is
-expected to slow down, stop and turn about the object's axis, so Λ_j
-neither leaks nor falls there, a committed target there is not released,
-and an object with evidence already (Λ_j > 0) gains `arrival_rate` nats per
-second (arrival confirms a reach under way; it never starts one). While
-the hand is not tracked every Λ_j leaks and no evidence comes.
+abandoned (Baker et al.'s changing goals). Arrival: near its goal a reach
+is expected to slow down, stop and turn about the object's axis, where the
+heading says little. The hand is *arriving* at j when it is within
+`arrival_distance` of j's mesh (now or at the predicted points) *and* has
+moved toward j beyond its position noise: its progress toward j over the
+last τ_a (`approach_window`), B_j ← e^{−dt/τ_a} B_j − ḋ_j dt, exceeds
+z (`approach_sigmas`) standard deviations of a displacement's noise,
+√2 σ_p. τ_a (0.5 s, about half a reach) is longer than the noise's
+correlation time (0.05–0.2 s), so noise keeps B_j within a displacement's
+noise however long the window while a reach's B_j grows with it (speed ×
+τ_a); z = 3 is a one-sided 0.13 % test. While arriving at j, Λ_j neither
+leaks nor falls and gains `arrival_rate` nats per second: arrival after an
+approach is evidence of a reach. Arrival without movement is not: a still
+or drifting hand beside an object (the distance alone, whatever it is)
+changes nothing, since its B_j stays within the noise; there its Λ_j
+evolves as anywhere else. A committed target within the zone (by distance)
+is not released. While the hand is not tracked every Λ_j leaks and no
+evidence comes.
 
 The posterior, with prior P(∅) = π_∅ and P(j) = (1 − π_∅) / N:
 
@@ -89,9 +100,10 @@ Commit (Wald's SPRT read on the posterior, A = p / (1 − p)): to the most
 probable object once its posterior reaches p = `commit_probability` (held
 for `dwell` seconds, 0 by default: the threshold crossing is the SPRT's
 decision); a committed object is held while its posterior is at least
-`release_probability` (or the hand is arriving at it), replaced by another
+`release_probability` (or the hand is in its arrival zone), replaced by another
 object that passes the commit test, and dropped at once when the hand is
-lost. Hence a still hand never activates (no travel, no evidence); a hand
+lost. Hence a still hand never activates (no travel, no evidence, and no
+arrival without an approach), however close to an object; a hand
 that leaves its object or stops away from it drops the decision (negative
 evidence, or the leak).
 
@@ -110,7 +122,9 @@ starts the path 10–20° off its chord); τ_w = 0.15 s, ℓ = 2 cm,
 cohort (`igrip evaluate --seed 101`, 6 participants × 64 reaches, every
 speed regime and layout) through ReplayEvidence, on the frontier of
 earliness against false activations in in-place manipulation; none of
-them is a speed.
+them is a speed. τ_a and z are not tuned: they follow from a reach's
+duration, the noise's correlation time and the test's significance (see
+Arrival).
 """
 
 import dataclasses
@@ -143,11 +157,15 @@ class EvidenceParams:
         position's distance to each object beyond the nearest one's, over
         σ_f, counts against it (0: not used).
       arrival_distance: within this distance (m) of an object's mesh, or of
-        it at the predicted points, the hand is arriving: its evidence
-        neither leaks nor falls, and a target there is not released.
-      arrival_rate: evidence (nats/s) that arriving adds to an object
-        whose evidence is already positive (it confirms a reach, never
-        starts one).
+        it at the predicted points, a target is not released, and a hand
+        that has moved toward the object is arriving: its evidence neither
+        leaks nor falls.
+      arrival_rate: evidence (nats/s) that arriving adds (arrival after a
+        movement toward the object; nearness alone adds nothing).
+      approach_window: τ_a (s), the window of the progress toward each
+        object that arriving needs (see the module docstring).
+      approach_sigmas: z, the significance of that progress, in standard
+        deviations of a displacement's noise.
       no_target_prior: π_∅.
       commit_probability: posterior at which an object may be committed to.
       release_probability: a committed object is dropped below this.
@@ -163,6 +181,8 @@ class EvidenceParams:
     future_distance_scale: float = 0.1
     arrival_distance: float = 0.08
     arrival_rate: float = 6.0
+    approach_window: float = 0.5
+    approach_sigmas: float = 3.0
     no_target_prior: float = 0.5
     commit_probability: float = 0.6
     release_probability: float = 0.4
@@ -175,6 +195,7 @@ class EvidenceParams:
             "decorrelation_length",
             "max_evidence",
             "leak_time_constant",
+            "approach_window",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -188,8 +209,10 @@ class EvidenceParams:
                 "release_probability, commit_probability: expected"
                 " 0 < release ≤ commit < 1"
             )
-        if self.dwell < 0 or self.heading_spread_deg < 0:
-            raise ValueError("dwell, heading_spread_deg: expected 0 or more")
+        if self.dwell < 0 or self.heading_spread_deg < 0 or self.approach_sigmas < 0:
+            raise ValueError(
+                "dwell, heading_spread_deg, approach_sigmas: expected 0 or more"
+            )
 
 
 @dataclasses.dataclass
@@ -203,6 +226,8 @@ class EvidenceState:
       target: the committed object (NO_TARGET for none).
       candidate: the object passing the commit test (NO_TARGET for none).
       dwell: how long it has passed it (s).
+      approach: (N,) the progress toward each object over the
+        `approach_window` (m), arrival's movement test.
     """
 
     evidence: np.ndarray
@@ -211,6 +236,11 @@ class EvidenceState:
     target: int = NO_TARGET
     candidate: int = NO_TARGET
     dwell: float = 0.0
+    approach: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.approach is None:
+            self.approach = np.zeros(len(self.evidence))
 
     @staticmethod
     def Initial(num_objects: int) -> "EvidenceState":
@@ -274,10 +304,10 @@ def NextCommitment(
     period: float,
     state: EvidenceState,
     posterior: np.ndarray,
-    arriving: np.ndarray | None = None,
+    in_zone: np.ndarray | None = None,
 ) -> tuple[int, int, float]:
-    """(target, candidate, dwell) after this tick's posterior; a target the
-    hand is arriving at (`arriving`, per object) is not released."""
+    """(target, candidate, dwell) after this tick's posterior; a target in
+    whose arrival zone the hand is (`in_zone`, per object) is not released."""
     objects = posterior[:-1]
     if len(objects) == 0:
         return NO_TARGET, NO_TARGET, 0.0
@@ -290,7 +320,7 @@ def NextCommitment(
     else:
         dwell = period
     target = state.target
-    held = arriving is not None and bool(arriving[max(target, 0)])
+    held = in_zone is not None and bool(in_zone[max(target, 0)])
     if target != NO_TARGET and objects[target] < params.release_probability:
         target = target if held else NO_TARGET
     # The dwell counts ticks passed: compare with half a tick's slack.
@@ -305,6 +335,22 @@ def Bounded(evidence: np.ndarray, params: EvidenceParams) -> np.ndarray:
     objects, stay)."""
     excess = max(0.0, float(np.max(evidence, initial=0.0)) - params.max_evidence)
     return np.maximum(evidence - excess, 0.0)
+
+
+def Approached(approach: np.ndarray, position_std: float, sigmas: float) -> np.ndarray:
+    """Per object: has the hand moved toward it beyond its position noise?
+    Its recent progress toward the object exceeds `sigmas` standard
+    deviations of a displacement's noise, √2 σ_p (σ_p per horizontal axis).
+
+    Args:
+      approach: (N,) the recent progress toward each object (m), over a
+        window longer than the noise's correlation time, so that noise
+        keeps it within a displacement's noise while a reach's grows with
+        the window.
+      position_std: σ_p (m).
+      sigmas: the one-sided significance (standard deviations).
+    """
+    return np.asarray(approach) > sigmas * np.sqrt(2.0) * position_std
 
 
 def EvidenceStep(
@@ -337,19 +383,19 @@ def EvidenceStep(
     increments = EvidenceIncrements(
         p, period, displacement, progress, HorizontalPositionStd(covariance), metrics[3]
     )
-    arriving = np.minimum(metrics[2], metrics[3]) <= p.arrival_distance
-    # Arrival confirms a reach under way (Λ_j > 0), it never starts one.
-    confirmed = np.where(arriving & (state.evidence > 0), p.arrival_rate * period, 0)
-    evidence = Bounded(
-        state.evidence * np.where(arriving, 1.0, leak)
-        + np.where(arriving, np.maximum(increments, 0.0), increments)
-        + confirmed,
-        p,
-    )
+    in_zone = np.minimum(metrics[2], metrics[3]) <= p.arrival_distance
+    approach = np.exp(-period / p.approach_window) * state.approach
+    approach -= metrics[1] * period
+    sigma_p = HorizontalPositionStd(covariance)
+    # Arriving: near j, having moved toward j beyond the position noise.
+    arriving = in_zone & Approached(approach, sigma_p, p.approach_sigmas)
+    held = state.evidence + np.maximum(increments, 0.0) + p.arrival_rate * period
+    free = state.evidence * leak + increments
+    evidence = Bounded(np.where(arriving, held, free), p)
     posterior = Posterior(p, evidence)
-    target, candidate, dwell = NextCommitment(p, period, state, posterior, arriving)
+    target, candidate, dwell = NextCommitment(p, period, state, posterior, in_zone)
     next_state = EvidenceState(
-        evidence, displacement, progress, target, candidate, dwell
+        evidence, displacement, progress, target, candidate, dwell, approach
     )
     return next_state, posterior
 

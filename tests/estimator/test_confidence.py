@@ -99,3 +99,13 @@ def test_averaged_velocity_keeps_noise_out_of_the_transport_weights():
             params, 1 / 30, state, metrics, np.array([0.6, 0.0, 0.0]), True
         )
     assert np.linalg.norm(state.velocity) > 0.5
+
+
+def test_next_target_needs_an_approach_to_commit_or_switch():
+    nt = confidence.NextTarget
+    confidences = np.array([0.5, 0.2])
+    assert nt(-1, confidences, **HYSTERESIS, approached=np.array([False, True])) == -1
+    assert nt(-1, confidences, **HYSTERESIS, approached=np.array([True, False])) == 0
+    switch = np.array([0.3, 0.6])
+    assert nt(0, switch, **HYSTERESIS, approached=np.array([True, False])) == 0
+    assert nt(0, switch, **HYSTERESIS, approached=np.array([False, True])) == 1

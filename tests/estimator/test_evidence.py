@@ -186,3 +186,32 @@ def test_commitment_needs_the_dwell():
 def test_check_names_the_bad_field(field, value):
     with pytest.raises(ValueError, match=field):
         dataclasses.replace(EvidenceParams(), **{field: value}).Check()
+
+
+def test_arrival_needs_a_movement_toward_the_object():
+    """Arrival adds evidence only after an approach beyond the noise: a hand
+    held 3 cm from object 1's mesh, its position noise and velocity those
+    of correlated noise (σ 1 cm, 0.1 s), for 20 s: no commitment; the same
+    hand moving 10 cm toward it from there commits."""
+    rng = np.random.default_rng(2)
+    a = np.exp(-PERIOD / 0.1)
+    steps = int(20 / PERIOD)
+    noise = np.zeros((steps, 2))
+    for k in range(1, steps):
+        noise[k] = a * noise[k - 1] + np.sqrt(1 - a * a) * rng.normal(0, 0.01, 2)
+    beside = OBJECTS[1] * (1 - (RADIUS + 0.03) / 0.3)
+    covariance = Covariance(position_std=0.009)
+    targets, _ = Run(
+        beside + noise, np.gradient(noise, PERIOD, axis=0), covariance=covariance
+    )
+    assert np.all(targets == NO_TARGET)
+    start = OBJECTS[1] * (1 - (RADIUS + 0.13) / 0.3)
+    path, velocity, t = Reach(beside, duration=0.9, hold=0.5, start=start)
+    targets, _ = Run(path, velocity, covariance=covariance)
+    assert CommitTime(targets, t, 1) < 0.9
+
+
+def test_approached_is_a_test_against_the_displacement_noise():
+    progress = np.array([0.02, 0.05, -0.05])
+    assert_allclose(evidence.Approached(progress, 0.01, 3.0), [False, True, False])
+    assert_allclose(evidence.Approached(progress, 0.001, 3.0), [True, True, False])

@@ -95,6 +95,10 @@ class TargetSelector(LeafSystem):
                 f" got {params.method!r}"
             )
         params.evidence.Check()
+        if not params.approach_window > 0:
+            raise ValueError(
+                "target_selector.approach_window: expected a positive value"
+            )
         self._params = params
         self._update_period = update_period
         self._n = n = num_objects
@@ -154,8 +158,10 @@ class TargetSelector(LeafSystem):
             groups["displacement"] = self.DeclareDiscreteState(2)
             groups["progress"] = self.DeclareDiscreteState(n)
             groups["commitment"] = self.DeclareDiscreteState([float(NO_TARGET), 0.0])
+            groups["approach"] = self.DeclareDiscreteState(n)
         else:
             groups["velocity"] = self.DeclareDiscreteState(3)
+            groups["progress"] = self.DeclareDiscreteState(n)
         return groups
 
     def get_intent_metrics_input_port(self):
@@ -225,6 +231,7 @@ class TargetSelector(LeafSystem):
                 int(self._Group(context, "target")[0]),
                 int(commitment.candidate),
                 float(commitment.dwell),
+                self._Group(context, "approach").copy(),
             ),
             metrics,
             x_WH,
@@ -237,6 +244,7 @@ class TargetSelector(LeafSystem):
             "progress": state.progress,
             "target": [state.target],
             "commitment": [state.candidate, state.dwell],
+            "approach": state.approach,
             "object_confidences": posterior[:-1],
             "target_probabilities": posterior,
         }
@@ -250,16 +258,19 @@ class TargetSelector(LeafSystem):
                 self._Group(context, "object_confidences").copy(),
                 int(self._Group(context, "target")[0]),
                 self._Group(context, "velocity").copy(),
+                self._Group(context, "progress").copy(),
             ),
             metrics,
             x_WH[3:6],
             tracked,
             float(confidence.VelocityStd(covariance)),
+            evidence.HorizontalPositionStd(covariance),
         )
         return {
             "object_confidences": state.confidences,
             "target": [state.target],
             "velocity": state.velocity,
+            "progress": state.progress,
             "target_probabilities": confidence.TargetProbabilities(
                 state.confidences, p.none_confidence
             ),

@@ -19,11 +19,12 @@ class Harness:
         self.system = TargetSelector(N, params, 1 / 30)
         self.context = self.system.CreateDefaultContext()
 
-    def Step(self, metrics, speed=0.5, tracked=1.0, ticks=1, velocity_std=0.01):
+    def Step(self, metrics, speed=0.5, tracked=1.0, ticks=1, velocity_std=0.01, v=None):
         s = self.system
         s.get_intent_metrics_input_port().FixValue(self.context, np.ravel(metrics))
+        v = [speed, 0, 0] if v is None else [*v, 0]
         s.get_estimated_hand_state_input_port().FixValue(
-            self.context, [0, 0, 0, speed, 0, 0, 0, 0, 0]
+            self.context, [0, 0, 0, *v, 0, 0, 0]
         )
         s.get_hand_tracking_input_port().FixValue(self.context, [tracked, 0])
         s.get_hand_state_covariance_input_port().FixValue(
@@ -75,10 +76,25 @@ def test_fast_reach_commits_to_the_object_in_the_rays():
     assert_allclose(h.Output("target_confidence")[0], confidences[1])
 
 
-def test_slow_hand_near_an_object_commits_by_distance():
+def test_slow_approach_near_an_object_commits_by_distance():
     h = Harness()
-    metrics = Metrics([0, 0, 0], [0, 0, 0], [0.4, 0.4, 0.01], [0.4, 0.4, 0.01])
-    assert h.Step(metrics, speed=0.02, ticks=20) == 2
+    metrics = Metrics([0, 0, 0], [0, 0, -0.15], [0.4, 0.4, 0.01], [0.4, 0.4, 0.01])
+    assert h.Step(metrics, speed=0.15, ticks=30) == 2
+
+
+def test_weighted_sum_needs_a_movement_toward_the_object():
+    """Its slow weights give the distances alone (4 cm) the commit
+    threshold; the movement gate holds that until the hand has moved
+    toward the object beyond its noise (here σ_p = 1 cm: 4.2 cm)."""
+    h = Harness()
+    still = Metrics([0, 0, 0], [0, 0, 0], [0.3, 0.3, 0.04], [0.3, 0.3, 0.04])
+    assert h.Step(still, speed=0.0, ticks=600) == NO_TARGET
+    assert h.Output("object_confidences")[2] > 0.4  # convincing, not moved
+    moving = Metrics([0, 0, 0], [0, 0, -0.1], [0.3, 0.3, 0.04], [0.3, 0.3, 0.04])
+    assert h.Step(moving, speed=0.1, ticks=10) == NO_TARGET  # 2.4 cm so far
+    assert h.Step(moving, speed=0.1, ticks=20) == 2
+    paper = Harness(TargetSelectorParams(method="weighted_sum", require_approach=False))
+    assert paper.Step(still, speed=0.0, ticks=30) == 2  # the paper's, ungated
 
 
 def test_hand_at_rest_far_away_has_no_target():
@@ -149,3 +165,31 @@ def test_evidence_still_hand_near_an_object_does_not_activate():
     metrics = Metrics([0, 0, 0], [0, 0, 0], [0.4, 0.4, 0.01], [0.4, 0.4, 0.01])
     assert h.Step(metrics, speed=0.02, ticks=60) == NO_TARGET
     assert h.Output("target_probabilities")[-1] > 0.4
+
+
+def NoisyStillHand(seconds, noise=0.01, seed=0):
+    """Per tick, (metrics, horizontal velocity) of a hand held still 4 cm
+    from object 2's side (objects: cylinders of radius 3 cm, 10 cm apart),
+    its position estimate carrying AR(1) noise (σ `noise` per axis, 0.1 s
+    correlation) and its velocity that noise's rate."""
+    objects = np.array([[-0.1, 0.3], [0.0, 0.3], [0.1, 0.3]])
+    hand = objects[2] - [0.0, 0.07]
+    rng = np.random.default_rng(seed)
+    a = np.exp(-(1 / 30) / 0.1)
+    error, ticks = np.zeros(2), []
+    for _ in range(int(seconds * 30)):
+        previous = error
+        error = a * error + np.sqrt(1 - a * a) * rng.normal(0.0, noise, 2)
+        p, v = hand + error, (error - previous) * 30
+        r = p - objects
+        d = np.linalg.norm(r, axis=1)
+        future = np.linalg.norm(p + 0.1 * v - objects, axis=1) - 0.03
+        ticks.append((Metrics([0, 0, 0], r @ v / d, d - 0.03, future), v))
+    return ticks
+
+
+@pytest.mark.parametrize("method", ["evidence", "weighted_sum"])
+def test_a_noisy_still_hand_beside_an_object_commits_nothing(method):
+    h = Harness(TargetSelectorParams(method=method))
+    for metrics, v in NoisyStillHand(20.0):
+        assert h.Step(metrics, v=v) == NO_TARGET
