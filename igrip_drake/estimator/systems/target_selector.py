@@ -50,13 +50,16 @@ class TargetSelector(LeafSystem):
       no target, from the evidence each tick's heading gives for a reach to
       each object against idle motion, scaled by the heading's
       signal-to-noise ratio (from the covariance) and the distance
-      travelled, accumulated as bounded CUSUM statistics; commit when one
+      travelled, and from arriving near an object after a movement toward
+      it, accumulated as bounded CUSUM statistics; commit when one
       object's posterior stays above a threshold for a dwell time, release
       below a lower one.
     - "weighted_sum" (the paper's, confidence.py): every metric becomes a
       confidence in [0, 1] per object; a velocity-dependent weighted sum of
       them is the global confidence c_glob(h|o^j), integrated over time;
-      target = argmax_j c_glob under hysteresis, with a no-target state.
+      target = argmax_j c_glob under hysteresis, with a no-target state,
+      and (our safety addition, `require_approach`) only an object the hand
+      has moved toward beyond its position noise can become the target.
 
     Either way, while the hand is not tracked there is no target.
     `confidence.ReplaySelector` replays both on logged inputs exactly.
