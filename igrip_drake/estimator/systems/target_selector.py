@@ -50,13 +50,16 @@ class TargetSelector(LeafSystem):
       no target, from the evidence each tick's heading gives for a reach to
       each object against idle motion, scaled by the heading's
       signal-to-noise ratio (from the covariance) and the distance
-      travelled, accumulated as bounded CUSUM statistics; commit when one
+      travelled, and from arriving near an object after a movement toward
+      it, accumulated as bounded CUSUM statistics; commit when one
       object's posterior stays above a threshold for a dwell time, release
       below a lower one.
     - "weighted_sum" (the paper's, confidence.py): every metric becomes a
       confidence in [0, 1] per object; a velocity-dependent weighted sum of
       them is the global confidence c_glob(h|o^j), integrated over time;
-      target = argmax_j c_glob under hysteresis, with a no-target state.
+      target = argmax_j c_glob under hysteresis, with a no-target state,
+      and (our safety addition, `require_approach`) only an object the hand
+      has moved toward beyond its position noise can become the target.
 
     Either way, while the hand is not tracked there is no target.
     `confidence.ReplaySelector` replays both on logged inputs exactly.
@@ -95,6 +98,10 @@ class TargetSelector(LeafSystem):
                 f" got {params.method!r}"
             )
         params.evidence.Check()
+        if not params.approach_window > 0:
+            raise ValueError(
+                "target_selector.approach_window: expected a positive value"
+            )
         self._params = params
         self._update_period = update_period
         self._n = n = num_objects
@@ -154,8 +161,10 @@ class TargetSelector(LeafSystem):
             groups["displacement"] = self.DeclareDiscreteState(2)
             groups["progress"] = self.DeclareDiscreteState(n)
             groups["commitment"] = self.DeclareDiscreteState([float(NO_TARGET), 0.0])
+            groups["approach"] = self.DeclareDiscreteState(n)
         else:
             groups["velocity"] = self.DeclareDiscreteState(3)
+            groups["progress"] = self.DeclareDiscreteState(n)
         return groups
 
     def get_intent_metrics_input_port(self):
@@ -225,6 +234,7 @@ class TargetSelector(LeafSystem):
                 int(self._Group(context, "target")[0]),
                 int(commitment.candidate),
                 float(commitment.dwell),
+                self._Group(context, "approach").copy(),
             ),
             metrics,
             x_WH,
@@ -237,6 +247,7 @@ class TargetSelector(LeafSystem):
             "progress": state.progress,
             "target": [state.target],
             "commitment": [state.candidate, state.dwell],
+            "approach": state.approach,
             "object_confidences": posterior[:-1],
             "target_probabilities": posterior,
         }
@@ -250,16 +261,19 @@ class TargetSelector(LeafSystem):
                 self._Group(context, "object_confidences").copy(),
                 int(self._Group(context, "target")[0]),
                 self._Group(context, "velocity").copy(),
+                self._Group(context, "progress").copy(),
             ),
             metrics,
             x_WH[3:6],
             tracked,
             float(confidence.VelocityStd(covariance)),
+            evidence.HorizontalPositionStd(covariance),
         )
         return {
             "object_confidences": state.confidences,
             "target": [state.target],
             "velocity": state.velocity,
+            "progress": state.progress,
             "target_probabilities": confidence.TargetProbabilities(
                 state.confidences, p.none_confidence
             ),
