@@ -8,6 +8,7 @@ estimator tick (IntentSignal says what it holds).
 
 from __future__ import annotations
 
+import array
 import contextlib
 import dataclasses
 import math
@@ -89,11 +90,16 @@ class LiveOptions:
         down by the machine does not see its own slowness as a stall) is
         reported as a stall.
       source: LcmPoseSourceParams.
+      keep_frames: keep every delivered frame (LiveResult.frames and its
+        recording): memory grows with the session (a few hundred bytes a
+        frame). Without, only their count is kept and a session's memory
+        stays flat (`igrip live` keeps them only for --write_recording).
     """
 
     channel: str = POSES_CHANNEL
     duration: float = 0.0
     stall: float = 1.0
+    keep_frames: bool = True
     source: LcmPoseSourceParams = dataclasses.field(default_factory=LcmPoseSourceParams)
 
 
@@ -105,7 +111,8 @@ class LiveResult:
       run: the decisions logged at each tick (RUN_REPORT_OUTPUTS), as a
         RunResult (the per-frame log is streamed to RunLive's `log_file`);
         its recording is what came in (empty of frames if nothing did).
-      frames: the delivered frames, in order.
+      frames: the delivered frames, in order (empty unless
+        LiveOptions.keep_frames).
       latencies: per frame, message receive → publish of the first intent
         messages computed from it (s, wall clock).
       compute: per tick, from its real-time instant to its intent
@@ -124,27 +131,31 @@ class LiveResult:
     cpu: np.ndarray
     problems: dict[str, tuple[int, str]]
     clock_origin_ms: int = 0
+    num_frames: int = 0
 
 
 class _LiveMonitor(LeafSystem):
     """Keeps what came in and times the loop (side effects only: it writes
     to this Python object, as a file writer would).
 
-    At every poll (as LcmPoseSource's) it copies the newly delivered frames;
-    at every tick, just after the intent messages are published, it notes
-    the wall time for the frames the tick used, and the tick's compute time
-    (from its start, before its updates).
+    At every poll (as LcmPoseSource's) it counts the newly delivered frames
+    and, with `keep_frames`, copies them; at every tick, just after the
+    intent messages are published, it notes the wall time for the frames the
+    tick used, and the tick's compute time (from its start, before its
+    updates), as packed doubles (8 bytes each: 2.6 MB an hour at 30 Hz).
     """
 
-    def __init__(self, poll: float, period: float):
+    def __init__(self, poll: float, period: float, keep_frames: bool = True):
         super().__init__()
         self._delivered = self.DeclareAbstractInputPort(
             "delivered_frames", AbstractValue.Make((0, ()))
         )
+        self._keep_frames = keep_frames
+        self.num_frames = 0
         self.frames: list[LiveFrame] = []
-        self.latencies: list[float] = []
-        self.compute: list[float] = []
-        self.cpu: list[float] = []
+        self.latencies = array.array("d")
+        self.compute = array.array("d")
+        self.cpu = array.array("d")
         self.last_delivery_time = -math.inf  # s, the diagram's clock
         self._unused: list[float] = []  # receive walls, not yet published
         self.DeclarePeriodicPublishEvent(poll, poll / 2, self._Poll)
@@ -154,9 +165,11 @@ class _LiveMonitor(LeafSystem):
 
     def _Poll(self, context: Context) -> None:
         count, delivered = self._delivered.Eval(context)
-        new = count - len(self.frames)
+        new = count - self.num_frames
         if new > 0:
-            self.frames += [dataclasses.replace(f) for f in delivered[-new:]]
+            self.num_frames = count
+            if self._keep_frames:
+                self.frames += [dataclasses.replace(f) for f in delivered[-new:]]
             self._unused += [f.wall_received for f in delivered[-new:]]
             self.last_delivery_time = context.get_time()
 
@@ -169,7 +182,7 @@ class _LiveMonitor(LeafSystem):
         self._Poll(context)  # the frames of the poll just before this tick
         self.compute.append(now - self._tick_start[0])
         self.cpu.append(time.thread_time() - self._tick_start[1])
-        self.latencies += [now - wall for wall in self._unused]
+        self.latencies.extend(now - wall for wall in self._unused)
         self._unused = []
 
 
@@ -232,7 +245,8 @@ def _BuildLiveDiagram(
     if log_stream is not None:
         AddHandLogWriter(builder, port, list(hands), names, period, log_stream)
     monitor = builder.AddNamedSystem(
-        "live_monitor", _LiveMonitor(options.source.poll_period, period)
+        "live_monitor",
+        _LiveMonitor(options.source.poll_period, period, options.keep_frames),
     )
     builder.Connect(source.get_delivered_frames_output_port(), monitor.get_input_port())
     end_time = add_systems(builder, origin_ms, start) if add_systems else None
@@ -411,6 +425,7 @@ def _Result(scenario, objects, live, simulator, simulated, wall, problems, origi
         np.array(live.monitor.cpu),
         problems,
         origin_ms,
+        live.monitor.num_frames,
     )
 
 
@@ -719,7 +734,11 @@ def _Live(args) -> int:
     scenario.hands = ScenarioHands(scenario)
     played = ReadRecording(args.play) if args.play else None
     lcm = _Lcm(args.lcm_url)
-    options = LiveOptions(channel=args.channel, duration=args.duration or 0.0)
+    options = LiveOptions(
+        channel=args.channel,
+        duration=args.duration or 0.0,
+        keep_frames=bool(args.write_recording),
+    )
     meshcat = StartLocalMeshcat(viewed=True) if args.meshcat else None
     if meshcat is not None:
         print(f"igrip: Meshcat at {meshcat.web_url()}", flush=True)
@@ -746,7 +765,7 @@ def _PrintSummary(result: LiveResult, latency: bool) -> None:
     run = result.run
     ticks = len(result.compute)
     print(
-        f"igrip: live: {len(result.frames)} frames in, {ticks} ticks out, over"
+        f"igrip: live: {result.num_frames} frames in, {ticks} ticks out, over"
         f" {run.simulated_time:.1f} s (wall {run.wall_time:.1f} s)"
     )
     for kind, (count, first) in sorted(result.problems.items()):

@@ -17,14 +17,16 @@ import pytest
 from drake import lcmt_drake_signal, lcmt_viewer_draw
 from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.lcm import LcmSubscriberSystem
 
-from igrip_drake.app.live import PUBLISH_OFFSET, IntentChannel, PlayLive
+from igrip_drake.app.live import PUBLISH_OFFSET, IntentChannel, PlayLive, _LiveMonitor
 from igrip_drake.app.scenario import DEFAULT_SCENARIO_FILE, LoadScenario
 from igrip_drake.cli import main
 from igrip_drake.estimator.wires import GRIPS
 from igrip_drake.inputs.recording import HANDS, ReadRecording, WriteRecording
+from igrip_drake.inputs.systems.lcm_pose_source import LiveFrame
 
 UDPM = "udpm://239.255.76.67:7667?ttl=0"
 PERIOD = 1 / 30
@@ -440,3 +442,26 @@ def test_sigint_ends_live_cleanly(reaches, tmp_path, capsys):
     assert 0 < frames < ReadRecording(recording).num_frames  # stopped mid-stream
     assert f"{frames} frames in" in capsys.readouterr().out
     assert log.stat().st_size > 0
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_live_monitor_keeps_frames_only_when_asked(keep):
+    """Without keep_frames (`igrip live` without --write_recording) the
+    monitor counts the delivered frames and keeps none: a long session's
+    memory stays flat; the latencies are still measured."""
+    monitor = _LiveMonitor(poll=0.005, period=PERIOD, keep_frames=keep)
+    simulator = Simulator(monitor)
+    context = simulator.get_mutable_context()
+    delivered = 0
+    for tick in range(1, 51):
+        frames = tuple(
+            LiveFrame(t=k * 0.01, received=k * 0.01, hands={}, objects={})
+            for k in range(delivered, delivered + 3)
+        )
+        delivered += len(frames)
+        value = AbstractValue.Make((delivered, frames))
+        monitor.get_input_port().FixValue(context, value)
+        simulator.AdvanceTo(tick * PERIOD)  # polls, then the tick
+    assert monitor.num_frames == delivered == 150
+    assert len(monitor.frames) == (150 if keep else 0)
+    assert len(monitor.latencies) == 150 and len(monitor.compute) == 50
