@@ -393,10 +393,10 @@ def MethodTargets(
         return o["target_object_index"][:, 0].astype(int)
     n = o["object_confidences"].shape[1]
     metrics = o["last_intent_metrics"].reshape(-1, NUM_METRICS, n)
-    # A selector update reads the estimator's state of the tick before.
-    state = np.vstack([np.zeros((1, 9)), o["estimated_hand_state"][:-1]])
+    # A selector's step at a tick reads the estimate of that tick.
+    state = o["estimated_hand_state"]
     speeds = np.linalg.norm(state[:, 3:6], axis=1)
-    tracked = np.concatenate([[0.0], o["hand_tracking"][:-1, 0]]) > 0.5
+    tracked = o["hand_tracking"][:, 0] > 0.5
     if method == "nearest_object":
         targets = np.argmin(metrics[:, 2], axis=1)
         return np.where(tracked & np.isfinite(metrics[:, 2].min(axis=1)), targets, -1)
@@ -405,7 +405,7 @@ def MethodTargets(
         cosine = -metrics[:, 1] / np.maximum(horizontal, 1e-9)[:, None]
         moving = tracked & (speeds >= 0.05)
         return np.where(moving, np.argmax(cosine, axis=1), -1)
-    covariance = np.vstack([np.zeros((1, 81)), o["hand_state_covariance"][:-1]])
+    covariance = o["hand_state_covariance"]
     targets, _ = ReplaySelector(
         _ReplayParams(params, method), period, metrics, state, tracked, covariance
     )

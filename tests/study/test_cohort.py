@@ -156,9 +156,9 @@ def test_replay_reproduces_the_online_selector(small_task_log):
             params,
             period,
             o["last_intent_metrics"].reshape(-1, 4, n),
-            np.vstack([np.zeros((1, 9)), o["estimated_hand_state"][:-1]]),
-            np.concatenate([[0.0], o["hand_tracking"][:-1, 0]]) > 0.5,
-            np.vstack([np.zeros((1, 81)), o["hand_state_covariance"][:-1]]),
+            o["estimated_hand_state"],  # a tick's step reads that tick's estimate
+            o["hand_tracking"][:, 0] > 0.5,
+            o["hand_state_covariance"],
         )
         np.testing.assert_allclose(probabilities, o["target_probabilities"])
     assert committed > 0

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
-from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem, ValueProducer
 
 from igrip_drake.estimator.objects import TrackedObject, WorldPoses
 from igrip_drake.estimator.wires import (
@@ -147,9 +147,12 @@ class GripSelector(LeafSystem):
       object_grips: grip(h|o^j) per object (N), same codes.
       hand_heights: the smoothed reference height in each R^j (m, N).
 
-    State (discrete groups; zeros while the hand is not tracked):
-      object grips: grip(h|o^j), output as object_grips.
-      heights: the smoothed heights, output as hand_heights.
+    State (discrete groups; zeros while the hand is not tracked), as of the
+    tick before; the outputs show this tick's step from it and the inputs as
+    they stand (a cache entry the update then stores), so the grip at t_k
+    follows the estimate of t_k's frames, with no tick of delay:
+      object grips: grip(h|o^j), output (stepped) as object_grips.
+      heights: the smoothed heights, output (stepped) as hand_heights.
       heights valid: 1 once the heights hold a value to smooth from.
 
     Args:
@@ -191,22 +194,32 @@ class GripSelector(LeafSystem):
         self._grips_group = self.DeclareDiscreteState(self._n)
         self._heights_group = self.DeclareDiscreteState(self._n)
         self._heights_valid = self.DeclareDiscreteState(1)
+        self._step = self.DeclareCacheEntry(
+            "step",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(dict()), calc=self._CalcStep
+            ),
+            {
+                self.all_state_ticket(),
+                self._trajectory.ticket(),
+                self._state_input.ticket(),
+                self._tracking.ticket(),
+                self._query.ticket(),
+            },
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
+        step = {self._step.ticket()}
         self._grip = self.DeclareVectorOutputPort(
-            "grip",
-            1,
-            self.CalcGrip,
-            prerequisites_of_calc={
-                self.discrete_state_ticket(self._grips_group),
-                self._target.ticket(),
-            },
+            "grip", 1, self.CalcGrip, {self._step.ticket(), self._target.ticket()}
         )
-        self._object_grips = self.DeclareStateOutputPort(
-            "object_grips", self._grips_group
+        self._object_grips = self.DeclareVectorOutputPort(
+            "object_grips", self._n, self._Shows(self._grips_group), step
         )
-        self._heights = self.DeclareStateOutputPort("hand_heights", self._heights_group)
+        self._heights = self.DeclareVectorOutputPort(
+            "hand_heights", self._n, self._Shows(self._heights_group), step
+        )
 
     def get_target_object_index_input_port(self):
         return self._target
@@ -257,10 +270,32 @@ class GripSelector(LeafSystem):
         return np.einsum("nj,nj->n", R_WR[:, :, 2], p_WQ - p_WR)
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
+        """Stores this tick's step (what the outputs show) as the state."""
+        for group, value in self._step.Eval(context).items():
+            discrete_state.set_value(group, value)
+
+    def _Shows(self, group):
+        """The calc of an output that shows this tick's step of `group`."""
+
+        def Calc(context: Context, output) -> None:
+            output.SetFromVector(self._step.Eval(context)[group])
+
+        return Calc
+
+    def _CalcStep(self, context: Context, value: AbstractValue) -> None:
+        """The next value of every state group from the state and the inputs
+        in `context`: the outputs show it (no tick of delay behind the hand
+        estimate), the update stores it."""
+        value.set_value(self._Step(context))
+
+    def _Step(self, context: Context) -> dict:
         if not Tracked(self._tracking.Eval(context)):
-            for group in (self._grips_group, self._heights_group, self._heights_valid):
-                discrete_state.get_mutable_vector(group).SetZero()
-            return
+            zeros = np.zeros(self._n)
+            return {
+                self._grips_group: zeros,
+                self._heights_group: zeros,
+                self._heights_valid: np.zeros(1),
+            }
         previous = self._Group(context, self._grips_group).astype(int)
         smoothed = self._Group(context, self._heights_group)
         heights = self._Heights(context)
@@ -268,11 +303,13 @@ class GripSelector(LeafSystem):
             alpha = 1.0 - np.exp(-self._update_period / self._params.time_constant)
             heights = smoothed + alpha * (heights - smoothed)
         grips = ClassifyGrips(heights, previous, self._palmar, self._pinch)
-        discrete_state.set_value(self._grips_group, grips.astype(float))
-        discrete_state.set_value(self._heights_group, heights)
-        discrete_state.set_value(self._heights_valid, [1.0])
+        return {
+            self._grips_group: grips.astype(float),
+            self._heights_group: np.asarray(heights, dtype=float),
+            self._heights_valid: np.ones(1),
+        }
 
     def CalcGrip(self, context: Context, output) -> None:
         target = int(self._target.Eval(context)[0])
-        grips = self._Group(context, self._grips_group)
+        grips = self._step.Eval(context)[self._grips_group]
         output.SetFromVector([grips[target] if 0 <= target < self._n else NO_GRIP])

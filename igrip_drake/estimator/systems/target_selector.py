@@ -3,7 +3,14 @@ paper's velocity-weighted sum, with commitment, hysteresis and release."""
 
 import numpy as np
 from pydrake.common.containers import namedview
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiscreteValues,
+    LeafSystem,
+    ValueProducer,
+)
 
 from igrip_drake.estimator import confidence, evidence
 from igrip_drake.estimator.confidence import (
@@ -64,6 +71,13 @@ class TargetSelector(LeafSystem):
     Either way, while the hand is not tracked there is no target.
     `confidence.ReplaySelector` replays both on logged inputs exactly.
 
+    No tick of delay: the outputs are this tick's step from the state and
+    the inputs as they stand (a cache entry), so the decision at t_k uses
+    the estimate of the frames of t_k, not of t_(k-1); the periodic update
+    stores that step as the state the next tick steps from. (A state output
+    would add one tick: simultaneous discrete updates read the estimator's
+    state from before its own update.)
+
     Ports:
       intent_metrics: (4, N) metrics row-major, from IntentMetrics.
       estimated_hand_state: [p_WH, v_WH, a_WH] (9).
@@ -77,10 +91,10 @@ class TargetSelector(LeafSystem):
       target_probabilities: N + 1 probabilities, the last for no target:
         the posterior (evidence), or the normalised confidences beside a
         pseudo-confidence for none (weighted sum).
-      metric_confidences: the (4, N) per-metric confidences of the last
-        update (confidence.MetricConfidences), row-major.
-      last_intent_metrics: the (4, N) metrics of the last update, as held in
-        the state (logging them costs no new ray casts).
+      metric_confidences: the (4, N) per-metric confidences of this tick's
+        step (confidence.MetricConfidences), row-major.
+      last_intent_metrics: the (4, N) metrics this tick's step used (the
+        intent_metrics input; lost-hand values while not tracked).
 
     Args:
       num_objects: N.
@@ -114,30 +128,30 @@ class TargetSelector(LeafSystem):
             "hand_state_covariance", STATE_SIZE * STATE_SIZE
         )
         self._groups = self._DeclareStateGroups(params, n)
+        self._step = self.DeclareCacheEntry(
+            "step",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(dict()), calc=self._CalcStep
+            ),
+            {self.all_input_ports_ticket(), self.all_state_ticket()},
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
-        self._outputs = {
-            "target_object_index": self.DeclareStateOutputPort(
-                "target_object_index", self._groups["target"]
-            )
-        }
-        self._outputs["target_confidence"] = self.DeclareVectorOutputPort(
-            "target_confidence",
-            1,
-            self.CalcTargetConfidence,
-            prerequisites_of_calc={
-                self.discrete_state_ticket(self._groups["target"]),
-                self.discrete_state_ticket(self._groups["object_confidences"]),
-            },
-        )
-        for name in (
-            "object_confidences",
-            "target_probabilities",
-            "metric_confidences",
-            "last_intent_metrics",
+        step_ticket = {self._step.ticket()}
+        self._outputs = {}
+        for name, group, size in (
+            ("target_object_index", "target", 1),
+            ("target_confidence", None, 1),
+            ("object_confidences", "object_confidences", n),
+            ("target_probabilities", "target_probabilities", n + 1),
+            ("metric_confidences", "metric_confidences", NUM_METRICS * n),
+            ("last_intent_metrics", "last_intent_metrics", NUM_METRICS * n),
         ):
-            self._outputs[name] = self.DeclareStateOutputPort(name, self._groups[name])
+            calc = self.CalcTargetConfidence if group is None else self._Shows(group)
+            self._outputs[name] = self.DeclareVectorOutputPort(
+                name, size, calc, prerequisites_of_calc=step_ticket
+            )
 
     def _DeclareStateGroups(self, params: TargetSelectorParams, n: int) -> dict:
         """One discrete-state group per quantity (for the constructor); every
@@ -201,6 +215,13 @@ class TargetSelector(LeafSystem):
         return context.get_discrete_state(self._groups[name]).get_value()
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
+        """Stores this tick's step (what the outputs show) as the state."""
+        for name, value in self._step.Eval(context).items():
+            discrete_state.set_value(self._groups[name], value)
+
+    def _CalcStep(self, context: Context, value: AbstractValue) -> None:
+        """The next value of every state group, from the state and the
+        inputs in `context` (the outputs read it, the update stores it)."""
         tracked = Tracked(self._tracking.Eval(context))
         metrics = self._metrics.Eval(context).reshape(NUM_METRICS, self._n)
         x_WH = self._state_input.Eval(context)
@@ -219,8 +240,7 @@ class TargetSelector(LeafSystem):
         else:
             values["metric_confidences"] = np.zeros(NUM_METRICS * self._n)
             values["last_intent_metrics"] = self._no_metrics
-        for name, value in values.items():
-            discrete_state.set_value(self._groups[name], value)
+        value.set_value({k: np.asarray(v, dtype=float) for k, v in values.items()})
 
     def _EvidenceUpdate(self, context, metrics, x_WH, covariance, tracked) -> dict:
         commitment = Commitment(self._Group(context, "commitment"))
@@ -279,7 +299,16 @@ class TargetSelector(LeafSystem):
             ),
         }
 
+    def _Shows(self, group: str):
+        """The calc of an output that shows this tick's step of `group`."""
+
+        def Calc(context: Context, output: BasicVector) -> None:
+            output.SetFromVector(self._step.Eval(context)[group])
+
+        return Calc
+
     def CalcTargetConfidence(self, context: Context, output: BasicVector) -> None:
-        target = int(self._Group(context, "target")[0])
-        confidences = self._Group(context, "object_confidences")
+        step = self._step.Eval(context)
+        target = int(step["target"][0])
+        confidences = step["object_confidences"]
         output.SetFromVector([confidences[target] if target != NO_TARGET else 0.0])

@@ -92,9 +92,13 @@ class TrajectoryPredictor(LeafSystem):
             "future_trajectory",
             FUTURE_POINT_SIZE * params.num_points,
             self.CalcFutureTrajectory,
+            prerequisites_of_calc={self.all_input_ports_ticket()},
         )
         self._horizon = self.DeclareVectorOutputPort(
-            "prediction_horizon", 1, self.CalcPredictionHorizon
+            "prediction_horizon",
+            1,
+            self.CalcPredictionHorizon,
+            prerequisites_of_calc={self.all_input_ports_ticket()},
         )
 
     def get_estimated_hand_state_input_port(self):

@@ -113,16 +113,28 @@ def test_heading_predicts_a_pinch_while_still_low(grip_scene, scene_objects):
     assert Step(scene2, p_WH, target=0, v_WH=level)[0] == PALMAR
 
 
-def test_object_grips_and_heights_are_state(grip_scene, scene_objects):
+def test_object_grips_and_heights_show_this_ticks_step(grip_scene, scene_objects):
+    """The outputs are the step from the state and the inputs as they stand
+    (no tick of delay behind the estimate); the update stores that step."""
     scene = grip_scene()
     system = scene.system
     assert system.num_discrete_state_groups() == 3
     p = scene_objects[0].X_WR[:3, 3] + [0.05, 0, scene_objects[0].model.z_max_R]
-    _, grips, heights = Step(scene, p, target=0)
+    scene.Fix("estimated_hand_state", np.concatenate([p, np.zeros(6)]))
+    scene.Fix("hand_tracking", [1.0, 0.0])
+    scene.Fix("target_object_index", [0])
+    scene.Fix("future_trajectory", np.tile(np.concatenate([p, np.zeros(3)]), K))
+    shown = scene.Output("object_grips"), scene.Output("hand_heights")
+    assert int(scene.Output("grip")[0]) == PINCH  # before any update
+    scene.Update()
     state = scene.system_context.get_discrete_state()
-    assert_allclose(grips, state.get_value(0))
-    assert_allclose(heights, state.get_value(1))
-    for i in range(system.num_input_ports()):
-        for name in ("object_grips", "hand_heights"):
-            o = system.GetOutputPort(name).get_index()
-            assert not system.HasDirectFeedthrough(i, o)
+    assert_allclose(shown[0], state.get_value(0))
+    assert_allclose(shown[1], state.get_value(1))
+    state_port = system.get_estimated_hand_state_input_port().get_index()
+    target_port = system.get_target_object_index_input_port().get_index()
+    for name in ("object_grips", "hand_heights"):
+        o = system.GetOutputPort(name).get_index()
+        assert system.HasDirectFeedthrough(state_port, o)
+        assert not system.HasDirectFeedthrough(target_port, o)
+
+
