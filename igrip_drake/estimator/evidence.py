@@ -333,7 +333,9 @@ def Bounded(evidence: np.ndarray, params: EvidenceParams) -> np.ndarray:
     lowered by as much (their differences, the posterior's odds between
     objects, stay)."""
     excess = max(0.0, float(np.max(evidence, initial=0.0)) - params.max_evidence)
-    return np.maximum(evidence - excess, 0.0)
+    # The clip at Λ_max only removes the subtraction's rounding (a strong
+    # object's evidence minus its excess can land an ulp of it above Λ_max).
+    return np.clip(evidence - excess, 0.0, params.max_evidence)
 
 
 def Approached(approach: np.ndarray, position_std: float, sigmas: float) -> np.ndarray:
