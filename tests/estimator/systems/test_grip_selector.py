@@ -136,5 +136,3 @@ def test_object_grips_and_heights_show_this_ticks_step(grip_scene, scene_objects
         o = system.GetOutputPort(name).get_index()
         assert system.HasDirectFeedthrough(state_port, o)
         assert not system.HasDirectFeedthrough(target_port, o)
-
-
