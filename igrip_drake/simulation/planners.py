@@ -410,11 +410,35 @@ def PlanReach(
 
 def EmptyLocation(timeline: Timeline, hand: str) -> np.ndarray:
     """A table location within reach whose straight way from the hand is
-    clear of every object.
+    clear of every object by `empty_reach_clearance`: the first such of the
+    drawn candidates; when a crowded layout leaves none, the clearest one, if
+    its way keeps at least half that clearance (still a reach to nothing, a
+    harder negative).
 
     Raises:
-      ValueError: when none of the drawn candidates is.
+      ValueError: when not even that candidate exists.
     """
+    params = timeline.params
+    ends, clearance = _EmptyReachCandidates(timeline, hand)
+    ahead = ends[:, 1] > params.empty_reach_min_y
+    ok = np.flatnonzero((clearance >= params.empty_reach_clearance) & ahead)
+    if len(ok):
+        return ends[ok[0]]
+    clearance = np.where(ahead, clearance, -np.inf)
+    best = int(np.argmax(clearance))
+    if clearance[best] >= 0.5 * params.empty_reach_clearance:
+        return ends[best]
+    raise ValueError(
+        f"no empty table location within reach of the {hand} hand at least"
+        f" {0.5 * params.empty_reach_clearance} m from every object"
+    )
+
+
+def _EmptyReachCandidates(
+    timeline: Timeline, hand: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """`empty_reach_candidates` table locations within reach of `hand`, and
+    the clearance of each one's straight way from the hand to the objects."""
     params, rng, start = timeline.params, timeline.rng, timeline.position[hand]
     outward = 1.0 if hand == "right" else -1.0
     n = params.empty_reach_candidates
@@ -435,16 +459,7 @@ def EmptyLocation(timeline: Timeline, hand: str) -> np.ndarray:
     for placed in timeline.objects.values():
         d = CylinderDistance(path.reshape(-1, 3), placed).reshape(n, len(s))
         clearance = np.minimum(clearance, d.min(axis=1))
-    ok = np.flatnonzero(
-        (clearance >= params.empty_reach_clearance)
-        & (ends[:, 1] > params.empty_reach_min_y)
-    )
-    if len(ok) == 0:
-        raise ValueError(
-            f"no empty table location within reach of the {hand} hand at least"
-            f" {params.empty_reach_clearance} m from every object"
-        )
-    return ends[ok[0]]
+    return ends, clearance
 
 
 def PlanEmptyReach(

@@ -442,6 +442,21 @@ def test_empty_reach_without_room(objects):
         SimulateSession(objects, [TrialSpec("right", kind="empty_reach")], params)
 
 
+def test_empty_reach_in_a_crowded_layout_takes_the_clearest_way(objects):
+    """When no way keeps empty_reach_clearance (a crowded table), the empty
+    reach takes the clearest drawn way, if it keeps half of it; the cohort
+    does not fail (seed 303 with 30 idle segments did)."""
+    params = ReachSimulatorParams(empty_reach_clearance=0.3)
+    trials = [TrialSpec("right", kind="empty_reach")]
+    session = SimulateSessionWithTruth(objects, trials, params, seed=0)
+    (trial,) = session.recording.trials
+    times = session.recording.times
+    during = (times >= trial.onset_time) & (times <= trial.contact_time)
+    p = session.true_hands["right"][during]
+    nearest = min(_CylinderDistance(placed, p).min() for placed in objects)
+    assert 0.15 <= nearest < 0.3
+
+
 # --- Seeds, participants, configuration. ---
 
 
