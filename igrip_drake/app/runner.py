@@ -5,7 +5,6 @@ and collects its per-hand outputs: the one run path of `igrip run`,
 from __future__ import annotations
 
 import contextlib
-import csv
 import dataclasses
 import math
 import time
@@ -27,10 +26,7 @@ from igrip_drake.app.scenario import (
     ScenarioInputs,
 )
 from igrip_drake.app.systems.hand_log_writer import (
-    LOG_FILE_OUTPUTS,
     AddHandLogWriter,
-    LogHeader,
-    LogRow,
 )
 from igrip_drake.estimator.diagrams.igrip_estimator import HAND_STATE_OUTPUTS
 from igrip_drake.estimator.objects import GRIPS
@@ -313,21 +309,3 @@ class ReusedDiagrams:
         for by_name in logged.loggers.values():
             for logger in by_name.values():
                 logger.FindMutableLog(context).Clear()
-
-
-def WriteLog(result: RunResult, path: Path) -> None:
-    """Writes the per-frame CSV of a run kept in memory (its logs must hold
-    LOG_FILE_OUTPUTS): one row per hand and tick, the columns of LogHeader.
-    A run can also stream it as it goes (RunScenario's `log_file`)."""
-    names = result.object_names
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for hand, log in result.hands.items():
-        for k, t in enumerate(log.times):
-            values = {name: log.outputs[name][k] for name in LOG_FILE_OUTPUTS}
-            rows.append(LogRow(t, hand, values, names))
-    rows.sort(key=lambda r: (float(r[0]), r[1]))
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(LogHeader(names))
-        writer.writerows(rows)

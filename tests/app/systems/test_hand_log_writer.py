@@ -1,6 +1,7 @@
 """HandLogWriter: the per-frame log streamed as the run goes is the log
 written from a run kept in memory, byte for byte."""
 
+import csv
 import io
 
 import numpy as np
@@ -9,14 +10,15 @@ from pydrake.systems.analysis import Simulator
 from igrip_drake.app.runner import (
     LOGGED_OUTPUTS,
     RUN_REPORT_OUTPUTS,
+    RunResult,
     RunScenario,
-    WriteLog,
 )
 from igrip_drake.app.scenario import LoadScenario, LoadScenarioInputs
 from igrip_drake.app.systems.hand_log_writer import (
     LOG_FILE_OUTPUTS,
     HandLogWriter,
     LogHeader,
+    LogRow,
 )
 from igrip_drake.estimator.wires import NUM_METRICS
 
@@ -30,6 +32,23 @@ source: !Simulated
   trials:
   - {hand: right, target: 006_mustard_bottle, grip: pinch}
 """
+
+
+def WholeRunLog(result: RunResult) -> str:
+    """The per-frame CSV of a run kept in memory (its logs hold
+    LOG_FILE_OUTPUTS): what the streamed log must equal."""
+    names = result.object_names
+    rows = [
+        LogRow(t, hand, {n: log.outputs[n][k] for n in LOG_FILE_OUTPUTS}, names)
+        for hand, log in result.hands.items()
+        for k, t in enumerate(log.times)
+    ]
+    rows.sort(key=lambda r: (float(r[0]), r[1]))
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(LogHeader(names))
+    writer.writerows(rows)
+    return text.getvalue()
 
 
 def _Sizes(n: int) -> dict[str, int]:
@@ -71,16 +90,15 @@ def test_the_streamed_log_is_the_log_of_the_whole_run(tmp_path):
     scenario = LoadScenario(data=SCENARIO)
     inputs = LoadScenarioInputs(scenario)
     whole = RunScenario(scenario, inputs=inputs, outputs=LOGGED_OUTPUTS)
-    WriteLog(whole, tmp_path / "whole.csv")
     streamed = RunScenario(
         scenario,
         inputs=inputs,
         outputs=RUN_REPORT_OUTPUTS,
         log_file=tmp_path / "new" / "streamed.csv",
     )
-    text = (tmp_path / "whole.csv").read_text()
+    text = WholeRunLog(whole)
     assert len(text.splitlines()) == 1 + 2 * len(whole.hands["right"].times)
-    assert (tmp_path / "new" / "streamed.csv").read_text() == text
+    assert (tmp_path / "new" / "streamed.csv").read_text(newline="") == text
     # Only the report's outputs are kept in memory.
     assert set(streamed.hands["right"].outputs) == set(RUN_REPORT_OUTPUTS)
     np.testing.assert_array_equal(
