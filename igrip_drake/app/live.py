@@ -69,9 +69,12 @@ from igrip_drake.inputs.systems.lcm_pose_source import (
 
 POSES_CHANNEL = "IGRIP_POSES"
 PUBLISH_OFFSET = 1e-4
-"""The intent messages of tick T are published at T + PUBLISH_OFFSET (s),
-just after the tick's update (Drake publishes events at T before the
-updates at T)."""
+"""The loop's monitor times tick T from T − PUBLISH_OFFSET to T +
+PUBLISH_OFFSET (s), around all of the tick's work. The intent messages of
+tick T are published at T itself, with the logs: Drake publishes the events
+at T before the updates at T, and the estimator's outputs at T are already
+that tick's step (the frames delivered by T); published after the updates,
+the selectors would show their next tick's step on this tick's inputs."""
 
 
 def IntentChannel(hand: str) -> str:
@@ -115,8 +118,9 @@ class LiveResult:
         LiveOptions.keep_frames).
       latencies: per frame, message receive → publish of the first intent
         messages computed from it (s, wall clock).
-      compute: per tick, from its real-time instant to its intent
-        messages being out (s, wall clock): the estimator's time per tick.
+      compute: per tick, from just before its real-time instant to just
+        after its intent messages are out and its updates done (s, wall
+        clock): the estimator's time per tick (NaN for the first tick).
       cpu: per tick, the CPU time of the same (s, the loop's thread): what
         it costs, whatever else the machine runs.
       problems: kind -> (count, first description), from LcmPoseSource.
@@ -139,10 +143,10 @@ class _LiveMonitor(LeafSystem):
     to this Python object, as a file writer would).
 
     At every poll (as LcmPoseSource's) it counts the newly delivered frames
-    and, with `keep_frames`, copies them; at every tick, just after the
-    intent messages are published, it notes the wall time for the frames the
-    tick used, and the tick's compute time (from its start, before its
-    updates), as packed doubles (8 bytes each: 2.6 MB an hour at 30 Hz).
+    and, with `keep_frames`, copies them; just after every tick (its intent
+    messages published, its updates done) it notes the wall time for the
+    frames the tick used, and the tick's compute time (from just before the
+    tick), as packed doubles (8 bytes each: 2.6 MB an hour at 30 Hz).
     """
 
     def __init__(self, poll: float, period: float, keep_frames: bool = True):
@@ -159,7 +163,9 @@ class _LiveMonitor(LeafSystem):
         self.last_delivery_time = -math.inf  # s, the diagram's clock
         self._unused: list[float] = []  # receive walls, not yet published
         self.DeclarePeriodicPublishEvent(poll, poll / 2, self._Poll)
-        self.DeclarePeriodicPublishEvent(period, 0.0, self._TickStart)
+        self.DeclarePeriodicPublishEvent(
+            period, period - PUBLISH_OFFSET, self._TickStart
+        )
         self.DeclarePeriodicPublishEvent(period, PUBLISH_OFFSET, self._Tick)
         self._tick_start = (math.nan, math.nan)
 
@@ -174,12 +180,13 @@ class _LiveMonitor(LeafSystem):
             self.last_delivery_time = context.get_time()
 
     def _TickStart(self, context: Context) -> None:
-        # Before the tick's updates: wall and this thread's CPU time.
+        # Just before the next tick's work: wall and this thread's CPU time.
         self._tick_start = (time.perf_counter(), time.thread_time())
 
     def _Tick(self, context: Context) -> None:
         now = time.perf_counter()
         self._Poll(context)  # the frames of the poll just before this tick
+        # NaN for the first tick: it has no start (it also sets VTK up).
         self.compute.append(now - self._tick_start[0])
         self.cpu.append(time.thread_time() - self._tick_start[1])
         self.latencies.extend(now - wall for wall in self._unused)
@@ -259,7 +266,7 @@ def _BuildLiveDiagram(
 
 def _AddIntentPublishers(builder, hands, names, lcm, period, origin_ms) -> None:
     """Per hand: its outputs → IntentSignal → LcmPublisherSystem on
-    IGRIP_INTENT_<HAND>, every tick (at PUBLISH_OFFSET past it)."""
+    IGRIP_INTENT_<HAND>, every tick (at the tick, with the logs)."""
     for hand, ports in hands.items():
         signal_system = builder.AddNamedSystem(
             f"{hand}/intent_signal", IntentSignal(names, origin_ms)
@@ -274,7 +281,7 @@ def _AddIntentPublishers(builder, hands, names, lcm, period, origin_ms) -> None:
                 lcmt_drake_signal,
                 lcm,
                 publish_period=period,
-                publish_offset=PUBLISH_OFFSET,
+                publish_offset=0.0,
             ),
         )
         builder.Connect(

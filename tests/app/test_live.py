@@ -58,11 +58,9 @@ def TickDecisions(log_csv) -> dict[tuple[str, int], tuple[str, str]]:
 
 
 def IntentTick(message: lcmt_drake_signal, origin_ms: int) -> int:
-    """The log row (tick number) that holds an intent message's decision.
-    A logger logs at a tick before the tick's update (Drake publishes, and
-    so logs, before it updates at the same time): the message of tick k,
-    published just after its update, is in row k + 1."""
-    return round((message.timestamp - origin_ms) / 1000 / PERIOD) + 1
+    """The log row (tick number) that holds an intent message's decision:
+    the message of tick k is published at the tick, with the logs."""
+    return round((message.timestamp - origin_ms) / 1000 / PERIOD)
 
 
 def IntentDecision(message: lcmt_drake_signal, names) -> tuple[str, str]:
@@ -166,7 +164,7 @@ def test_live_in_process_reproduces_run(reaches):
         messages = [m for m in recorder.messages if m.timestamp > 0]
         assert set(np.diff([m.timestamp for m in messages])) <= {33, 34}
         assert len(messages) == len(result.compute)  # one per tick
-        for m in messages[:-1]:  # the last tick has no row after it
+        for m in messages:
             tick = (hand, IntentTick(m, result.clock_origin_ms))
             assert IntentDecision(m, names) == ticks[tick], tick
     # What came in replays exactly: the same decisions at the same ticks.
@@ -179,7 +177,7 @@ def test_live_in_process_reproduces_run(reaches):
 
 class IntentRecorder(LeafSystem):
     """Keeps the intent message an LcmSubscriberSystem holds, just after
-    each tick's messages were published (at PUBLISH_OFFSET) and received."""
+    each tick's messages were published (at the tick) and received."""
 
     def __init__(self, period):
         super().__init__()

@@ -5,7 +5,14 @@ import dataclasses
 import numpy as np
 from filterpy.kalman import predict, update
 from pydrake.common.containers import namedview
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiscreteValues,
+    LeafSystem,
+    ValueProducer,
+)
 
 from igrip_drake.estimator import motion_model
 from igrip_drake.estimator.wires import (
@@ -91,17 +98,25 @@ class HandStateEstimator(LeafSystem):
     one); it restarts at the next measurement. Frames with a non-finite
     timestamp are ignored.
 
+    The outputs are this tick's filter: the state carried from the last
+    tick, stepped through the frames delivered by now (a cache entry, as in
+    TargetSelector); the periodic update stores that step as the state the
+    next tick steps from. Were the outputs the state itself, every system
+    downstream would see, at a tick, only the frames delivered by the tick
+    before: Drake computes a tick's outputs (the logs, the device's
+    commands) before that tick's discrete updates.
+
     Ports:
       hand_measurements: MEASUREMENT_BUFFER frames × [p_WH (3, m),
         timestamp (s), valid], newest last; rows of older frames may repeat.
       estimated_hand_state: [p_WH (m), v_WH (m/s), a_WH (m/s²)] in W, at the
-        time of the newest processed frame.
+        time of the newest frame delivered by now.
       hand_state_covariance: the 9×9 covariance, row-major (81).
       hand_tracking: [tracked (0/1), estimate time (s)].
 
-    State (discrete groups):
-      estimate: the HandState, output as estimated_hand_state.
-      covariance: P, output as hand_state_covariance.
+    State (discrete groups), as of the last tick:
+      estimate: the HandState.
+      covariance: P.
       status: the FilterStatus.
 
     Args:
@@ -125,13 +140,36 @@ class HandStateEstimator(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
-        self._estimate = self.DeclareStateOutputPort("estimated_hand_state", self._x)
-        self._covariance = self.DeclareStateOutputPort("hand_state_covariance", self._P)
+        # The stall rule reads the clock: the step depends on time too.
+        self._step = self.DeclareCacheEntry(
+            "step",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(tuple()), calc=self._CalcStep
+            ),
+            {
+                self.all_input_ports_ticket(),
+                self.all_state_ticket(),
+                self.time_ticket(),
+            },
+        )
+        step_ticket = {self._step.ticket()}
+        self._estimate = self.DeclareVectorOutputPort(
+            "estimated_hand_state",
+            STATE_SIZE,
+            self.CalcEstimatedHandState,
+            prerequisites_of_calc=step_ticket,
+        )
+        self._covariance = self.DeclareVectorOutputPort(
+            "hand_state_covariance",
+            STATE_SIZE * STATE_SIZE,
+            self.CalcHandStateCovariance,
+            prerequisites_of_calc=step_ticket,
+        )
         self._tracking = self.DeclareVectorOutputPort(
             "hand_tracking",
             TRACKING_SIZE,
             self.CalcHandTracking,
-            prerequisites_of_calc={self.discrete_state_ticket(self._status)},
+            prerequisites_of_calc=step_ticket,
         )
 
     def get_hand_measurements_input_port(self):
@@ -146,10 +184,16 @@ class HandStateEstimator(LeafSystem):
     def get_hand_tracking_output_port(self):
         return self._tracking
 
-    def _Status(self, context: Context) -> FilterStatus:
-        return FilterStatus(context.get_discrete_state(self._status).get_value())
-
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
+        """Stores this tick's step (what the outputs show) as the state."""
+        x, P, status = self._step.Eval(context)
+        discrete_state.set_value(self._x, x)
+        discrete_state.set_value(self._P, P)
+        discrete_state.set_value(self._status, status)
+
+    def _CalcStep(self, context: Context, value: AbstractValue) -> None:
+        """(x, P flattened, status) after the frames delivered by now, from
+        the state in `context`."""
         status = FilterStatus(
             context.get_discrete_state(self._status).get_value().copy()
         )
@@ -167,9 +211,7 @@ class HandStateEstimator(LeafSystem):
                 status.newest_frame_arrival = now
         if now - status.newest_frame_arrival > self._params.reset_after:
             status.tracked = 0.0  # a stall: no frame for reset_after
-        discrete_state.set_value(self._x, x)
-        discrete_state.set_value(self._P, P.ravel())
-        discrete_state.set_value(self._status, status[:])
+        value.set_value((x, P.ravel(), np.array(status[:])))
 
     def _ProcessFrame(
         self, frame: HandMeasurement, x: np.ndarray, P: np.ndarray, status: FilterStatus
@@ -226,8 +268,14 @@ class HandStateEstimator(LeafSystem):
         )
         return x, np.diag(variances)
 
+    def CalcEstimatedHandState(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._step.Eval(context)[0])
+
+    def CalcHandStateCovariance(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self._step.Eval(context)[1])
+
     def CalcHandTracking(self, context: Context, output: BasicVector) -> None:
-        status = self._Status(context)
+        status = FilterStatus(self._step.Eval(context)[2])
         tracking = HandTracking(np.zeros(TRACKING_SIZE))
         tracking.tracked = status.tracked
         tracking.estimate_time = status.estimate_time if status.tracked else 0.0

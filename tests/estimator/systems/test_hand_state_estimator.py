@@ -140,17 +140,28 @@ def test_noise_is_smoothed(noise):
     assert np.sqrt(np.mean(np.square(errors))) < noise * np.sqrt(3)
 
 
-def test_outputs_are_state_and_depend_on_no_input():
+def test_outputs_are_this_ticks_step_and_the_update_stores_it():
     h = Harness()
     h.Tick(0.0, [(0.0, (0.1, 0.2, 0.3))])
     h.Tick(PERIOD, [(PERIOD, (0.11, 0.2, 0.3))])
     system = h.system
     # One group each for the estimate, its covariance and the bookkeeping.
     assert system.num_discrete_state_groups() == 3
+    # After the update the state is the step the outputs showed.
     assert_allclose(h.State(), h.context.get_discrete_state(0).get_value())
-    for o in range(system.num_output_ports()):
-        assert not system.HasDirectFeedthrough(0, o)
     assert_allclose(h.Tracking(), [1.0, PERIOD])
+    # A frame delivered at a tick is in that tick's outputs, before the
+    # tick's update (Drake computes the outputs first): no tick of latency.
+    rows = h.system.get_hand_measurements_input_port().Eval(h.context).copy()
+    rows = rows.reshape(MEASUREMENT_BUFFER, MEASUREMENT_SIZE)
+    rows[:-1] = rows[1:]
+    rows[-1] = [0.12, 0.2, 0.3, 2 * PERIOD, 1.0]
+    h.context.SetTime(2 * PERIOD)
+    system.get_hand_measurements_input_port().FixValue(h.context, rows.ravel())
+    assert_allclose(h.Tracking(), [1.0, 2 * PERIOD])
+    assert h.State()[0] > h.context.get_discrete_state(0).get_value()[0]
+    for o in range(system.num_output_ports()):
+        assert system.HasDirectFeedthrough(0, o)
 
 
 def test_a_camera_stall_ends_tracking_at_reset_after_without_a_frame():
