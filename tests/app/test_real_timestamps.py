@@ -41,17 +41,9 @@ from igrip_drake.cli import main
 from igrip_drake.inputs.play_clock import MAX_GAP
 from igrip_drake.inputs.recording import Recording, WriteRecording
 from igrip_drake.inputs.systems.recording_source import RecordingSource
+from tests.scenes import CAN, Reach, Scene
 
-SCENARIO = """
-objects:
-- {name: 006_mustard_bottle, position: [0.0, 0.18, 0.0]}
-- {name: 005_tomato_soup_can, position: [0.16, 0.18, 0.0]}
-hands: [right]
-source: !Simulated
-  trials:
-  - {hand: right, target: 006_mustard_bottle, grip: pinch}
-  - {hand: right, target: 005_tomato_soup_can, grip: palmar}
-"""
+SCENARIO = Scene(Reach(), Reach(CAN, "palmar"))
 PERIOD = 1 / 30
 EPOCH = 1_765_000_000.0  # a Unix time, a whole number of ticks
 DECISIONS = ("target_object_index", "grip")

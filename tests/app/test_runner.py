@@ -8,16 +8,9 @@ import numpy as np
 from igrip_drake.app.runner import ReusedDiagrams, RunScenario
 from igrip_drake.app.scenario import LoadScenario, LoadScenarioInputs, Simulated
 from igrip_drake.simulation.simulator import TrialSpec
+from tests.scenes import Reach, Scene
 
-SCENARIO = """
-objects:
-- {name: 006_mustard_bottle, position: [0.0, 0.18, 0.0]}
-- {name: 005_tomato_soup_can, position: [0.16, 0.18, 0.0]}
-hands: [right]
-source: !Simulated
-  trials:
-  - {hand: right, target: 006_mustard_bottle, grip: pinch}
-"""
+SCENARIO = Scene(Reach())
 
 
 def Inputs(scenario, seed):

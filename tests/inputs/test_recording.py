@@ -15,9 +15,7 @@ from igrip_drake.inputs.recording import (
     Trial,
     WriteRecording,
 )
-
-MUSTARD = "006_mustard_bottle"
-CAN = "005_tomato_soup_can"
+from tests.scenes import CAN, MUSTARD
 
 
 def _Header(**overrides) -> dict:

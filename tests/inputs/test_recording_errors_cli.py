@@ -6,8 +6,7 @@ import json
 import pytest
 
 from igrip_drake.cli import main
-
-MUSTARD = "006_mustard_bottle"
+from tests.scenes import MUSTARD
 
 
 def _Recording(tmp_path, last_t="0.1", object_x="0.0", hand_x="0.1"):

@@ -32,9 +32,8 @@ from igrip_drake.inputs.recording import (
     Trial,
     WriteRecording,
 )
+from tests.scenes import CAN, MUSTARD
 
-MUSTARD = "006_mustard_bottle"
-CAN = "005_tomato_soup_can"
 FUZZ = settings(
     max_examples=150,
     derandomize=True,

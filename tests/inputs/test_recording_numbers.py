@@ -15,8 +15,8 @@ from igrip_drake.inputs.recording import (
     RecordingError,
     WriteRecording,
 )
+from tests.scenes import MUSTARD
 
-MUSTARD = "006_mustard_bottle"
 HEADER = (
     '{"type": "header", "format": "igrip-recording", "version": 1,'
     ' "units": {"length": "m", "time": "s"}, "hands": ["right"],'

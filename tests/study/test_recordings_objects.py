@@ -3,13 +3,13 @@
 recordings before running anything."""
 
 import dataclasses
-import textwrap
 
 import pytest
 import trimesh
 
 from igrip_drake.cli import main
 from igrip_drake.inputs.recording import ReadRecording, WriteRecording
+from tests.scenes import Reach, Scene
 
 
 def RightOnly(path) -> None:
@@ -56,17 +56,7 @@ def test_one_hand_recording_runs(tmp_path, capsys):
     """A right-hand-only recording runs with the default scenario (it used to
     end in a traceback from RecordingSource)."""
     scenario = tmp_path / "right.yaml"
-    scenario.write_text(
-        textwrap.dedent("""\
-        objects:
-        - {name: 006_mustard_bottle, position: [0.08, 0.18, 0.0]}
-        - {name: 005_tomato_soup_can, position: [0.24, 0.18, 0.0]}
-        hands: [right]
-        source: !Simulated
-          trials:
-          - {hand: right, target: 006_mustard_bottle, grip: pinch}
-        """)
-    )
+    scenario.write_text(Scene(Reach(), x=0.08))
     recording = tmp_path / "right.jsonl"
     assert (
         main(["simulate", "--scenario_file", str(scenario), "-o", str(recording)]) == 0

@@ -21,17 +21,9 @@ from igrip_drake.app.systems.hand_log_writer import (
     LogRow,
 )
 from igrip_drake.estimator.wires import NUM_METRICS
+from tests.scenes import Reach, Scene
 
-SCENARIO = """
-objects:
-- {name: 006_mustard_bottle, position: [0.0, 0.18, 0.0]}
-- {name: 005_tomato_soup_can, position: [0.16, 0.18, 0.0]}
-hands: [left, right]
-duration: 3.0
-source: !Simulated
-  trials:
-  - {hand: right, target: 006_mustard_bottle, grip: pinch}
-"""
+SCENARIO = Scene(Reach(), hands=("left", "right"), duration=3.0)
 
 
 def WholeRunLog(result: RunResult) -> str:
