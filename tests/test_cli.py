@@ -215,22 +215,10 @@ def test_live_scenario_text_errors_are_one_line(capsys):
 
 def test_study_summary_quotes_the_papers_figures():
     from igrip_drake.cli import _StudySummary
-    from igrip_drake.study.report import PAPER
+    from igrip_drake.study.report import GROUP_KEYS, PAPER
 
-    figures = dict.fromkeys(
-        (
-            "target_success_paper",
-            "grip_success_paper",
-            "mean_delay_target_s",
-            "mean_delay_grip_s",
-            "strict_success",
-            "joint_success_strict",
-            "false_activations_per_min",
-            "idle_minutes",
-        ),
-        0.5,
-    )
-    text = _StudySummary({**figures, "trials": 10})
+    # A method's summary (of those keys, at least) with every figure 0.5.
+    text = _StudySummary({**dict.fromkeys(GROUP_KEYS, 0.5), "trials": 10})
     paper = f"(paper: {100 * PAPER['target_success_paper']:.1f} %"
     assert paper in text and "(paper: 89.9 % / 94.8 %)" in text
     assert "(paper: 0.52 s / 0.39 s)" in text

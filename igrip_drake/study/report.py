@@ -65,7 +65,7 @@ paper's text states it (70 % of all frames from onset to contact, keys
 reported mean delay (0.52 s) with the reported margin (0.67 s) is right on
 0.67 / 1.19 = 56 % of its movement."""
 
-_GROUP_KEYS = (
+GROUP_KEYS = (
     "trials",
     "target_success_paper",
     "grip_success_paper",
@@ -283,7 +283,7 @@ def HeadlineJson(summary: dict) -> dict:
     """The --json file: i-GRIP's figures at the top level (the keys the
     issue names, and false activations in the manipulation windows alone),
     the other methods under "methods", and per speed regime and layout
-    ("by_regime", "by_layout": value -> method -> the `_GROUP_KEYS`)."""
+    ("by_regime", "by_layout": value -> method -> the `GROUP_KEYS`)."""
     igrip = summary["methods"]["igrip"]
     out = {k: v for k, v in igrip.items()}
     out["paper_variant"] = PAPER_VARIANT
@@ -296,7 +296,7 @@ def HeadlineJson(summary: dict) -> dict:
     for factor, groups in summary["groups"].items():
         out[f"by_{factor}"] = {
             value: {
-                method: {k: s[k] for k in _GROUP_KEYS}
+                method: {k: s[k] for k in GROUP_KEYS}
                 for method, s in group["methods"].items()
             }
             for value, group in groups.items()

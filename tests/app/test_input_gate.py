@@ -32,6 +32,17 @@ def _Reach(name: str, mesh: str = "") -> str:
     )
 
 
+def _Mesh(case: str, mesh: str, problem: str, stage: str, where: str = ""):
+    """The row of CASES of a reach to an object whose `mesh` has `problem`
+    (stderr names `where` it was given, then the field and the file)."""
+    return (
+        f"mesh {case}",
+        ["run", *MUSTARD, "--scenario_text", _Reach("m", mesh)],
+        f"{where}objects[0].mesh: {mesh}: {problem}",
+        stage,
+    )
+
+
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     """A folder with a small recording, one without objects, a file in the
@@ -261,36 +272,16 @@ CASES = [
         "--scenario_text: objects[0].name: '999_nothing' is not a catalogue object",
         "inputs",
     ),
-    (
-        "mesh missing",
-        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}/no.stl")],
-        "--scenario_text: objects[0].mesh: {d}/no.stl: no such file",
-        "inputs",
-    ),
-    (
-        "mesh is a folder",
-        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}")],
-        "--scenario_text: objects[0].mesh: {d}: is a folder",
-        "inputs",
-    ),
-    (
-        "mesh flat",
-        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}/flat.stl")],
-        "objects[0].mesh: {d}/flat.stl: the mesh is flat",
+    _Mesh("missing", "{d}/no.stl", "no such file", "inputs", "--scenario_text: "),
+    _Mesh("is a folder", "{d}", "is a folder", "inputs", "--scenario_text: "),
+    _Mesh("flat", "{d}/flat.stl", "the mesh is flat", "simulation"),
+    _Mesh(
+        "single triangle",
+        "{d}/triangle.stl",
+        "3 vertices bound no volume",
         "simulation",
     ),
-    (
-        "mesh single triangle",
-        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}/triangle.stl")],
-        "objects[0].mesh: {d}/triangle.stl: 3 vertices bound no volume",
-        "simulation",
-    ),
-    (
-        "mesh huge",
-        ["run", *MUSTARD, "--scenario_text", _Reach("m", "{d}/huge.stl")],
-        "objects[0].mesh: {d}/huge.stl: the object is",
-        "simulation",
-    ),
+    _Mesh("huge", "{d}/huge.stl", "the object is", "simulation"),
     (
         "recording without objects",
         ["run", "--recording", "{d}/no_objects.jsonl"],

@@ -164,26 +164,17 @@ def test_replay_reproduces_the_online_selector(small_task_log):
     assert committed > 0
 
 
-def test_small_cohort_end_to_end(tmp_path, capsys):
+def _Evaluate(tmp_path, *args: str) -> dict:
+    """Runs `igrip evaluate args` into tmp_path/out, checks it succeeds and
+    returns the summary it wrote (--json)."""
     json_path = tmp_path / "summary.json"
-    status = main(
-        [
-            "evaluate",
-            "--participants",
-            "2",
-            "--trials",
-            "8",
-            "--idle",
-            "1",
-            "--out",
-            str(tmp_path / "out"),
-            "--json",
-            str(json_path),
-            "--quiet",
-        ]
-    )
-    assert status == 0
-    summary = json.loads(json_path.read_text())
+    out = ["--out", str(tmp_path / "out"), "--json", str(json_path), "--quiet"]
+    assert main(["evaluate", *args, *out]) == 0
+    return json.loads(json_path.read_text())
+
+
+def test_small_cohort_end_to_end(tmp_path, capsys):
+    summary = _Evaluate(tmp_path, "--participants", "2", "--trials", "8", "--idle", "1")
     for key in (
         "target_success_paper",
         "grip_success_paper",
@@ -256,20 +247,6 @@ def test_evaluate_recordings(tmp_path, capsys):
     folder.mkdir()
     path = folder / "mustard.jsonl"
     assert main(["simulate", "--scenario_name", "mustard_pinch", "-o", str(path)]) == 0
-    json_path = tmp_path / "summary.json"
-    status = main(
-        [
-            "evaluate",
-            "--recordings",
-            str(folder),
-            "--out",
-            str(tmp_path / "out"),
-            "--json",
-            str(json_path),
-            "--quiet",
-        ]
-    )
-    assert status == 0
-    summary = json.loads(json_path.read_text())
+    summary = _Evaluate(tmp_path, "--recordings", str(folder))
     assert summary["trials"] == 1
     assert "1 recording(s)" in capsys.readouterr().out

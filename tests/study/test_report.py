@@ -9,6 +9,26 @@ from igrip_drake.study import report
 from igrip_drake.study import scoring as ev
 from igrip_drake.study.cohort import METHODS, IdleScore, StudyResult, TrialScore
 
+_PAPER_RULES = {
+    ("target", ""): (True, 0.4, 0.5),
+    ("target", "_streak"): (True, 0.3, 0.6),
+    ("target", "_speed"): (True, 0.2, 0.7),
+    ("grip", ""): (True, 0.4, 0.5),
+    ("grip", "_streak"): (True, 0.35, 0.5),
+    ("grip", "_speed"): (True, 0.25, 0.6),
+}
+"""(cue, variant suffix) -> (success, delay, margin) of every reach."""
+
+
+def _PaperFields() -> dict:
+    """TrialScore's paper-rule fields ("target_delay_streak", ...), from
+    _PAPER_RULES."""
+    return {
+        f"{cue}_{name}{variant}": value
+        for (cue, variant), values in _PAPER_RULES.items()
+        for name, value in zip(("paper", "delay", "margin"), values, strict=True)
+    }
+
 
 def _Reach(participant, regime, layout, method, strict, target="a") -> TrialScore:
     return TrialScore(
@@ -23,24 +43,7 @@ def _Reach(participant, regime, layout, method, strict, target="a") -> TrialScor
         regime=regime,
         layout=layout,
         duration=1.0,
-        target_paper=True,
-        target_delay=0.4,
-        target_margin=0.5,
-        target_paper_streak=True,
-        target_delay_streak=0.3,
-        target_margin_streak=0.6,
-        grip_paper=True,
-        grip_delay=0.4,
-        grip_margin=0.5,
-        grip_paper_streak=True,
-        grip_delay_streak=0.35,
-        grip_margin_streak=0.5,
-        target_paper_speed=True,
-        target_delay_speed=0.2,
-        target_margin_speed=0.7,
-        grip_paper_speed=True,
-        grip_delay_speed=0.25,
-        grip_margin_speed=0.6,
+        **_PaperFields(),
         onset_error=0.1 if regime == "slow" else 0.05,
         end_error=0.0,
         joint_paper=True,
