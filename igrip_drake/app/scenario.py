@@ -18,6 +18,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
 from igrip_drake.device.diagrams.assistive_hand import DeviceParams
+from igrip_drake.estimator.fields import ListField
 from igrip_drake.estimator.objects import ObjectModel, PlacedObject
 from igrip_drake.estimator.params import EstimatorParams
 from igrip_drake.inputs.models import ModelError, PrepareObjectModel
@@ -59,8 +60,8 @@ class ObjectPlacement:
 
     name: str = ""
     mesh: str = ""
-    position: list[float] = dataclasses.field(default_factory=lambda: [0.0] * 3)
-    rpy_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0] * 3)
+    position: list[float] = ListField(0.0, 0.0, 0.0)
+    rpy_deg: list[float] = ListField(0.0, 0.0, 0.0)
 
     def X_WR(self, model: ObjectModel) -> np.ndarray:
         """The pose of R that puts the object's base at `position`."""
@@ -98,12 +99,8 @@ class VisualizationParams:
       overlay: the estimator's drawing (IntentVisualizerParams).
     """
 
-    camera_position: list[float] = dataclasses.field(
-        default_factory=lambda: [0.3, -0.3, 0.36]
-    )
-    camera_target: list[float] = dataclasses.field(
-        default_factory=lambda: [-0.04, 0.12, 0.06]
-    )
+    camera_position: list[float] = ListField(0.3, -0.3, 0.36)
+    camera_target: list[float] = ListField(-0.04, 0.12, 0.06)
     overlay: IntentVisualizerParams = dataclasses.field(
         default_factory=IntentVisualizerParams
     )

@@ -10,6 +10,7 @@ import numpy as np
 
 from igrip_drake.estimator import evidence
 from igrip_drake.estimator.evidence import NO_TARGET, EvidenceParams
+from igrip_drake.estimator.fields import ListField
 from igrip_drake.estimator.wires import STATE_SIZE
 
 SELECTOR_METHODS = ("evidence", "weighted_sum")
@@ -90,12 +91,8 @@ class TargetSelectorParams:
     speed_width: float = 0.06
     close_distance: float = 0.1
     close_width: float = 0.02
-    fast_weights: list[float] = dataclasses.field(
-        default_factory=lambda: [0.2, 0.6, 0.0, 0.2]
-    )
-    slow_weights: list[float] = dataclasses.field(
-        default_factory=lambda: [0.0, 0.2, 0.5, 0.3]
-    )
+    fast_weights: list[float] = ListField(0.2, 0.6, 0.0, 0.2)
+    slow_weights: list[float] = ListField(0.0, 0.2, 0.5, 0.3)
     time_constant: float = 0.15
     speed_time_constant: float = 0.2
     speed_uncertainty_gain: float = 0.5

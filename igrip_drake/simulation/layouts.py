@@ -29,12 +29,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from igrip_drake.estimator.fields import ListField
+
 LAYOUT_KINDS = ("row", "spread", "depths", "close_pair", "small_line")
 """The kinds of layout, in the order the cohort cycles through them."""
-
-
-def _Pair(low: float, high: float):
-    return dataclasses.field(default_factory=lambda: [low, high])
 
 
 @dataclasses.dataclass
@@ -86,26 +84,26 @@ class LayoutParams:
       attempts: draws before giving up on a layout.
     """
 
-    start: list[float] = dataclasses.field(default_factory=lambda: [0.0, -0.12])
-    row_spacing: list[float] = _Pair(0.15, 0.20)
-    row_distance: list[float] = _Pair(0.28, 0.32)
-    row_shift: list[float] = _Pair(-0.03, 0.03)
-    spread_gap_deg: list[float] = _Pair(20.0, 60.0)
+    start: list[float] = ListField(0.0, -0.12)
+    row_spacing: list[float] = ListField(0.15, 0.20)
+    row_distance: list[float] = ListField(0.28, 0.32)
+    row_shift: list[float] = ListField(-0.03, 0.03)
+    spread_gap_deg: list[float] = ListField(20.0, 60.0)
     spread_span_deg: float = 120.0
-    spread_distance: list[float] = _Pair(0.28, 0.40)
-    depth_distance: list[float] = _Pair(0.2, 0.5)
+    spread_distance: list[float] = ListField(0.28, 0.40)
+    depth_distance: list[float] = ListField(0.2, 0.5)
     depth_jitter: float = 0.02
     depth_ahead_deg: float = 10.0
     depth_side_deg: float = 45.0
     depth_near_max_radius: float = 0.07
-    close_pair_spacing: list[float] = _Pair(0.12, 0.15)
-    small_diameter: list[float] = _Pair(0.05, 0.07)
-    small_height: list[float] = _Pair(0.08, 0.12)
+    close_pair_spacing: list[float] = ListField(0.12, 0.15)
+    small_diameter: list[float] = ListField(0.05, 0.07)
+    small_height: list[float] = ListField(0.08, 0.12)
     small_count: int = 4
     small_spacing: float = 0.10
-    small_distance: list[float] = _Pair(0.25, 0.35)
-    small_yaw_deg: list[float] = _Pair(-20.0, 20.0)
-    wrist_offset: list[float] = _Pair(0.05, 0.12)
+    small_distance: list[float] = ListField(0.25, 0.35)
+    small_yaw_deg: list[float] = ListField(-20.0, 20.0)
+    wrist_offset: list[float] = ListField(0.05, 0.12)
     min_gap: float = 0.01
     path_clearance: float = 0.01
     max_reach: float = 0.55

@@ -14,13 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-
-def _Pair(low: float, high: float):
-    return dataclasses.field(default_factory=lambda: [low, high])
-
-
-def _Vector3(x: float, y: float, z: float):
-    return dataclasses.field(default_factory=lambda: [x, y, z])
+from igrip_drake.estimator.fields import ListField
 
 
 @dataclasses.dataclass
@@ -61,22 +55,22 @@ class ParticipantParams:
     participant's speed regime (`SpeedRegimes`).
     """
 
-    duration_cv: list[float] = _Pair(0.14, 0.18)
-    peak_time_fraction: list[float] = _Pair(0.37, 0.43)
-    bow_fraction: list[float] = _Pair(0.05, 0.10)
-    lift: list[float] = _Pair(0.02, 0.05)
-    correction_probability: list[float] = _Pair(0.15, 0.25)
-    start_jitter: list[float] = _Pair(0.01, 0.02)
-    rest_duration: list[float] = _Pair(0.45, 0.85)
-    lateral_noise: list[float] = _Pair(0.003, 0.008)
-    depth_noise_fraction: list[float] = _Pair(0.01, 0.02)
-    noise_correlation_time: list[float] = _Pair(0.05, 0.2)
-    outlier_fraction: list[float] = _Pair(0.025, 0.045)
-    dropout_fraction: list[float] = _Pair(0.015, 0.04)
-    latency: list[float] = _Pair(0.045, 0.085)
-    object_position_noise: list[float] = _Pair(0.01, 0.02)
-    object_rotation_noise_deg: list[float] = _Pair(2.0, 5.0)
-    object_miss_probability: list[float] = _Pair(0.02, 0.08)
+    duration_cv: list[float] = ListField(0.14, 0.18)
+    peak_time_fraction: list[float] = ListField(0.37, 0.43)
+    bow_fraction: list[float] = ListField(0.05, 0.10)
+    lift: list[float] = ListField(0.02, 0.05)
+    correction_probability: list[float] = ListField(0.15, 0.25)
+    start_jitter: list[float] = ListField(0.01, 0.02)
+    rest_duration: list[float] = ListField(0.45, 0.85)
+    lateral_noise: list[float] = ListField(0.003, 0.008)
+    depth_noise_fraction: list[float] = ListField(0.01, 0.02)
+    noise_correlation_time: list[float] = ListField(0.05, 0.2)
+    outlier_fraction: list[float] = ListField(0.025, 0.045)
+    dropout_fraction: list[float] = ListField(0.015, 0.04)
+    latency: list[float] = ListField(0.045, 0.085)
+    object_position_noise: list[float] = ListField(0.01, 0.02)
+    object_rotation_noise_deg: list[float] = ListField(2.0, 5.0)
+    object_miss_probability: list[float] = ListField(0.02, 0.08)
 
 
 @dataclasses.dataclass
@@ -149,10 +143,10 @@ class SpeedRegime:
       return_duration: [min, max] duration (s) of the return to rest.
     """
 
-    duration_median: list[float] = _Pair(0.85, 1.05)
-    peak_speed_limits: list[float] = _Pair(0.5, 1.0)
-    duration_limits: list[float] = _Pair(0.6, 1.5)
-    return_duration: list[float] = _Pair(0.7, 1.0)
+    duration_median: list[float] = ListField(0.85, 1.05)
+    peak_speed_limits: list[float] = ListField(0.5, 1.0)
+    duration_limits: list[float] = ListField(0.6, 1.5)
+    return_duration: list[float] = ListField(0.7, 1.0)
 
 
 def _Slow() -> SpeedRegime:
@@ -249,27 +243,27 @@ class ManipulationParams:
         the horizontal one.
     """
 
-    duration: list[float] = _Pair(50.0, 70.0)
-    object_distance: list[float] = _Pair(0.15, 0.25)
-    work_height: list[float] = _Pair(0.02, 0.06)
-    work_area: list[float] = _Pair(0.2, 0.3)
-    approach_duration: list[float] = _Pair(0.8, 1.4)
-    burst_duration: list[float] = _Pair(1.5, 5.0)
-    pause_duration: list[float] = _Pair(0.3, 1.5)
-    pause_drift: list[float] = _Pair(0.0, 0.01)
-    peak_speed: list[float] = _Pair(0.2, 0.4)
-    extent: list[float] = _Pair(0.015, 0.04)
-    frequency: list[float] = _Pair(0.5, 2.5)
+    duration: list[float] = ListField(50.0, 70.0)
+    object_distance: list[float] = ListField(0.15, 0.25)
+    work_height: list[float] = ListField(0.02, 0.06)
+    work_area: list[float] = ListField(0.2, 0.3)
+    approach_duration: list[float] = ListField(0.8, 1.4)
+    burst_duration: list[float] = ListField(1.5, 5.0)
+    pause_duration: list[float] = ListField(0.3, 1.5)
+    pause_drift: list[float] = ListField(0.0, 0.01)
+    peak_speed: list[float] = ListField(0.2, 0.4)
+    extent: list[float] = ListField(0.015, 0.04)
+    frequency: list[float] = ListField(0.5, 2.5)
     components: int = 3
-    elongation: list[float] = _Pair(0.15, 1.0)
+    elongation: list[float] = ListField(0.15, 1.0)
     vertical_share: float = 0.15
     fade: float = 0.25
     shift_probability: float = 0.2
-    shift_distance: list[float] = _Pair(0.02, 0.06)
-    shift_duration: list[float] = _Pair(0.4, 0.8)
+    shift_distance: list[float] = ListField(0.02, 0.06)
+    shift_duration: list[float] = ListField(0.4, 0.8)
     candidates: int = 256
     shift_weight: float = 10.0
-    component_weight: list[float] = _Pair(0.3, 1.0)
+    component_weight: list[float] = ListField(0.3, 1.0)
     move_bow: float = 0.1
     pause_vertical_share: float = 0.3
 
@@ -320,13 +314,13 @@ class MeasurementParams:
     far_side_dropout_factor: float = 2.0
     grasp_dropout_factor: float = 3.0
     grasp_window: float = 0.3
-    dropout_burst_length: list[int] = dataclasses.field(default_factory=lambda: [2, 10])
-    outlier_magnitude: list[float] = _Pair(0.03, 0.10)
+    dropout_burst_length: list[int] = ListField(2, 10)
+    outlier_magnitude: list[float] = ListField(0.03, 0.10)
     outlier_lateral_share: float = 0.3
     confidence_near: float = 0.9
     confidence_far: float = 0.75
     confidence_noise: float = 0.05
-    confidence_limits: list[float] = _Pair(0.05, 1.0)
+    confidence_limits: list[float] = ListField(0.05, 1.0)
     object_rate: float = 10.0
     object_noise_correlation: float = 0.5
     object_occlusion_factor: float = 3.0
@@ -422,44 +416,44 @@ class ReachSimulatorParams:
     measurement: MeasurementParams = dataclasses.field(
         default_factory=MeasurementParams
     )
-    rest_position_left: list[float] = _Vector3(-0.15, -0.12, 0.04)
-    rest_position_right: list[float] = _Vector3(0.15, -0.12, 0.04)
-    camera_position_left: list[float] = _Vector3(-0.45, -0.35, 0.45)
-    camera_position_right: list[float] = _Vector3(0.45, -0.35, 0.45)
-    camera_target: list[float] = _Vector3(0.0, 0.1, 0.0)
+    rest_position_left: list[float] = ListField(-0.15, -0.12, 0.04)
+    rest_position_right: list[float] = ListField(0.15, -0.12, 0.04)
+    camera_position_left: list[float] = ListField(-0.45, -0.35, 0.45)
+    camera_position_right: list[float] = ListField(0.45, -0.35, 0.45)
+    camera_target: list[float] = ListField(0.0, 0.1, 0.0)
     reference_distance: float = 0.35
     duration_distance_exponent: float = 0.3
     peak_time_jitter: float = 0.015
-    peak_time_limits: list[float] = _Pair(0.355, 0.445)
-    bow_scale: list[float] = _Pair(0.6, 1.0)
-    lift_scale: list[float] = _Pair(0.7, 1.3)
+    peak_time_limits: list[float] = ListField(0.355, 0.445)
+    bow_scale: list[float] = ListField(0.6, 1.0)
+    lift_scale: list[float] = ListField(0.7, 1.3)
     pinch_rise_share: float = 0.25
-    correction_amplitude: list[float] = _Pair(0.01, 0.03)
+    correction_amplitude: list[float] = ListField(0.01, 0.03)
     correction_undershoot_probability: float = 0.75
-    correction_along: list[float] = _Pair(0.6, 1.0)
+    correction_along: list[float] = ListField(0.6, 1.0)
     correction_scatter: float = 0.3
-    correction_duration: list[float] = _Pair(0.15, 0.3)
-    correction_overlap: list[float] = _Pair(0.03, 0.1)
-    palmar_height_fraction: list[float] = _Pair(0.35, 0.55)
-    palmar_clearance: list[float] = _Pair(0.03, 0.05)
-    pinch_height_fraction: list[float] = _Pair(0.9, 1.1)
-    pinch_offset: list[float] = _Pair(0.02, 0.05)
+    correction_duration: list[float] = ListField(0.15, 0.3)
+    correction_overlap: list[float] = ListField(0.03, 0.1)
+    palmar_height_fraction: list[float] = ListField(0.35, 0.55)
+    palmar_clearance: list[float] = ListField(0.03, 0.05)
+    pinch_height_fraction: list[float] = ListField(0.9, 1.1)
+    pinch_offset: list[float] = ListField(0.02, 0.05)
     approach_angle_jitter_deg: float = 15.0
     approach_angle_clip: float = 2.5
-    simulated_stop_short: list[float] = _Pair(0.01, 0.03)
-    hand_point_offset: list[float] = _Pair(0.0, 0.0)
-    hold_duration: list[float] = _Pair(0.3, 0.6)
-    pause_duration: list[float] = _Pair(0.3, 0.6)
-    return_lift: list[float] = _Pair(0.01, 0.03)
+    simulated_stop_short: list[float] = ListField(0.01, 0.03)
+    hand_point_offset: list[float] = ListField(0.0, 0.0)
+    hold_duration: list[float] = ListField(0.3, 0.6)
+    pause_duration: list[float] = ListField(0.3, 0.6)
+    return_lift: list[float] = ListField(0.01, 0.03)
     return_bow_share: float = 0.3
     rest_height_jitter: float = 0.002
     rest_duration_variation: float = 0.15
-    rest_duration_limits: list[float] = _Pair(0.3, 1.0)
-    idle_duration: list[float] = _Pair(3.0, 6.0)
-    empty_reach_distance: list[float] = _Pair(0.2, 0.4)
+    rest_duration_limits: list[float] = ListField(0.3, 1.0)
+    idle_duration: list[float] = ListField(3.0, 6.0)
+    empty_reach_distance: list[float] = ListField(0.2, 0.4)
     empty_reach_clearance: float = 0.15
-    empty_reach_bearing_deg: list[float] = _Pair(-60.0, 100.0)
-    empty_reach_height: list[float] = _Pair(0.03, 0.06)
+    empty_reach_bearing_deg: list[float] = ListField(-60.0, 100.0)
+    empty_reach_height: list[float] = ListField(0.03, 0.06)
     empty_reach_min_y: float = -0.3
     empty_reach_candidates: int = 128
     session_tail: float = 0.1

@@ -7,6 +7,7 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
+from igrip_drake.estimator.fields import ListField
 from igrip_drake.estimator.wires import PALMAR, PINCH, STATE_SIZE, HandState
 
 OPEN, PRESHAPE, CLOSED = 0, 1, 2
@@ -69,21 +70,11 @@ class DeviceIntentParams:
     contact_distance: float = 0.08
     contact_speed: float = 0.3
     release_distance: float = 0.12
-    open_posture: list[float] = dataclasses.field(
-        default_factory=lambda: [0.5, 0.1, 0.1, 0.1, 0.1, 0.1]
-    )
-    palmar_preshape: list[float] = dataclasses.field(
-        default_factory=lambda: [1.3, 0.2, 0.5, 0.4, 0.5, 0.4]
-    )
-    palmar_closed: list[float] = dataclasses.field(
-        default_factory=lambda: [1.6, 0.5, 1.1, 0.9, 1.1, 0.9]
-    )
-    pinch_preshape: list[float] = dataclasses.field(
-        default_factory=lambda: [1.9, 0.4, 1.0, 0.6, 1.5, 1.6]
-    )
-    pinch_closed: list[float] = dataclasses.field(
-        default_factory=lambda: [2.1, 0.6, 1.2, 0.8, 1.5, 1.6]
-    )
+    open_posture: list[float] = ListField(0.5, 0.1, 0.1, 0.1, 0.1, 0.1)
+    palmar_preshape: list[float] = ListField(1.3, 0.2, 0.5, 0.4, 0.5, 0.4)
+    palmar_closed: list[float] = ListField(1.6, 0.5, 1.1, 0.9, 1.1, 0.9)
+    pinch_preshape: list[float] = ListField(1.9, 0.4, 1.0, 0.6, 1.5, 1.6)
+    pinch_closed: list[float] = ListField(2.1, 0.6, 1.2, 0.8, 1.5, 1.6)
 
     def Postures(self) -> np.ndarray:
         """The postures by `device_state` code, (len(DEVICE_STATES), k)."""
