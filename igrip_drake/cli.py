@@ -316,15 +316,8 @@ def _Models(args: argparse.Namespace) -> int:
 
 def _RunCommand(commands: Commands) -> None:
     run = AddCommand(commands, "run", _Run)
-    AddOptions(run, *SCENARIO_OPTIONS)
-    run.add_argument(
-        "--recording",
-        type=InputFile,
-        metavar="PATH",
-        help="play this recording (JSON Lines, see README) instead of the"
-        " scenario's source",
-    )
-    AddOptions(run, "--log_file", "--write_recording", *VIEWING_OPTIONS, "--quiet")
+    AddOptions(run, *SCENARIO_OPTIONS, "--recording", "--log_file", "--write_recording")
+    AddOptions(run, *VIEWING_OPTIONS, "--quiet")
 
 
 def _SimulateCommand(commands: Commands) -> None:

@@ -49,6 +49,12 @@ OPTIONS: dict[str, dict] = {
         help="YAML applied on top of the loaded scenario, e.g."
         " '{estimator: {target_selector: {commit_threshold: 0.5}}}'",
     ),
+    "--recording": dict(
+        type=InputFile,
+        metavar="PATH",
+        help="play this recording (JSON Lines, see README) instead of the"
+        " scenario's source",
+    ),
     "--selector": dict(
         choices=SELECTOR_METHODS,
         help="how metrics become a target (default: the scenario's, evidence;"
@@ -85,8 +91,9 @@ OPTIONS: dict[str, dict] = {
     ),
     "--quiet": dict(action="store_true", help="no progress bar"),
 }
-"""The options several subcommands take: name -> add_argument's keywords.
-A path's `type` says what it names (igrip_drake.app.gate, which checks it
+"""The options several subcommands take, and `run --recording`, which
+ScenarioFromArguments applies: name -> add_argument's keywords. A path's
+`type` says what it names (igrip_drake.app.gate, which checks it
 before the subcommand runs)."""
 
 SCENARIO_OPTIONS = (
