@@ -83,26 +83,21 @@ def DefaultSessionTrials() -> list[TrialSpec]:
 def CheckTrialSpec(spec: TrialSpec, index: int, names: Sequence[str]) -> None:
     """Raises a ValueError naming the trial when `spec` is not playable."""
     where = f"trial {index} ({spec.kind} {spec.hand} {spec.target or '-'})"
-    if spec.hand not in HANDS:
-        raise ValueError(f"{where}: unknown hand {spec.hand!r} (expected left/right)")
-    if spec.kind not in TRIAL_KINDS:
-        raise ValueError(
-            f"{where}: unknown kind {spec.kind!r} (expected one of {TRIAL_KINDS})"
-        )
-    if spec.camera_side not in CAMERA_SIDES:
-        raise ValueError(
-            f"{where}: unknown camera_side {spec.camera_side!r} (expected left/right)"
-        )
+    choices = [
+        ("hand", HANDS, "expected left/right"),
+        ("kind", TRIAL_KINDS, f"expected one of {TRIAL_KINDS}"),
+        ("camera_side", CAMERA_SIDES, "expected left/right"),
+    ]
     if spec.kind == "reach":
-        if spec.target not in names:
-            raise ValueError(
-                f"{where}: unknown target {spec.target!r} (objects: {', '.join(names)})"
-            )
-        if spec.grip not in GRIPS:
-            raise ValueError(
-                f"{where}: unknown grip {spec.grip!r} (expected palmar or pinch)"
-            )
-    elif spec.target or spec.grip:
+        choices += [
+            ("target", names, f"objects: {', '.join(names)}"),
+            ("grip", GRIPS, "expected palmar or pinch"),
+        ]
+    for field, allowed, expected in choices:
+        value = getattr(spec, field)
+        if value not in allowed:
+            raise ValueError(f"{where}: unknown {field} {value!r} ({expected})")
+    if spec.kind != "reach" and (spec.target or spec.grip):
         raise ValueError(
             f"{where}: an idle segment ({spec.kind}) takes no target and no grip"
         )

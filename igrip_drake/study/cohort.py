@@ -539,6 +539,19 @@ def _PaperRuleFields(
     return fields
 
 
+def _TrialFields(trial: Trial) -> dict:
+    """The TrialScore fields that say what the reach was (its ground truth)."""
+    executed = {True: "executed", False: "simulated", None: "unknown"}[trial.executed]
+    return {
+        "hand": trial.hand,
+        "target": trial.target,
+        "grip": trial.grip or "",
+        "executed": executed,
+        "camera_side": trial.camera_side or "",
+        "duration": trial.contact_time - trial.onset_time,
+    }
+
+
 def ScoreReach(
     participant: str,
     index: int,
@@ -569,19 +582,13 @@ def ScoreReach(
         if trial.grip
         else stats.strict_success
     )
-    executed = {True: "executed", False: "simulated", None: "unknown"}[trial.executed]
     return TrialScore(
         participant=participant,
         trial=index,
         method=method,
-        hand=trial.hand,
-        target=trial.target,
-        grip=trial.grip or "",
-        executed=executed,
-        camera_side=trial.camera_side or "",
+        **_TrialFields(trial),
         regime=regime,
         layout=layout,
-        duration=tc - t0,
         **paper,
         strict=stats.strict_success,
         joint_strict=bool(strict_grip),
