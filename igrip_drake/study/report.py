@@ -316,6 +316,22 @@ def _Rate3(x: float) -> str:
     return "–" if not np.isfinite(x) else f"{x:.3f}"
 
 
+def _Figure(key: str, value) -> str:
+    """A summary figure as every table writes it, by the unit its key names:
+    seconds ("..._s"), per-minute rates and the accuracy-versus-τ area to
+    three decimals, the reach count and switches per reach as numbers, the
+    rest (successes, accuracies, rates of reaches) in percent."""
+    if key.endswith("_s"):
+        return _Sec(value)
+    if key.startswith("false_activations_per_min") or key == "accuracy_tau_area":
+        return _Rate3(value)
+    if key == "trials":
+        return str(value)
+    if key == "switches_per_trial":
+        return f"{value:.2f}"
+    return _Pct(value)
+
+
 def _Spread(summary: dict, key: str) -> str:
     values = np.array([p[key] for p in summary["participants"].values()], float)
     values = values[np.isfinite(values)]
@@ -335,42 +351,36 @@ def _Header(cells) -> list[str]:
     return [_Row(cells), "|" + "---|" * len(cells)]
 
 
-def _Paper(key: str, format_) -> str:
-    return format_(PAPER[key]) if key in PAPER else ""
+def _Paper(key: str) -> str:
+    return _Figure(key, PAPER[key]) if key in PAPER else ""
 
 
 _HEADLINE = (
-    ("target success, paper rule (longest streak)", "target_success_paper", _Pct),
-    ("grip success, paper rule (longest streak)", "grip_success_paper", _Pct),
-    ("mean target delay (successes)", "mean_delay_target_s", _Sec),
-    ("mean grip delay (successes)", "mean_delay_grip_s", _Sec),
-    ("mean target margin", "mean_margin_target_s", _Sec),
-    ("mean grip margin", "mean_margin_grip_s", _Sec),
+    ("target success, paper rule (longest streak)", "target_success_paper"),
+    ("grip success, paper rule (longest streak)", "grip_success_paper"),
+    ("mean target delay (successes)", "mean_delay_target_s"),
+    ("mean grip delay (successes)", "mean_delay_grip_s"),
+    ("mean target margin", "mean_margin_target_s"),
+    ("mean grip margin", "mean_margin_grip_s"),
     (
         "target success, paper rule (longest streak, speed window)",
         "target_success_paper_speed",
-        _Pct,
     ),
-    ("mean target delay (speed window)", "mean_delay_target_speed_s", _Sec),
-    ("mean grip delay (speed window)", "mean_delay_grip_speed_s", _Sec),
-    (
-        "speed-window onset − t0 (median)",
-        "speed_onset_error_median_s",
-        _Sec,
-    ),
-    ("target success, paper rule (as written)", "target_success_paper_written", _Pct),
-    ("grip success, paper rule (as written)", "grip_success_paper_written", _Pct),
-    ("**strict success**", "strict_success", _Pct),
-    ("joint target + grip (strict)", "joint_success_strict", _Pct),
-    ("accuracy-versus-τ area", "accuracy_tau_area", _Rate3),
-    ("false activations per minute idle", "false_activations_per_min", _Rate3),
+    ("mean target delay (speed window)", "mean_delay_target_speed_s"),
+    ("mean grip delay (speed window)", "mean_delay_grip_speed_s"),
+    ("speed-window onset − t0 (median)", "speed_onset_error_median_s"),
+    ("target success, paper rule (as written)", "target_success_paper_written"),
+    ("grip success, paper rule (as written)", "grip_success_paper_written"),
+    ("**strict success**", "strict_success"),
+    ("joint target + grip (strict)", "joint_success_strict"),
+    ("accuracy-versus-τ area", "accuracy_tau_area"),
+    ("false activations per minute idle", "false_activations_per_min"),
     (
         "false activations per minute, manipulation alone",
         "false_activations_per_min_manipulation",
-        _Rate3,
     ),
 )
-"""(label, summary key, format) of the headline rows."""
+"""(label, summary key) of the headline rows."""
 
 
 def _HeadlineTable(summary: dict) -> list[str]:
@@ -380,9 +390,9 @@ def _HeadlineTable(summary: dict) -> list[str]:
         "",
         *_Header(["metric", "this run", "paper", "goal"]),
     ]
-    for label, key, format_ in _HEADLINE:
-        paper = _Paper(key, format_) or "–"
-        lines.append(_Row([label, format_(g[key]), paper, GOALS.get(key, "")]))
+    for label, key in _HEADLINE:
+        paper = _Paper(key) or "–"
+        lines.append(_Row([label, _Figure(key, g[key]), paper, GOALS.get(key, "")]))
     manipulation = g["manipulation_minutes"]
     lines += [
         "",
@@ -421,12 +431,13 @@ def _HeadlineByGroup(summary: dict) -> list[str]:
         "",
         *_Header(["metric", "all", *(title for _, _, title in columns)]),
     ]
-    rows = [("reaches", "trials", str)] + [
+    rows = [("reaches", "trials")] + [
         row for row in _HEADLINE if "written" not in row[1]
     ]
-    for label, key, format_ in rows:
-        cells = [format_(groups[f][v]["methods"]["igrip"][key]) for f, v, _ in columns]
-        lines.append(_Row([label, format_(g[key]), *cells]))
+    for label, key in rows:
+        cells = [groups[f][v]["methods"]["igrip"][key] for f, v, _ in columns]
+        figures = [_Figure(key, x) for x in [g[key], *cells]]
+        lines.append(_Row([label, *figures]))
     lines += [
         "",
         "Regimes: slow movers peak at 0.3–0.5 m/s (0.9–1.8 s), ordinary ones at"
@@ -441,19 +452,19 @@ def _HeadlineByGroup(summary: dict) -> list[str]:
 
 
 _METHOD_COLUMNS = (
-    ("target (paper)", "target_success_paper", _Pct),
-    ("grip (paper)", "grip_success_paper", _Pct),
-    ("delay T", "mean_delay_target_s", _Sec),
-    ("delay G", "mean_delay_grip_s", _Sec),
-    ("target (written)", "target_success_paper_written", _Pct),
-    ("strict", "strict_success", _Pct),
-    ("joint strict", "joint_success_strict", _Pct),
-    ("AUC τ", "accuracy_tau_area", _Rate3),
-    ("first commit", "first_commitment_accuracy", _Pct),
-    ("switches", "switches_per_trial", lambda x: f"{x:.2f}"),
-    ("wrong commits", "wrong_commitment_rate", _Pct),
-    ("FA / min", "false_activations_per_min", _Rate3),
-    ("FA / min manip.", "false_activations_per_min_manipulation", _Rate3),
+    ("target (paper)", "target_success_paper"),
+    ("grip (paper)", "grip_success_paper"),
+    ("delay T", "mean_delay_target_s"),
+    ("delay G", "mean_delay_grip_s"),
+    ("target (written)", "target_success_paper_written"),
+    ("strict", "strict_success"),
+    ("joint strict", "joint_success_strict"),
+    ("AUC τ", "accuracy_tau_area"),
+    ("first commit", "first_commitment_accuracy"),
+    ("switches", "switches_per_trial"),
+    ("wrong commits", "wrong_commitment_rate"),
+    ("FA / min", "false_activations_per_min"),
+    ("FA / min manip.", "false_activations_per_min_manipulation"),
 )
 
 
@@ -461,10 +472,12 @@ def _MethodsTable(summary: dict) -> list[str]:
     lines = [
         "## Methods (baselines and ablations on the same frames)",
         "",
-        *_Header(["method", *(title for title, _, _ in _METHOD_COLUMNS)]),
+        *_Header(["method", *(title for title, _ in _METHOD_COLUMNS)]),
     ]
     for name, s in summary["methods"].items():
-        lines.append(_Row([name, *(f(s[key]) for _, key, f in _METHOD_COLUMNS)]))
+        lines.append(
+            _Row([name, *(_Figure(key, s[key]) for _, key in _METHOD_COLUMNS)])
+        )
     return [*lines, ""]
 
 
@@ -474,10 +487,10 @@ def _MethodsByGroup(summary: dict) -> list[str]:
         return []
     groups = summary["groups"]
     lines = []
-    for title, key, format_ in (
-        ("Strict success", "strict_success", _Pct),
-        ("Accuracy-versus-τ area", "accuracy_tau_area", _Rate3),
-        ("False activations per minute idle", "false_activations_per_min", _Rate3),
+    for title, key in (
+        ("Strict success", "strict_success"),
+        ("Accuracy-versus-τ area", "accuracy_tau_area"),
+        ("False activations per minute idle", "false_activations_per_min"),
     ):
         lines += [
             f"### {title} per method, by speed regime and by layout",
@@ -486,7 +499,8 @@ def _MethodsByGroup(summary: dict) -> list[str]:
         ]
         for method in summary["methods"]:
             cells = [
-                format_(groups[f][v]["methods"][method][key]) for f, v, _ in columns
+                _Figure(key, groups[f][v]["methods"][method][key])
+                for f, v, _ in columns
             ]
             lines.append(_Row([method, *cells]))
         lines.append("")
@@ -564,6 +578,16 @@ def _OracleRows(summary: dict, taus: list[str]) -> list[str]:
     return [*lines, ""]
 
 
+_BREAKDOWN_KEYS = (
+    "target_success_paper",
+    "grip_success_paper",
+    "mean_delay_target_s",
+    "mean_delay_grip_s",
+    "strict_success",
+)
+"""The figures of each row of the breakdown table."""
+
+
 def _BreakdownTable(summary: dict) -> list[str]:
     lines = [
         "## Breakdown (i-GRIP)",
@@ -578,9 +602,7 @@ def _BreakdownTable(summary: dict) -> list[str]:
             lines.append(
                 _Row(
                     [factor, value or "–", s["trials"]]
-                    + [_Pct(s["target_success_paper"]), _Pct(s["grip_success_paper"])]
-                    + [_Sec(s["mean_delay_target_s"]), _Sec(s["mean_delay_grip_s"])]
-                    + [_Pct(s["strict_success"])]
+                    + [_Figure(key, s[key]) for key in _BREAKDOWN_KEYS]
                 )
             )
     lines += [
@@ -623,7 +645,8 @@ def _FalseActivationsTable(summary: dict) -> list[str]:
         lines.append(
             _Row(
                 [kind, f"{s['idle_minutes']:.1f}", s["false_activations"]]
-                + [_Rate3(s["false_activations_per_min"]), *by_group]
+                + [_Figure("false_activations_per_min", s["false_activations_per_min"])]
+                + by_group
             )
         )
     lines += [
