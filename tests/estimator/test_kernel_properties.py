@@ -379,13 +379,23 @@ def test_placed_object_mesh_frame_round_trips(q_WR, p_WR, q_OR, p_OR):
 
 
 @KERNEL
-@given(Vectors(3, 2.0), Vectors(3, 5.0), Reals(0.0, 0.2), Reals(0.0, 0.1), Reals(0, 1))
-def test_arrival_height_is_finite_and_within_the_lookahead(p, v, radius, gap, ahead):
-    z = ArrivalHeight(p, v, radius, gap, ahead)
+@given(
+    Vectors(3, 2.0),
+    Vectors(3, 5.0),
+    Reals(0.0, 0.2),
+    Reals(0.0, 0.1),
+    Reals(0, 1),
+    Reals(-1.0, 1.0),
+)
+def test_arrival_height_is_finite_and_within_the_lookahead(
+    p, v, radius, gap, ahead, slope
+):
+    z = ArrivalHeight(p, v, radius, gap, ahead, slope)
     Check(z)
-    # Between the height now and where the vertical velocity takes it.
-    low, high = sorted([p[2], p[2] + v[2] * ahead])
-    assert low - 1e-12 <= z <= high + 1e-12
+    # Within what the vertical velocity and the arrival slope take it to
+    # over the lookahead (the mean of the two slopes on the distance).
+    reach = 0.5 * (abs(v[2]) + abs(slope) * np.hypot(v[0], v[1])) * ahead
+    assert abs(z - p[2]) <= reach + 1e-12
     if np.hypot(p[0], p[1]) <= radius + gap:  # inside the cylinder: no change
         assert z == p[2]
 

@@ -1,4 +1,31 @@
-"""One hand's grip (palmar or pinch) from its height in each object's frame."""
+"""One hand's grip (palmar or pinch) from its height in each object's frame.
+
+The model (per object o^j, in its bounding-cylinder frame R^j, z along the
+axis): the grip is decided by the height at which the tracked hand point
+will arrive beside the object, against the object's grip zones (the palmar
+band around the body, the pinch band at the top; ClassifyGrips, with the gap
+between them as hysteresis).
+
+The arrival height (ArrivalHeights, the default `reference_point`
+"heading") is predicted from the estimate's position and velocity in R^j.
+The hand is a horizontal gap g from the cylinder (radius + clearance) and
+covers it at its approach speed ṙ in T = g/ṙ (at most `max_lookahead`). Its
+vertical path over that distance is taken as a constant-curvature arc whose
+slope goes from the current one, m = v_z/ṙ, to the slope at which reaches
+arrive, m_a (`arrival_slope`): reaching paths lift off and come back down
+onto the grasp, for a palmar grasp beside the body as for a pinch at the
+cap. The rise left is then the mean slope times the distance,
+Δz = ½(m + m_a)·ṙT = ½(v_z + m_a·ṙ)·T. The tangent alone (Δz = v_z·T, a
+straight line) overshoots by ½(m − m_a)·ṙT: a palmar reach still rising on
+its lift half-way reads as heading over the top, and its grip is pinch when
+the target commits (on the development cohort, seed 101: the palmar grip
+right at the target's first commitment in 51 % of strict reaches; with the
+arc, joint target + grip strict 47.7 → 57.8 %).
+
+The heights are smoothed (first order, `time_constant`) before the zones.
+GripStep is one tick of the rule on all objects at once, the kernel the
+LeafSystem runs and ReplayGrips replays on a logged sequence.
+"""
 
 import dataclasses
 from collections.abc import Sequence
@@ -28,20 +55,27 @@ class GripSelectorParams:
     """Parameters of GripSelector.
 
     Attributes:
-      reference_point: whose height decides: "heading" (where the hand's
-        current heading meets each object's cylinder, see ArrivalHeight: the
-        grip shows early, as the hand starts rising toward a cap), "hand"
-        (the estimate), "future_mean" (barycentre of the future points) or
-        "future_end" (the farthest future point).
+      reference_point: whose height decides: "heading" (the predicted
+        arrival height beside each object's cylinder, see ArrivalHeights:
+        the grip shows early, as the hand starts rising toward a cap),
+        "hand" (the estimate), "future_mean" (barycentre of the future
+        points) or "future_end" (the farthest future point).
       approach_clearance: for "heading", how far outside the cylinder (m)
         the tracked hand point stops (the palm is not the fingertips).
       max_lookahead: for "heading", the farthest ahead (s) it extrapolates.
+      arrival_slope: for "heading", m_a, the vertical slope (m of height per
+        m of horizontal approach) at which the hand point arrives: 0 arrives
+        level, negative comes down onto the grasp. A slope, not a speed: the
+        same for slow and fast movers. −0.2 (about 11° down) on the
+        development cohort (seed 101), where 0 to −0.4 score within 3 points
+        of joint strict success.
       time_constant: of the first-order smoothing of the heights (s).
     """
 
     reference_point: str = "heading"
     approach_clearance: float = 0.04
     max_lookahead: float = 0.4
+    arrival_slope: float = -0.2
     time_constant: float = 0.1
 
 
@@ -51,6 +85,7 @@ def ArrivalHeights(
     radius,
     clearance: float,
     max_lookahead: float,
+    arrival_slope: float = 0.0,
 ) -> np.ndarray:
     """ArrivalHeight for many objects at once: the hand's position p_RH and
     velocity v_RH (…, 3) in each object's frame R, the radii (…); (…).
@@ -66,8 +101,9 @@ def ArrivalHeights(
         approach_speed = -(x * v[..., 0] + y * v[..., 1]) / horizontal
         gap = horizontal - (np.asarray(radius, dtype=float) + clearance)
         keep = (horizontal < 1e-9) | (approach_speed <= 1e-3) | (gap <= 0.0)
-        ahead = z + v[..., 2] * np.minimum(gap / approach_speed, max_lookahead)
-    return np.where(keep, z, ahead)
+        ahead = np.minimum(gap / approach_speed, max_lookahead)
+        rise = 0.5 * (v[..., 2] + arrival_slope * approach_speed) * ahead
+    return np.where(keep, z, z + rise)
 
 
 def ArrivalHeight(
@@ -76,17 +112,23 @@ def ArrivalHeight(
     radius: float,
     clearance: float,
     max_lookahead: float,
+    arrival_slope: float = 0.0,
 ) -> float:
-    """The height z (in R) at which the hand, keeping its current velocity,
-    comes within radius + clearance of the object's axis.
+    """The height z (in R) at which the hand arrives within radius +
+    clearance of the object's axis, on a constant-curvature vertical arc
+    from its current slope to `arrival_slope` (see the module docstring).
 
-    Reaching paths are close to straight from start to grasp, so the heading
-    tells early where the hand will meet the object: above its top for a
-    pinch, at its body for a palmar grasp. Extrapolates at most
-    `max_lookahead` seconds; a hand not approaching the axis keeps its height.
-    (One object of ArrivalHeights, the kernel GripSelector runs.)
+    Reaching paths are close to straight from start to grasp in the
+    horizontal plane, so the heading tells early where the hand will meet
+    the object: above its top for a pinch, at its body for a palmar grasp.
+    Extrapolates at most `max_lookahead` seconds at the current approach
+    speed; a hand not approaching the axis, or already within the
+    clearance, keeps its height. (One object of ArrivalHeights, the kernel
+    GripSelector runs.)
     """
-    return float(ArrivalHeights(p_RH, v_RH, radius, clearance, max_lookahead))
+    return float(
+        ArrivalHeights(p_RH, v_RH, radius, clearance, max_lookahead, arrival_slope)
+    )
 
 
 def ClassifyGrips(z, previous, palmar, pinch) -> np.ndarray:
@@ -114,6 +156,104 @@ def ClassifyGrip(z: float, previous: int, palmar, pinch) -> int:
     return int(ClassifyGrips(z, previous, palmar, pinch))
 
 
+@dataclasses.dataclass
+class GripZoneArrays:
+    """What the rule needs of the objects, as arrays over them (N).
+
+    Attributes:
+      radii: the bounding cylinders' radii (m, N).
+      palmar, pinch: the grip zones (N, 2) [lo, hi] of the height in R (m).
+    """
+
+    radii: np.ndarray
+    palmar: np.ndarray
+    pinch: np.ndarray
+
+    @staticmethod
+    def Of(models) -> "GripZoneArrays":
+        """From ObjectModels (or anything with radius and grip_zones)."""
+        zones = [m.grip_zones for m in models]
+        return GripZoneArrays(
+            np.array([m.radius for m in models], dtype=float),
+            np.array([z.palmar for z in zones], dtype=float).reshape(-1, 2),
+            np.array([z.pinch for z in zones], dtype=float).reshape(-1, 2),
+        )
+
+
+def ReferenceHeights(
+    params: GripSelectorParams,
+    objects: GripZoneArrays,
+    p_RH: np.ndarray,
+    v_RH: np.ndarray,
+) -> np.ndarray:
+    """The unsmoothed reference height in every object frame (…, N), for the
+    reference points that need only the hand's position and velocity in
+    the frames R (…, N, 3): "heading" and "hand"."""
+    p = params
+    if p.reference_point == "heading":
+        return ArrivalHeights(
+            p_RH,
+            v_RH,
+            objects.radii,
+            p.approach_clearance,
+            p.max_lookahead,
+            p.arrival_slope,
+        )
+    if p.reference_point == "hand":
+        return np.asarray(p_RH, dtype=float)[..., 2]
+    raise ValueError(
+        f"grip_selector.reference_point {p.reference_point!r} needs the future"
+        " trajectory (only 'heading' and 'hand' replay from the hand state)"
+    )
+
+
+def GripStep(
+    params: GripSelectorParams,
+    period: float,
+    objects: GripZoneArrays,
+    previous: np.ndarray,
+    smoothed: np.ndarray | None,
+    heights: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One tick of the rule while the hand is tracked: (grips (N, int),
+    smoothed heights (N)) from the previous grips, the previous smoothed
+    heights (None when there are none yet: the first tick after a dropout
+    starts from this tick's heights) and this tick's reference heights."""
+    heights = np.asarray(heights, dtype=float)
+    if smoothed is not None:
+        alpha = 1.0 - np.exp(-period / params.time_constant)
+        heights = smoothed + alpha * (heights - smoothed)
+    grips = ClassifyGrips(heights, previous, objects.palmar, objects.pinch)
+    return grips, heights
+
+
+def ReplayGrips(
+    params: GripSelectorParams,
+    period: float,
+    objects: GripZoneArrays,
+    p_RH: np.ndarray,
+    v_RH: np.ndarray,
+    tracked: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """GripSelector over a logged sequence, e.g. to tune it without the
+    diagram: given the hand's position and velocity in each object frame
+    at each tick (T, N, 3) (what its step reads: the estimate of that tick
+    and SceneGraph's poses) and whether it was tracked (T,), it reproduces
+    the `object_grips` and `hand_heights` outputs ((T, N) each; zeros while
+    not tracked)."""
+    heights = ReferenceHeights(params, objects, p_RH, v_RH)
+    n = len(objects.radii)
+    grips_out, heights_out = np.zeros((len(heights), n)), np.zeros((len(heights), n))
+    previous, smoothed = np.zeros(n, dtype=int), None
+    for k, row in enumerate(heights):
+        if not tracked[k]:
+            previous, smoothed = np.zeros(n, dtype=int), None
+            continue
+        previous, smoothed = GripStep(params, period, objects, previous, smoothed, row)
+        grips_out[k], heights_out[k] = previous, smoothed
+    return grips_out, heights_out
+
+
 class GripSelector(LeafSystem):
     """Decides the grip for every object, and outputs the target's.
 
@@ -132,10 +272,12 @@ class GripSelector(LeafSystem):
         - hand_heights
 
     For each object o^j, the reference height in o^j's cylinder frame R^j
-    (from SceneGraph's pose of R^j; by default ArrivalHeight, where the
-    hand's heading meets the cylinder), smoothed over time; against the
-    object's grip zones (ClassifyGrip) it gives grip(h|o^j). The output
-    grip(h) = grip(h|target) follows the target input at once.
+    (from SceneGraph's pose of R^j; by default ArrivalHeight, the height
+    at which the hand arrives beside the cylinder, see the module
+    docstring), smoothed over time; against the object's grip zones
+    (ClassifyGrip) it gives grip(h|o^j): GripStep, the kernel ReplayGrips
+    replays. The output grip(h) = grip(h|target) follows the target input
+    at once.
 
     Ports:
       target_object_index: from TargetSelector (-1 = none).
@@ -178,10 +320,7 @@ class GripSelector(LeafSystem):
         self._params = params
         self._n = len(objects)
         self._frame_ids = [o.frame_id for o in objects]
-        zones = [o.model.grip_zones for o in objects]
-        self._palmar = np.array([z.palmar for z in zones], dtype=float).reshape(-1, 2)
-        self._pinch = np.array([z.pinch for z in zones], dtype=float).reshape(-1, 2)
-        self._radii = np.array([o.model.radius for o in objects], dtype=float)
+        self._zones = GripZoneArrays.Of([o.model for o in objects])
         self._update_period = update_period
         self._target = self.DeclareVectorInputPort("target_object_index", 1)
         self._trajectory = self.DeclareVectorInputPort(
@@ -255,18 +394,13 @@ class GripSelector(LeafSystem):
         R_WR, p_WR = X_WR[:, :, :3], X_WR[:, :, 3]
         x = HandState(self._state_input.Eval(context))
         p = self._params
-        if p.reference_point == "heading":
+        if p.reference_point in ("heading", "hand"):
             p_RH = np.einsum("nji,nj->ni", R_WR, x.position - p_WR)
             v_RH = np.einsum("nji,j->ni", R_WR, x.velocity)
-            return ArrivalHeights(
-                p_RH, v_RH, self._radii, p.approach_clearance, p.max_lookahead
-            )
-        if p.reference_point == "hand":
-            p_WQ = x.position
-        else:
-            future = FuturePositions(self._trajectory.Eval(context))
-            last = p.reference_point == "future_end"
-            p_WQ = future[-1] if last else future.mean(axis=0)
+            return ReferenceHeights(p, self._zones, p_RH, v_RH)
+        future = FuturePositions(self._trajectory.Eval(context))
+        last = p.reference_point == "future_end"
+        p_WQ = future[-1] if last else future.mean(axis=0)
         return np.einsum("nj,nj->n", R_WR[:, :, 2], p_WQ - p_WR)
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
@@ -297,12 +431,16 @@ class GripSelector(LeafSystem):
                 self._heights_valid: np.zeros(1),
             }
         previous = self._Group(context, self._grips_group).astype(int)
-        smoothed = self._Group(context, self._heights_group)
-        heights = self._Heights(context)
-        if self._Group(context, self._heights_valid)[0] > 0.5:
-            alpha = 1.0 - np.exp(-self._update_period / self._params.time_constant)
-            heights = smoothed + alpha * (heights - smoothed)
-        grips = ClassifyGrips(heights, previous, self._palmar, self._pinch)
+        valid = self._Group(context, self._heights_valid)[0] > 0.5
+        smoothed = self._Group(context, self._heights_group) if valid else None
+        grips, heights = GripStep(
+            self._params,
+            self._update_period,
+            self._zones,
+            previous,
+            smoothed,
+            self._Heights(context),
+        )
         return {
             self._grips_group: grips.astype(float),
             self._heights_group: np.asarray(heights, dtype=float),

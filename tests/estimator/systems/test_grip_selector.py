@@ -7,6 +7,8 @@ from igrip_drake.estimator.systems.grip_selector import (
     ClassifyGrip,
     GripSelector,
     GripSelectorParams,
+    GripZoneArrays,
+    ReplayGrips,
 )
 from igrip_drake.estimator.wires import NO_GRIP, PALMAR, PINCH
 
@@ -88,29 +90,119 @@ def test_grip_follows_the_target_input_at_once(grip_scene, scene_objects):
     assert int(scene.Output("grip")[0]) == PINCH  # no tick needed
 
 
-def test_arrival_height_follows_the_heading():
-    # 0.3 m from the axis, rising 1 m per 2 m of approach.
+def test_arrival_height_follows_the_heading_on_an_arc():
+    # 0.3 m from the axis, approaching at 0.5 m/s, rising 1 m per 2 m: the
+    # 0.2 m gap to the cylinder takes 0.4 s, over which the tangent rises
+    # 0.1 m; an arc that arrives level rises half of that.
     p_RH, v_RH = np.array([0.3, 0.0, 0.0]), np.array([-0.5, 0.0, 0.25])
-    z = ArrivalHeight(p_RH, v_RH, radius=0.05, clearance=0.05, max_lookahead=1.0)
-    assert_allclose(z, 0.1)
-    capped = ArrivalHeight(p_RH, v_RH, radius=0.05, clearance=0.05, max_lookahead=0.2)
-    assert_allclose(capped, 0.05)
-    leaving = ArrivalHeight(p_RH, -v_RH, radius=0.05, clearance=0.05, max_lookahead=1)
+    common = dict(radius=0.05, clearance=0.05)
+    level = ArrivalHeight(p_RH, v_RH, **common, max_lookahead=1.0, arrival_slope=0)
+    assert_allclose(level, 0.05)
+    # Arriving at the current slope is the straight line (the tangent).
+    straight = ArrivalHeight(p_RH, v_RH, **common, max_lookahead=1.0, arrival_slope=0.5)
+    assert_allclose(straight, 0.1)
+    # Coming down at −0.5 onto the grasp: the rise and the descent cancel.
+    down = ArrivalHeight(p_RH, v_RH, **common, max_lookahead=1.0, arrival_slope=-0.5)
+    assert_allclose(down, 0.0, atol=1e-15)
+    # The lookahead caps the time, so the distance too (0.2 s: 0.1 m).
+    capped = ArrivalHeight(p_RH, v_RH, **common, max_lookahead=0.2, arrival_slope=0)
+    assert_allclose(capped, 0.025)
+    leaving = ArrivalHeight(p_RH, -v_RH, **common, max_lookahead=1, arrival_slope=-0.2)
     assert leaving == 0.0
+
+
+def RisingTo(scene_objects, p_WH, z_R, approach=0.5):
+    """The velocity toward the mustard's axis (along +y) whose arc, with the
+    default arrival slope, arrives at height z_R (in R) beside it."""
+    params = GripSelectorParams()
+    mustard = scene_objects[0]
+    c = mustard.X_WR[:3, 3]
+    gap = (c[1] - p_WH[1]) - (mustard.model.radius + params.approach_clearance)
+    T = gap / approach
+    assert T < params.max_lookahead
+    z = p_WH[2] - c[2]
+    v_z = 2.0 * (z_R - z) / T - params.arrival_slope * approach
+    return np.array([0.0, approach, v_z])
 
 
 def test_heading_predicts_a_pinch_while_still_low(grip_scene, scene_objects):
     scene = grip_scene("heading")
     mustard = scene_objects[0]
     c = mustard.X_WR[:3, 3]
-    p_WH = c + [0.0, -0.25, -0.02]  # below mid-height, 25 cm in front
-    rising = np.array([0.0, 0.5, 0.5 * 0.14 / 0.16])  # heading above the top
+    p_WH = c + [0.0, -0.2, -0.02]  # below mid-height, 20 cm in front
+    rising = RisingTo(scene_objects, p_WH, mustard.model.z_max_R)
     grip, grips, heights = Step(scene, p_WH, target=0, v_WH=rising)
     assert grip == PINCH
     assert heights[0] > mustard.model.grip_zones.pinch[0]
     level = np.array([0.0, 0.5, 0.0])
     scene2 = grip_scene("heading")
     assert Step(scene2, p_WH, target=0, v_WH=level)[0] == PALMAR
+
+
+def test_a_palmar_reach_rising_on_its_lift_stays_palmar(grip_scene, scene_objects):
+    """Half-way, a palmar reach still rises on its lift: its tangent passes
+    over the top, but the arc that comes back down arrives at the body
+    (the case that made palmar reaches pinch at the target's commitment)."""
+    scene = grip_scene("heading")
+    mustard = scene_objects[0]
+    c = mustard.X_WR[:3, 3]
+    p_WH = c + [0.0, -0.2, 0.0]
+    palmar_top = mustard.model.grip_zones.palmar[1]
+    rising = RisingTo(scene_objects, p_WH, palmar_top - 0.02)
+    p = GripSelectorParams()
+    gap = 0.2 - (mustard.model.radius + p.approach_clearance)
+    tangent = rising[2] * gap / rising[1]
+    assert tangent > mustard.model.grip_zones.pinch[0]  # the straight line: pinch
+    grip, _, heights = Step(scene, p_WH, target=0, v_WH=rising)
+    assert grip == PALMAR
+    assert_allclose(heights[0], palmar_top - 0.02)
+
+
+def test_replay_reproduces_the_online_grips(grip_scene, scene_objects):
+    """ReplayGrips on the inputs the system read (the hand state and the
+    objects' poses, a tracking dropout included) gives its object_grips
+    and hand_heights exactly: a reach over the mustard's top, then one to
+    the can's body, with noise."""
+    params = GripSelectorParams()
+    scene = grip_scene("heading", time_constant=params.time_constant)
+    rng = np.random.default_rng(3)
+    mustard, can = (o.X_WR[:3, 3] for o in scene_objects)
+    start = np.array([0.1, -0.05, 0.04])
+    tops = [mustard + [0.0, -0.03, scene_objects[0].model.z_max_R], can + [0, -0.07, 0]]
+    times = np.arange(0.0, 1.2, 1 / 30)
+    states, tracked = [], []
+    for goal in tops:
+        s = np.clip(times / 1.0, 0.0, 1.0)
+        s = 10 * s**3 - 15 * s**4 + 6 * s**5
+        lift = np.outer(4 * s * (1 - s), [0, 0, 0.05])
+        path = start + np.outer(s, goal - start) + lift
+        path += rng.normal(0.0, 0.005, path.shape)
+        v = np.gradient(path, 1 / 30, axis=0)
+        a = np.gradient(v, 1 / 30, axis=0)
+        states.append(np.hstack([path, v, a]))
+        tracked.append(np.ones(len(times), dtype=bool))
+    states, tracked = np.vstack(states), np.concatenate(tracked)
+    tracked[40:45] = False  # a dropout mid-reach
+    online_grips, online_heights = [], []
+    for x, seen in zip(states, tracked, strict=True):
+        scene.Fix("estimated_hand_state", x)
+        scene.Fix("hand_tracking", [float(seen), 0.0])
+        scene.Fix("target_object_index", [0])
+        scene.Fix("future_trajectory", np.tile(x[:6], K))
+        online_grips.append(scene.Output("object_grips").copy())
+        online_heights.append(scene.Output("hand_heights").copy())
+        scene.Update()
+    X_WR = np.array([o.X_WR for o in scene_objects])
+    R, p_WR = X_WR[:, :3, :3], X_WR[:, :3, 3]
+    p_RH = np.einsum("nji,tnj->tni", R, states[:, None, :3] - p_WR)
+    v_RH = np.einsum("nji,tj->tni", R, states[:, 3:6])
+    zones = GripZoneArrays.Of([o.model for o in scene_objects])
+    grips, heights = ReplayGrips(params, 1 / 30, zones, p_RH, v_RH, tracked)
+    np.testing.assert_array_equal(grips, np.array(online_grips))
+    assert_allclose(heights, np.array(online_heights), atol=1e-12)
+    # Both grips occur on the mustard, and none while untracked.
+    assert {PALMAR, PINCH} <= set(grips[:, 0].astype(int))
+    assert not grips[~tracked].any()
 
 
 def test_object_grips_and_heights_show_this_ticks_step(grip_scene, scene_objects):
