@@ -20,7 +20,7 @@ straight line) overshoots by ½(m − m_a)·ṙT: a palmar reach still rising on
 its lift half-way reads as heading over the top, and its grip is pinch when
 the target commits (on the development cohort, seed 101: the palmar grip
 right at the target's first commitment in 51 % of strict reaches; with the
-arc, joint target + grip strict 47.7 → 57.8 %).
+arc, joint target + grip strict 47.7 → 56.8 % on the same targets).
 
 The heights are smoothed (first order, `time_constant`) before the zones.
 GripStep is one tick of the rule on all objects at once, the kernel the
@@ -69,14 +69,19 @@ class GripSelectorParams:
         same for slow and fast movers. −0.2 (about 11° down) on the
         development cohort (seed 101), where 0 to −0.4 score within 3 points
         of joint strict success.
-      time_constant: of the first-order smoothing of the heights (s).
+      time_constant: of the first-order smoothing of the heights (s):
+        0.05 on the development cohort, where the truth object's grip is
+        right at τ = 0.4 / 0.5 / 0.6 of the reach in 65 / 80 / 85 % of
+        reaches against 60 / 75 / 84 % for 0.1 s (a target committed
+        earlier meets its grip sooner), at one point of joint strict
+        success.
     """
 
     reference_point: str = "heading"
     approach_clearance: float = 0.04
     max_lookahead: float = 0.4
     arrival_slope: float = -0.2
-    time_constant: float = 0.1
+    time_constant: float = 0.05
 
 
 def ArrivalHeights(
