@@ -20,9 +20,17 @@ straight line) overshoots by ½(m − m_a)·ṙT: a palmar reach still rising on
 its lift half-way reads as heading over the top, and its grip is pinch when
 the target commits (on the development cohort, seed 101: the palmar grip
 right at the target's first commitment in 51 % of strict reaches; with the
-arc, joint target + grip strict 47.7 → 56.8 % on the same targets).
+arc, joint target + grip strict 47.7 → 57.0 % on the same targets).
 
 The heights are smoothed (first order, `time_constant`) before the zones.
+The zones' hysteresis (the gap keeps the previous grip) holds a decision
+that is being output: it applies to the object that was the target at the
+tick before; any other object gets the nearest band's grip, the best guess
+from its height alone. A grip held from rest (a hand low beside every
+object reads palmar) would otherwise have to climb the whole gap when a
+pinch reach starts, and meet the target's commitment late (on the
+development cohort: the truth object's grip right at τ = 0.4 of the reach
+in 69 % of reaches, against 65 % with hysteresis on every object).
 GripStep is one tick of the rule on all objects at once, the kernel the
 LeafSystem runs and ReplayGrips replays on a logged sequence.
 """
@@ -219,16 +227,22 @@ def GripStep(
     previous: np.ndarray,
     smoothed: np.ndarray | None,
     heights: np.ndarray,
+    held: int,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One tick of the rule while the hand is tracked: (grips (N, int),
     smoothed heights (N)) from the previous grips, the previous smoothed
     heights (None when there are none yet: the first tick after a dropout
-    starts from this tick's heights) and this tick's reference heights."""
+    starts from this tick's heights), this tick's reference heights and
+    `held`, the target at the tick before (-1 none): only its previous grip
+    is kept in the zones' gap."""
     heights = np.asarray(heights, dtype=float)
     if smoothed is not None:
         alpha = 1.0 - np.exp(-period / params.time_constant)
         heights = smoothed + alpha * (heights - smoothed)
-    grips = ClassifyGrips(heights, previous, objects.palmar, objects.pinch)
+    kept = np.full(len(heights), NO_GRIP)
+    if 0 <= held < len(heights):
+        kept[held] = int(previous[held])
+    grips = ClassifyGrips(heights, kept, objects.palmar, objects.pinch)
     return grips, heights
 
 
@@ -239,23 +253,27 @@ def ReplayGrips(
     p_RH: np.ndarray,
     v_RH: np.ndarray,
     tracked: np.ndarray,
+    targets: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """GripSelector over a logged sequence, e.g. to tune it without the
     diagram: given the hand's position and velocity in each object frame
     at each tick (T, N, 3) (what its step reads: the estimate of that tick
-    and SceneGraph's poses) and whether it was tracked (T,), it reproduces
-    the `object_grips` and `hand_heights` outputs ((T, N) each; zeros while
-    not tracked)."""
+    and SceneGraph's poses), whether it was tracked (T,) and the target
+    input (T,) (-1 none), it reproduces the `object_grips` and
+    `hand_heights` outputs ((T, N) each; zeros while not tracked)."""
     heights = ReferenceHeights(params, objects, p_RH, v_RH)
     n = len(objects.radii)
     grips_out, heights_out = np.zeros((len(heights), n)), np.zeros((len(heights), n))
-    previous, smoothed = np.zeros(n, dtype=int), None
+    previous, smoothed, held = np.zeros(n, dtype=int), None, -1
     for k, row in enumerate(heights):
         if not tracked[k]:
             previous, smoothed = np.zeros(n, dtype=int), None
-            continue
-        previous, smoothed = GripStep(params, period, objects, previous, smoothed, row)
-        grips_out[k], heights_out[k] = previous, smoothed
+        else:
+            previous, smoothed = GripStep(
+                params, period, objects, previous, smoothed, row, held
+            )
+            grips_out[k], heights_out[k] = previous, smoothed
+        held = int(targets[k])  # what the update stores
     return grips_out, heights_out
 
 
@@ -301,6 +319,9 @@ class GripSelector(LeafSystem):
       object grips: grip(h|o^j), output (stepped) as object_grips.
       heights: the smoothed heights, output (stepped) as hand_heights.
       heights valid: 1 once the heights hold a value to smooth from.
+      held target: the target input at the last update (-1 none), whose
+        grip the zones' gap keeps (the update stores it; the outputs do
+        not read the target input, only `grip` does).
 
     Args:
       objects: the tracked objects, in the order of the target indices.
@@ -338,6 +359,7 @@ class GripSelector(LeafSystem):
         self._grips_group = self.DeclareDiscreteState(self._n)
         self._heights_group = self.DeclareDiscreteState(self._n)
         self._heights_valid = self.DeclareDiscreteState(1)
+        self._held_target = self.DeclareDiscreteState([-1.0])
         self._step = self.DeclareCacheEntry(
             "step",
             ValueProducer(
@@ -409,9 +431,11 @@ class GripSelector(LeafSystem):
         return np.einsum("nj,nj->n", R_WR[:, :, 2], p_WQ - p_WR)
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
-        """Stores this tick's step (what the outputs show) as the state."""
+        """Stores this tick's step (what the outputs show) as the state, and
+        the target input as the held target."""
         for group, value in self._step.Eval(context).items():
             discrete_state.set_value(group, value)
+        discrete_state.set_value(self._held_target, self._target.Eval(context))
 
     def _Shows(self, group):
         """The calc of an output that shows this tick's step of `group`."""
@@ -445,6 +469,7 @@ class GripSelector(LeafSystem):
             previous,
             smoothed,
             self._Heights(context),
+            int(self._Group(context, self._held_target)[0]),
         )
         return {
             self._grips_group: grips.astype(float),

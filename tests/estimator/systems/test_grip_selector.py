@@ -183,11 +183,14 @@ def test_replay_reproduces_the_online_grips(grip_scene, scene_objects):
         tracked.append(np.ones(len(times), dtype=bool))
     states, tracked = np.vstack(states), np.concatenate(tracked)
     tracked[40:45] = False  # a dropout mid-reach
+    # No target at first, then the mustard, then the can.
+    targets = np.where(np.arange(len(states)) < 15, -1, 0)
+    targets[len(times) + 10 :] = 1
     online_grips, online_heights = [], []
-    for x, seen in zip(states, tracked, strict=True):
+    for x, seen, target in zip(states, tracked, targets, strict=True):
         scene.Fix("estimated_hand_state", x)
         scene.Fix("hand_tracking", [float(seen), 0.0])
-        scene.Fix("target_object_index", [0])
+        scene.Fix("target_object_index", [target])
         scene.Fix("future_trajectory", np.tile(x[:6], K))
         online_grips.append(scene.Output("object_grips").copy())
         online_heights.append(scene.Output("hand_heights").copy())
@@ -197,7 +200,7 @@ def test_replay_reproduces_the_online_grips(grip_scene, scene_objects):
     p_RH = np.einsum("nji,tnj->tni", R, states[:, None, :3] - p_WR)
     v_RH = np.einsum("nji,tj->tni", R, states[:, 3:6])
     zones = GripZoneArrays.Of([o.model for o in scene_objects])
-    grips, heights = ReplayGrips(params, 1 / 30, zones, p_RH, v_RH, tracked)
+    grips, heights = ReplayGrips(params, 1 / 30, zones, p_RH, v_RH, tracked, targets)
     np.testing.assert_array_equal(grips, np.array(online_grips))
     assert_allclose(heights, np.array(online_heights), atol=1e-12)
     # Both grips occur on the mustard, and none while untracked.
@@ -205,12 +208,32 @@ def test_replay_reproduces_the_online_grips(grip_scene, scene_objects):
     assert not grips[~tracked].any()
 
 
+def test_the_gap_keeps_the_grip_of_the_target_only(grip_scene, scene_objects):
+    """In the zones' gap, the object that was the target at the tick before
+    keeps its grip; another object gets the nearest band's."""
+    mustard = scene_objects[0]
+    c = mustard.X_WR[:3, 3]
+    zones = mustard.model.grip_zones
+    top = c + [0.05, 0.0, mustard.model.z_max_R]
+    # Just above the gap's middle: nearer the pinch band.
+    gap = c + [0.05, 0.0, 0.45 * zones.palmar[1] + 0.55 * zones.pinch[0]]
+    low = c + [0.08, 0.0, 0.0]
+    held = grip_scene()
+    Step(held, low, target=0)  # palmar, and the mustard is the target
+    assert Step(held, gap, target=0)[1][0] == PALMAR  # kept in the gap
+    free = grip_scene()
+    Step(free, low, target=-1)
+    assert Step(free, gap, target=-1)[1][0] == PINCH  # the nearest band
+    Step(free, top, target=0)
+    assert Step(free, low, target=0)[1][0] == PALMAR  # the bands decide
+
+
 def test_object_grips_and_heights_show_this_ticks_step(grip_scene, scene_objects):
     """The outputs are the step from the state and the inputs as they stand
     (no tick of delay behind the estimate); the update stores that step."""
     scene = grip_scene()
     system = scene.system
-    assert system.num_discrete_state_groups() == 3
+    assert system.num_discrete_state_groups() == 4
     p = scene_objects[0].X_WR[:3, 3] + [0.05, 0, scene_objects[0].model.z_max_R]
     scene.Fix("estimated_hand_state", np.concatenate([p, np.zeros(6)]))
     scene.Fix("hand_tracking", [1.0, 0.0])
