@@ -98,7 +98,7 @@ def ArrivalHeights(
     radius,
     clearance: float,
     max_lookahead: float,
-    arrival_slope: float = 0.0,
+    arrival_slope: float,
 ) -> np.ndarray:
     """ArrivalHeight for many objects at once: the hand's position p_RH and
     velocity v_RH (…, 3) in each object's frame R, the radii (…); (…).
@@ -125,7 +125,7 @@ def ArrivalHeight(
     radius: float,
     clearance: float,
     max_lookahead: float,
-    arrival_slope: float = 0.0,
+    arrival_slope: float,
 ) -> float:
     """The height z (in R) at which the hand arrives within radius +
     clearance of the object's axis, on a constant-curvature vertical arc
