@@ -8,18 +8,26 @@ axis z_C (m; inf for none). Rays stop at the depth range
 [NEAR_CLIP, max_range] of IntentMetricsParams, as the render camera's
 clipping planes do.
 
+RayCaster is the backends' base: its Cast takes the poses, and before a
+backend looks at a ray, a broad phase (RayCaster.Candidates, shared by all
+backends) keeps only the rays whose segment [NEAR_CLIP, max_range] meets
+some object's bounding cylinder (grown by CULL_MARGIN): first the (cone,
+object) pairs whose cone may meet the spheres covering the cylinder, then,
+ray by ray, the segment against the cylinder itself. A ray it drops cannot
+hit the object, so every backend returns what it would without it.
+
 RenderRayCaster renders each cone as a small label image (SceneGraph's
 renderer); it is the default and needs nothing beyond Drake. Another
 backend (IntentMetricsParams.ray_backend) is injected into IntentMetrics as
-any object with this module's RayCaster interface — the exact Embree
-caster lives outside the estimator (igrip_drake.inputs.exact_rays) because
-the estimator imports pydrake, numpy and filterpy only.
+any RayCaster — the exact Embree caster lives outside the estimator
+(igrip_drake.inputs.exact_rays) because the estimator imports pydrake,
+numpy and filterpy only.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
-from typing import Protocol
 
 import numpy as np
 from pydrake.geometry import (
@@ -40,6 +48,11 @@ NEAR_CLIP = 0.005
 """Rays start this far (m, along z_C) from their origin."""
 
 RAY_BACKENDS = ("render", "exact")
+
+CULL_MARGIN = 1e-3
+"""(m) How much the broad phase grows the bounding cylinders: the render
+rasterises, and Embree casts, in float32 (errors of about 1e-6 m), and the
+cylinders come from the meshes' vertices as the model files round them."""
 
 
 def ConeRays_C(params) -> np.ndarray:
@@ -82,20 +95,38 @@ def ConesMeetSpheres(
     return (along >= -r) & (along <= max_range + r) & (lateral <= reach)
 
 
-def CylinderSpheres(
-    objects: Sequence[TrackedObject],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Spheres whose union holds each object's bounding cylinder (hence its
-    visual mesh, whose vertices define the cylinder): (owner object index,
-    centre's z on the axis z_R, radius) per sphere.
+def BoundingCylinders(objects: Sequence[TrackedObject]) -> np.ndarray:
+    """(N, 3) [radius, z_min, z_max] in R of each object's bounding cylinder
+    about z_R (the model's; it holds the visual mesh's vertices)."""
+    return np.array(
+        [(o.model.radius, o.model.z_min_R, o.model.z_max_R) for o in objects],
+        dtype=float,
+    ).reshape(-1, 3)
 
-    Object j's cylinder (radius r, height h) is cut into m = ⌈h / 2r⌉
-    slabs of height h/m, each inside the sphere of radius √(r² + (h/2m)²)
-    about its centre: tall objects get several spheres, tighter than one.
+
+def VertexCylinders(vertices: Sequence[np.ndarray]) -> np.ndarray:
+    """(N, 3) [radius, z_min, z_max] of the tightest cylinder about z_R
+    holding each array of vertices (n, 3), in R."""
+    return np.array(
+        [
+            (np.hypot(v[:, 0], v[:, 1]).max(), v[:, 2].min(), v[:, 2].max())
+            for v in vertices
+        ],
+        dtype=float,
+    ).reshape(-1, 3)
+
+
+def CylinderSpheres(cylinders: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Spheres whose union holds each cylinder of `cylinders` ((N, 3)
+    [radius, z_min, z_max] about z_R): (owner object index, centre's z on
+    the axis z_R, radius) per sphere.
+
+    Cylinder j (radius r, height h) is cut into m = ⌈h / 2r⌉ slabs of
+    height h/m, each inside the sphere of radius √(r² + (h/2m)²) about its
+    centre: tall objects get several spheres, tighter than one.
     """
     owners, z_R, radii = [], [], []
-    for j, o in enumerate(objects):
-        r, z_min, z_max = o.model.radius, o.model.z_min_R, o.model.z_max_R
+    for j, (r, z_min, z_max) in enumerate(cylinders):
         m = max(1, int(np.ceil((z_max - z_min) / (2.0 * max(r, 1e-3)))))
         slab = (z_max - z_min) / m
         owners += [j] * m
@@ -104,36 +135,180 @@ def CylinderSpheres(
     return np.array(owners, dtype=int), np.array(z_R), np.array(radii)
 
 
-class RayCaster(Protocol):
-    """What IntentMetrics needs of a ray backend."""
+def SegmentsMeetCylinders(
+    p_RC: np.ndarray, rays_R: np.ndarray, cylinders: np.ndarray, t_range
+) -> np.ndarray:
+    """(P, n) bool: whether the segment p_RC[p] + t·rays_R[p, i], t in
+    t_range = (t0, t1), meets cylinder p ((P, 3) [radius, z_min, z_max]
+    about z_R), all in that cylinder's frame R (p_RC (P, 3), rays_R
+    (P, n, 3)).
+
+    The segment meets the solid cylinder where its t-interval within the
+    slab z_min ≤ z ≤ z_max and the one within the infinite cylinder
+    x² + y² ≤ r² (a quadratic a·t² + 2b·t + c ≤ 0) overlap inside t_range.
+    """
+    r, z_low, z_high = (c[:, None] for c in cylinders.T)
+    o = p_RC[:, None, :]
+    dz = rays_R[..., 2]
+    flat = dz == 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta, tb = (z_low - o[..., 2]) / dz, (z_high - o[..., 2]) / dz
+    inside = (z_low <= o[..., 2]) & (o[..., 2] <= z_high)
+    lo = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(ta, tb))
+    hi = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(ta, tb))
+    a = rays_R[..., 0] ** 2 + rays_R[..., 1] ** 2
+    b = o[..., 0] * rays_R[..., 0] + o[..., 1] * rays_R[..., 1]
+    c = o[..., 0] ** 2 + o[..., 1] ** 2 - r**2
+    disc = b * b - a * c
+    axial = a == 0.0  # along the axis: inside the radius or not at all
+    root = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_in = np.where(axial, -np.inf, (-b - root) / a)
+        t_out = np.where(axial, np.inf, (-b + root) / a)
+    radial = np.where(axial, c <= 0.0, disc >= 0.0)
+    start = np.maximum(np.maximum(lo, t_in), t_range[0])
+    end = np.minimum(np.minimum(hi, t_out), t_range[1])
+    return radial & (start <= end)
+
+
+def PoseMatrices(X_WC) -> np.ndarray:
+    """(K, 3, 4) [R_WC | p_WC] of poses given as RigidTransforms or as such
+    an array already."""
+    if isinstance(X_WC, np.ndarray):
+        return X_WC.reshape(-1, 3, 4)
+    return np.array([X.GetAsMatrix34() for X in X_WC], dtype=float).reshape(-1, 3, 4)
+
+
+@dataclasses.dataclass
+class CandidateRays:
+    """The rays of a cast that may hit an object (RayCaster.Candidates).
+
+    Attributes:
+      objects, cones: (P,) the (object j, cone k) of each pair that may meet.
+      p_RC: (P, 3) the cone's origin in the object's frame R.
+      rays_R: (P, n, 3) the cone's rays in R (depth along z_C per unit t).
+      meets: (P, n) whether the ray's segment meets the object's cylinder.
+    """
+
+    objects: np.ndarray
+    cones: np.ndarray
+    p_RC: np.ndarray
+    rays_R: np.ndarray
+    meets: np.ndarray
+
+
+class RayCaster:
+    """The base of the ray backends: what IntentMetrics needs of one.
+
+    A backend implements _CastInto; Cast reads the poses and hands it the
+    outputs to fill. Candidates is the broad phase every backend may use
+    (the module's docstring).
+
+    Args:
+      objects: the tracked objects, in the order of the object indices.
+      params: IntentMetricsParams (cone_angle_deg, rays_across, max_range).
+      cylinders: (N, 3) [radius, z_min, z_max] bounding what the backend
+        casts against (default: BoundingCylinders, the visual meshes').
+    """
+
+    def __init__(
+        self,
+        objects: Sequence[TrackedObject],
+        params,
+        cylinders: np.ndarray | None = None,
+    ):
+        if cylinders is None:
+            cylinders = BoundingCylinders(objects)
+        self._rays_C = ConeRays_C(params)
+        self._max_range = params.max_range
+        self._widest = WidestRay(self._rays_C)
+        self._frame_ids = [o.frame_id for o in objects]
+        self._cylinders = np.asarray(cylinders, dtype=float) + [
+            CULL_MARGIN,
+            -CULL_MARGIN,
+            CULL_MARGIN,
+        ]
+        self._spheres = CylinderSpheres(self._cylinders)
 
     def Cast(
         self,
         query: QueryObject,
-        X_WC: Sequence[RigidTransform],
+        X_WC,
         ranges: bool,
         X_WR: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """(objects (K, n) int, depths (K, n) or None) for the K poses.
+        """(objects (K, n) int: the first tracked object each ray hits, -1
+        for none or something else; depths (K, n) along z_C, inf for none,
+        with `ranges`, else None) for the K cone poses X_WC
+        (RigidTransforms, or an array (K, 3, 4) of [R_WC | p_WC]).
 
         X_WR: the objects' poses (N, 3, 4) as `query` has them (objects.
         WorldPoses), when the caller has read them already; None reads
-        them from `query` if needed.
+        them from `query`.
         """
+        X = PoseMatrices(X_WC)
+        if X_WR is None:
+            X_WR = WorldPoses(query, self._frame_ids)
+        objects = np.full((len(X), len(self._rays_C)), -1, dtype=int)
+        depths = np.full(objects.shape, np.inf) if ranges else None
+        if len(X):
+            self._CastInto(query, X, X_WR, objects, depths)
+        return objects, depths
+
+    def _CastInto(
+        self,
+        query: QueryObject,
+        X: np.ndarray,
+        X_WR: np.ndarray,
+        objects: np.ndarray,
+        depths: np.ndarray | None,
+    ) -> None:
+        """Fills `objects` (and `depths`, unless None) for the cones at X
+        (K, 3, 4); they arrive as -1 and inf."""
+        raise NotImplementedError
+
+    def Candidates(self, X: np.ndarray, X_WR: np.ndarray) -> CandidateRays:
+        """The broad phase for the cones at X (K, 3, 4) and the objects at
+        X_WR (N, 3, 4): the (object, cone) pairs whose cone may meet one of
+        the object's spheres (ConesMeetSpheres), and, per pair, which rays'
+        segments meet its cylinder (SegmentsMeetCylinders)."""
+        owners, z_R, radii = self._spheres
+        K = len(X)
+        if len(owners) == 0 or K == 0:
+            empty = np.zeros(0, dtype=int)
+            rays = np.zeros((0, len(self._rays_C), 3))
+            return CandidateRays(
+                empty, empty, np.zeros((0, 3)), rays, np.zeros(rays.shape[:2], bool)
+            )
+        centres = X_WR[owners, :, 3] + X_WR[owners, :, 2] * z_R[:, None]
+        meet = ConesMeetSpheres(
+            X[:, :, 3], X[:, :, 2], centres, radii, self._widest, self._max_range
+        )
+        sphere, cone = np.nonzero(meet)
+        pairs = np.unique(owners[sphere] * K + cone)
+        j, k = pairs // K, pairs % K
+        R_WR, p_WR = X_WR[j, :, :3], X_WR[j, :, 3]
+        R_RC = np.matmul(R_WR.transpose(0, 2, 1), X[k, :, :3])
+        p_RC = np.einsum("pji,pj->pi", R_WR, X[k, :, 3] - p_WR)
+        rays_R = np.einsum("pab,nb->pna", R_RC, self._rays_C)
+        meets = SegmentsMeetCylinders(
+            p_RC, rays_R, self._cylinders[j], (NEAR_CLIP, self._max_range)
+        )
+        return CandidateRays(j, k, p_RC, rays_R, meets)
 
 
-class RenderRayCaster:
+class RenderRayCaster(RayCaster):
     """Casts the cones as label (and depth) images rendered by SceneGraph.
 
     The camera at X_WC has the cone's aperture as field of view and
     rays_across pixels across; a pixel inside the inscribed circle is a ray,
     its label the first object it hits (far clip: max_range).
 
-    Without ranges, a cone that none of the spheres covering the objects'
-    bounding cylinders (CylinderSpheres; they hold the visual meshes) meets
-    (ConesMeetSpheres) sees no object: it is not rendered, and all its rays
-    are "none" (-1), as its image would say. With ranges it is, for the
-    depth of whatever else it sees.
+    Without ranges, a cone none of whose rays the broad phase keeps
+    (RayCaster.Candidates: their segments miss every object's bounding
+    cylinder, which holds its visual mesh) sees no object: it is not
+    rendered, and all its rays are "none" (-1), as its image would say.
+    With ranges every cone is, for the depth of whatever else it sees.
 
     Args:
       objects: the tracked objects, in the order of the object indices.
@@ -142,6 +317,7 @@ class RenderRayCaster:
     """
 
     def __init__(self, objects: Sequence[TrackedObject], params):
+        super().__init__(objects, params)
         n = params.rays_across
         core = RenderCameraCore(
             params.renderer_name,
@@ -154,53 +330,33 @@ class RenderRayCaster:
             core, DepthRange(NEAR_CLIP, params.max_range)
         )
         self._mask = ConeMask(n, n)
-        self._max_range = params.max_range
-        self._widest = WidestRay(ConeRays_C(params))
-        self._frame_ids = [o.frame_id for o in objects]
-        self._owners, self._z_R, self._radii = CylinderSpheres(objects)
         labels = [o.render_label for o in objects]
         # Object index per label value (+1, so that index 0 is "other").
         self._object_of_label = np.full(max(labels, default=0) + 2, -1, dtype=int)
         self._object_of_label[labels] = np.arange(len(objects))
 
-    def Cast(
-        self,
-        query: QueryObject,
-        X_WC: Sequence[RigidTransform],
-        ranges: bool,
-        X_WR: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray | None]:
-        """RayCaster.Cast (the renderer poses the objects itself; X_WR only
-        serves the skip)."""
+    def _CastInto(self, query, X, X_WR, objects, depths) -> None:
+        """RayCaster._CastInto, by rendering (the renderer poses the
+        objects itself; X_WR only serves the broad phase)."""
         world = query.inspector().world_frame_id()
-        objects = np.full((len(X_WC), int(self._mask.sum())), -1, dtype=int)
-        depths = np.empty(objects.shape) if ranges else None
         last = len(self._object_of_label) - 1
-        for k in self._Seen(query, X_WC, ranges, X_WR):
-            X = X_WC[k]
-            image = query.RenderLabelImage(self._label_camera, world, X)
+        for k in self.Seen(X, X_WR, depths is not None):
+            X_k = RigidTransform(X[k])
+            image = query.RenderLabelImage(self._label_camera, world, X_k)
             labels = np.asarray(image.data)[..., 0][self._mask]
             # Empty, unlabelled and unknown labels all fall on "last" (-1).
             objects[k] = self._object_of_label[np.clip(labels, 0, last)]
             objects[k, labels < 0] = -1
-            if ranges:
-                depth = query.RenderDepthImage(self._depth_camera, world, X)
+            if depths is not None:
+                depth = query.RenderDepthImage(self._depth_camera, world, X_k)
                 d = np.asarray(depth.data)[..., 0][self._mask].astype(float)
                 d[~(np.isfinite(d) & (d <= self._max_range))] = np.inf
                 depths[k] = d
-        return objects, depths
 
-    def _Seen(self, query, X_WC, ranges: bool, X_WR) -> np.ndarray:
-        """The indices of the cones to render: all with ranges, else those
-        that some sphere of CylinderSpheres meets."""
-        if ranges or not self._frame_ids:
-            return np.arange(len(X_WC) if ranges else 0)
-        if X_WR is None:
-            X_WR = WorldPoses(query, self._frame_ids)
-        X = np.array([X.GetAsMatrix34() for X in X_WC]).reshape(-1, 3, 4)
-        owners = X_WR[self._owners]
-        centres = owners[:, :, 3] + owners[:, :, 2] * self._z_R[:, None]
-        meets = ConesMeetSpheres(
-            X[:, :, 3], X[:, :, 2], centres, self._radii, self._widest, self._max_range
-        )
-        return np.flatnonzero(meets.any(axis=0))
+    def Seen(self, X: np.ndarray, X_WR: np.ndarray, ranges: bool) -> np.ndarray:
+        """The indices of the cones at X (K, 3, 4) to render: all with
+        ranges, else those with a ray the broad phase keeps."""
+        if ranges:
+            return np.arange(len(X))
+        candidates = self.Candidates(X, X_WR)
+        return np.unique(candidates.cones[candidates.meets.any(axis=1)])

@@ -85,8 +85,31 @@ LAYOUTS = {
     ],
 }
 """Where the extra objects stand (x, y on the table, m), in order."""
+OLD_LAYOUT = {
+    "igrip_drake.estimator.systems.": "igrip_drake.systems.",
+    "igrip_drake.estimator.objects": "igrip_drake.objects",
+    "igrip_drake.app.scenario": "igrip_drake.scenario",
+    "igrip_drake.app.diagrams.": "igrip_drake.diagrams.",
+}
+"""Module prefixes of today's package -> those of the flat layout before
+the estimator/inputs/app split (e.g. 7bdab27), so that ``--compare`` can
+bench a checkout of that era."""
 MAX_OBJECTS = 4 + 28
 PERIOD_HZ = 30.0
+
+
+def _Module(name: str):
+    """The module `name` of the benched checkout, in its layout (today's,
+    else OLD_LAYOUT's)."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as e:
+        if not name.startswith(e.name or "?"):
+            raise  # a missing dependency, not another layout
+        for new, old in OLD_LAYOUT.items():
+            if name.startswith(new):
+                return importlib.import_module(old + name[len(new) :])
+        raise
 
 
 CLOCKS = {"cpu": time.process_time, "wall": time.perf_counter}
@@ -129,9 +152,7 @@ def InstallStageTimer(clock=time.process_time) -> tuple[StageTimer, list[str]]:
     found = []
     for stage, methods in STAGES.items():
         for module_name, class_name, method_name in methods:
-            module = importlib.import_module(
-                f"igrip_drake.estimator.systems.{module_name}"
-            )
+            module = _Module(f"igrip_drake.estimator.systems.{module_name}")
             cls = getattr(module, class_name)
             method = cls.__dict__.get(method_name)
             if method is None:
@@ -144,8 +165,7 @@ def InstallStageTimer(clock=time.process_time) -> tuple[StageTimer, list[str]]:
 
 def _ExtraObjects(base_objects, count: int, layout: str = "behind"):
     """`count` copies of the catalogue objects, placed as LAYOUTS[layout]."""
-    from igrip_drake.estimator.objects import PlacedObject
-
+    PlacedObject = _Module("igrip_drake.estimator.objects").PlacedObject
     extras = []
     spots = LAYOUTS[layout]
     if count > len(spots):
@@ -195,20 +215,16 @@ def BenchScene(
     """(scenario, inputs): the default session cut to `duration`, with
     `num_objects` objects (the extra ones placed as LAYOUTS[layout]) and
     the first `hands` hands ("right" first)."""
-    from igrip_drake.app.scenario import (
-        DEFAULT_SCENARIO_FILE,
-        LoadScenario,
-        LoadScenarioInputs,
-        ScenarioInputs,
+    app = _Module("igrip_drake.app.scenario")
+    scenario = app.LoadScenario(
+        filename=app.DEFAULT_SCENARIO_FILE, scenario_name="default"
     )
-
-    scenario = LoadScenario(filename=DEFAULT_SCENARIO_FILE, scenario_name="default")
     scenario.duration = duration
-    inputs = LoadScenarioInputs(scenario)
+    inputs = app.LoadScenarioInputs(scenario)
     base = inputs.objects
     if num_objects > len(base):
         extras = _ExtraObjects(base, num_objects - len(base), layout)
-        inputs = ScenarioInputs(
+        inputs = app.ScenarioInputs(
             _WithStaticObjects(inputs.recording, extras), base + extras
         )
     elif num_objects < len(base):
@@ -239,7 +255,7 @@ def _CompareBackends(context, metrics, casters, clock, into: dict) -> None:
     for system in metrics:
         sub = system.GetMyContextFromRoot(context)
         poses = system.ConePoses(sub)
-        if not poses:
+        if not len(poses):
             continue
         query = system.get_query_object_input_port().Eval(sub)
         hits = {}
@@ -261,7 +277,9 @@ def RunChild(config: dict) -> dict:
     timer, stages = InstallStageTimer(clock)
     from pydrake.systems.analysis import Simulator
 
-    from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
+    MakeIgripDiagram = _Module(
+        "igrip_drake.app.diagrams.igrip_diagram"
+    ).MakeIgripDiagram
 
     scenario, inputs = BenchScene(
         config["objects"],

@@ -4,7 +4,8 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from igrip_drake.estimator.cones import ConeCameraRotation
-from igrip_drake.estimator.ray_casting import RenderRayCaster
+from igrip_drake.estimator.objects import WorldPoses
+from igrip_drake.estimator.ray_casting import PoseMatrices, RenderRayCaster
 from igrip_drake.estimator.systems.intent_metrics import (
     IntentMetrics,
     IntentMetricsParams,
@@ -90,4 +91,5 @@ def test_the_render_skips_only_cones_that_see_no_object(make_scene, scene_object
     rendered, _ = caster.Cast(query, poses, ranges=True)
     assert np.array_equal(labels, rendered)
     assert (labels[:2] >= 0).sum() > 100 and np.all(labels[2:] == -1)
-    assert list(caster._Seen(query, poses, False, None)) == [0, 1]
+    X_WR = WorldPoses(query, [o.frame_id for o in scene.objects])
+    assert list(caster.Seen(PoseMatrices(poses), X_WR, False)) == [0, 1]

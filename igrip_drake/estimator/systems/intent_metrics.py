@@ -6,7 +6,6 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from igrip_drake.estimator.cones import ConeCameraRotation
@@ -277,11 +276,12 @@ class IntentMetrics(LeafSystem):
     def rays_per_cone(self) -> int:
         return len(self._rays_C)
 
-    def ConePoses(self, context: Context) -> list[RigidTransform]:
-        """The cone camera poses X_WC this tick casts (after merging), e.g.
-        to cast them with another backend; empty when untracked."""
+    def ConePoses(self, context: Context) -> np.ndarray:
+        """The cone camera poses X_WC this tick casts (after merging), (M,
+        3, 4) [R_WC | p_WC], e.g. to cast them with another backend (a
+        RayCaster's Cast); none when untracked."""
         if not Tracked(self._tracking.Eval(context)):
-            return []
+            return np.zeros((0, 3, 4))
         future = self._trajectory.Eval(context).reshape(
             self._num_points, FUTURE_POINT_SIZE
         )
@@ -313,27 +313,29 @@ class IntentMetrics(LeafSystem):
     def _Cones(self, future: np.ndarray):
         """(origins, axes, poses, cast index) of this tick's cones: one per
         future point fast enough; a point close to the last cast cone (merge
-        distance and angle) reuses it (its cast index names that cone)."""
+        distance and angle) reuses it (its cast index names that cone).
+        poses: (M, 3, 4) [R_WC | p_WC] of the M cones cast."""
         axes = future[:, 3:] * self._axis_scale
         speeds = np.linalg.norm(axes, axis=1)
         # A point at rest has no axis to cast along, whatever min_speed is.
         fast = (speeds >= self._params.min_speed) & (speeds > 0)
         origins, axes = future[fast, :3], axes[fast]
         units = axes / speeds[fast, None]
-        poses, cast_index = [], np.empty(len(origins), dtype=int)
-        last = None
-        for k, (p_WF, axis_W) in enumerate(zip(origins, axes, strict=True)):
-            if last is not None and (
-                np.linalg.norm(p_WF - origins[last]) <= self._params.merge_distance
-                and units[k] @ units[last] >= self._cos_merge
+        cast, cast_index = [], np.empty(len(origins), dtype=int)
+        for k in range(len(origins)):
+            if cast and (
+                np.linalg.norm(origins[k] - origins[cast[-1]])
+                <= self._params.merge_distance
+                and units[k] @ units[cast[-1]] >= self._cos_merge
             ):
-                cast_index[k] = len(poses) - 1
+                cast_index[k] = len(cast) - 1
                 continue
-            poses.append(
-                RigidTransform(RotationMatrix(ConeCameraRotation(axis_W)), p_WF)
-            )
-            cast_index[k] = len(poses) - 1
-            last = k
+            cast.append(k)
+            cast_index[k] = len(cast) - 1
+        poses = np.empty((len(cast), 3, 4))
+        for m, k in enumerate(cast):
+            poses[m, :, :3] = ConeCameraRotation(axes[k])
+        poses[:, :, 3] = origins[cast]
         return origins, axes, poses, cast_index
 
     def _CastRays(self, query: QueryObject, future: np.ndarray, X_WR: np.ndarray):
@@ -342,16 +344,15 @@ class IntentMetrics(LeafSystem):
         origins, directions, poses, cast_index = self._Cones(future)
         hits = np.zeros(self._num_objects)
         impacts, impact_objects = [], []
-        if poses:
+        if len(poses):
             ranges = self._params.compute_impacts
             objects, depths = self._caster.Cast(query, poses, ranges, X_WR)
             rows = objects[cast_index]
             hits = np.bincount(rows[rows >= 0], minlength=self._num_objects)
             for c in cast_index if ranges else ():
                 hit = np.isfinite(depths[c])
-                X_WC = poses[c]
                 p_C = self._rays_C[hit] * depths[c][hit, None]
-                impacts.append(X_WC.multiply(p_C.T).T)
+                impacts.append(p_C @ poses[c, :, :3].T + poses[c, :, 3])
                 impact_objects.append(objects[c][hit])
         total_rays = self._num_points * self.rays_per_cone
         return hits / total_rays, origins, directions, impacts, impact_objects
