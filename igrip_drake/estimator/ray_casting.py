@@ -138,37 +138,34 @@ def CylinderSpheres(cylinders: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
 def SegmentsMeetCylinders(
     p_RC: np.ndarray, rays_R: np.ndarray, cylinders: np.ndarray, t_range
 ) -> np.ndarray:
-    """(P, n) bool: whether the segment p_RC[p] + t·rays_R[p, i], t in
-    t_range = (t0, t1), meets cylinder p ((P, 3) [radius, z_min, z_max]
+    """(P, n) bool: whether the segment p_RC[p] + t·rays_R[p, :, i], t in
+    t_range = (t0, t1), may meet cylinder p ((P, 3) [radius, z_min, z_max]
     about z_R), all in that cylinder's frame R (p_RC (P, 3), rays_R
-    (P, n, 3)).
+    (P, 3, n)).
 
     The segment meets the solid cylinder where its t-interval within the
     slab z_min ≤ z ≤ z_max and the one within the infinite cylinder
     x² + y² ≤ r² (a quadratic a·t² + 2b·t + c ≤ 0) overlap inside t_range.
+    A ray parallel to the axis or to the ends divides by 0: ±inf bounds
+    are right, and a 0/0 (NaN, which fmin/fmax ignore) leaves that side's
+    interval unbounded (conservative).
     """
-    r, z_low, z_high = (c[:, None] for c in cylinders.T)
-    o = p_RC[:, None, :]
-    dz = rays_R[..., 2]
-    flat = dz == 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ta, tb = (z_low - o[..., 2]) / dz, (z_high - o[..., 2]) / dz
-    inside = (z_low <= o[..., 2]) & (o[..., 2] <= z_high)
-    lo = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(ta, tb))
-    hi = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(ta, tb))
-    a = rays_R[..., 0] ** 2 + rays_R[..., 1] ** 2
-    b = o[..., 0] * rays_R[..., 0] + o[..., 1] * rays_R[..., 1]
-    c = o[..., 0] ** 2 + o[..., 1] ** 2 - r**2
+    r, z_low, z_high = cylinders[:, 0:1], cylinders[:, 1:2], cylinders[:, 2:3]
+    ox, oy, oz = p_RC[:, 0:1], p_RC[:, 1:2], p_RC[:, 2:3]
+    dx, dy, dz = rays_R[:, 0], rays_R[:, 1], rays_R[:, 2]
+    a = dx * dx + dy * dy
+    b = ox * dx + oy * dy
+    c = ox * ox + oy * oy - r * r
     disc = b * b - a * c
-    axial = a == 0.0  # along the axis: inside the radius or not at all
-    root = np.sqrt(np.maximum(disc, 0.0))
     with np.errstate(divide="ignore", invalid="ignore"):
-        t_in = np.where(axial, -np.inf, (-b - root) / a)
-        t_out = np.where(axial, np.inf, (-b + root) / a)
-    radial = np.where(axial, c <= 0.0, disc >= 0.0)
-    start = np.maximum(np.maximum(lo, t_in), t_range[0])
-    end = np.minimum(np.minimum(hi, t_out), t_range[1])
-    return radial & (start <= end)
+        inverse = 1.0 / dz
+        ta, tb = (z_low - oz) * inverse, (z_high - oz) * inverse
+        root = np.sqrt(disc)
+        t_in, t_out = (-b - root) / a, (-b + root) / a
+    start = np.fmax(np.fmax(np.fmin(ta, tb), t_in), t_range[0])
+    end = np.fmin(np.fmin(np.fmax(ta, tb), t_out), t_range[1])
+    # (Along the axis, a = 0: inside the radius, c ≤ 0, or nowhere.)
+    return (disc >= 0.0) & ((a > 0.0) | (c <= 0.0)) & (start <= end)
 
 
 def PoseMatrices(X_WC) -> np.ndarray:
@@ -186,7 +183,7 @@ class CandidateRays:
     Attributes:
       objects, cones: (P,) the (object j, cone k) of each pair that may meet.
       p_RC: (P, 3) the cone's origin in the object's frame R.
-      rays_R: (P, n, 3) the cone's rays in R (depth along z_C per unit t).
+      rays_R: (P, 3, n) the cone's rays in R (depth along z_C per unit t).
       meets: (P, n) whether the ray's segment meets the object's cylinder.
     """
 
@@ -229,6 +226,9 @@ class RayCaster:
             CULL_MARGIN,
         ]
         self._spheres = CylinderSpheres(self._cylinders)
+        self._first_spheres = np.searchsorted(
+            self._spheres[0], np.arange(len(self._cylinders))
+        )
 
     def Cast(
         self,
@@ -276,21 +276,24 @@ class RayCaster:
         K = len(X)
         if len(owners) == 0 or K == 0:
             empty = np.zeros(0, dtype=int)
-            rays = np.zeros((0, len(self._rays_C), 3))
+            n = len(self._rays_C)
             return CandidateRays(
-                empty, empty, np.zeros((0, 3)), rays, np.zeros(rays.shape[:2], bool)
+                empty,
+                empty,
+                np.zeros((0, 3)),
+                np.zeros((0, 3, n)),
+                np.zeros((0, n), bool),
             )
         centres = X_WR[owners, :, 3] + X_WR[owners, :, 2] * z_R[:, None]
         meet = ConesMeetSpheres(
             X[:, :, 3], X[:, :, 2], centres, radii, self._widest, self._max_range
         )
-        sphere, cone = np.nonzero(meet)
-        pairs = np.unique(owners[sphere] * K + cone)
-        j, k = pairs // K, pairs % K
-        R_WR, p_WR = X_WR[j, :, :3], X_WR[j, :, 3]
-        R_RC = np.matmul(R_WR.transpose(0, 2, 1), X[k, :, :3])
-        p_RC = np.einsum("pji,pj->pi", R_WR, X[k, :, 3] - p_WR)
-        rays_R = np.einsum("pab,nb->pna", R_RC, self._rays_C)
+        # Per object, any of its spheres (an object's spheres are contiguous).
+        j, k = np.nonzero(np.logical_or.reduceat(meet, self._first_spheres, axis=0))
+        R_RW = X_WR[j, :, :3].transpose(0, 2, 1)
+        R_RC = R_RW @ X[k, :, :3]
+        p_RC = (R_RW @ (X[k, :, 3] - X_WR[j, :, 3])[:, :, None])[:, :, 0]
+        rays_R = R_RC @ self._rays_C.T
         meets = SegmentsMeetCylinders(
             p_RC, rays_R, self._cylinders[j], (NEAR_CLIP, self._max_range)
         )

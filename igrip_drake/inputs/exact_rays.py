@@ -92,7 +92,7 @@ class ExactRayCaster(RayCaster):
         if len(pair) == 0:
             return
         j, k = candidates.objects[pair], candidates.cones[pair]
-        directions_R = candidates.rays_R[pair, i]
+        directions_R = candidates.rays_R[pair, :, i]
         # Rays start on the near clipping plane (depth NEAR_CLIP); with
         # unit-z directions the ray parameter is the depth along z_C.
         starts_R = candidates.p_RC[pair] + NEAR_CLIP * directions_R + self._offsets[j]
