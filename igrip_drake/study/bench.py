@@ -471,8 +471,9 @@ def _Jsonable(params: BenchParams) -> dict:
 
 def _Ratios(rows: list[dict]) -> dict:
     """This checkout against the compared one (ticks/s, from the median
-    tick), and each code's largest scene against its smallest (median
-    tick)."""
+    tick), the render's rays stage against the exact one's (mean ms per
+    tick, each in its own run), and each code's largest scene against its
+    smallest (median tick)."""
     by = {(r["code"], r["hands"], r["objects"], r["backend"]): r for r in rows}
     ratios = {}
     for (code, hands, objects, backend), row in by.items():
@@ -481,6 +482,15 @@ def _Ratios(rows: list[dict]) -> dict:
             ratios[f"speedup {backend} {hands}h×{objects}"] = (
                 row["ticks_per_s"] / base["ticks_per_s"]
             )
+    for (code, hands, objects, backend), row in by.items():
+        exact = by.get((code, hands, objects, "exact"))
+        if backend == "render" and exact is not None:
+            render_rays = row["stages_ms_per_tick"].get("rays")
+            exact_rays = exact["stages_ms_per_tick"].get("rays")
+            if render_rays and exact_rays:
+                ratios[f"{code} rays stage, render vs exact {hands}h×{objects}"] = (
+                    render_rays / exact_rays
+                )
     for code, hands, backend in {(c, h, b) for c, h, _, b in by}:
         counts = sorted(n for c, h, n, b in by if (c, h, b) == (code, hands, backend))
         if len(counts) > 1:

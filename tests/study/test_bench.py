@@ -1,8 +1,12 @@
 """igrip bench: one small configuration per backend, in child processes."""
 
+import importlib
 import json
 
+import pytest
+
 from igrip_drake.cli import main
+from igrip_drake.study import bench
 from igrip_drake.study.bench import STAGES
 
 
@@ -37,6 +41,15 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
         assert row["peak_rss_mb"] > 50
     backends = rows["render"]["backends"]
     assert backends["rays"] > 0 and backends["agreement"] >= 0.99
+    assert result["ratios"]["this rays stage, render vs exact 1h×5"] > 0
+
+
+def test_bench_imports_a_checkout_of_the_flat_layout(monkeypatch):
+    # A module missing from today's layout is looked up in the old one.
+    monkeypatch.setattr(bench, "OLD_LAYOUT", {"json.not_here": "json.decoder"})
+    assert bench._Module("json.not_here") is importlib.import_module("json.decoder")
+    with pytest.raises(ModuleNotFoundError):
+        bench._Module("json.nowhere")
 
 
 def test_bench_rejects_a_scene_it_cannot_build(capsys):
