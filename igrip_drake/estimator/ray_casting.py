@@ -139,33 +139,31 @@ def SegmentsMeetCylinders(
     p_RC: np.ndarray, rays_R: np.ndarray, cylinders: np.ndarray, t_range
 ) -> np.ndarray:
     """(P, n) bool: whether the segment p_RC[p] + t·rays_R[p, :, i], t in
-    t_range = (t0, t1), may meet cylinder p ((P, 3) [radius, z_min, z_max]
+    t_range = (t0, t1), meets cylinder p ((P, 3) [radius, z_min, z_max]
     about z_R), all in that cylinder's frame R (p_RC (P, 3), rays_R
     (P, 3, n)).
 
-    The segment meets the solid cylinder where its t-interval within the
-    slab z_min ≤ z ≤ z_max and the one within the infinite cylinder
-    x² + y² ≤ r² (a quadratic a·t² + 2b·t + c ≤ 0) overlap inside t_range.
-    A ray parallel to the axis or to the ends divides by 0: ±inf bounds
-    are right, and a 0/0 (NaN, which fmin/fmax ignore) leaves that side's
-    interval unbounded (conservative).
+    Within the slab z_min ≤ z ≤ z_max the segment spans t in [s, e]; its
+    squared distance to the axis minus r², f(t) = a·t² + 2b·t + c, is
+    convex, so the segment enters the cylinder iff s ≤ e and f ≤ 0 where
+    f is least on [s, e]: at −b/a clipped to it. A ray parallel to the ends
+    (dz = 0) gets ±inf slab bounds, or NaN from 0/0, and one along the axis
+    (a = 0) a NaN minimum: fmin/fmax ignore NaN, leaving those sides open
+    (conservative).
     """
     r, z_low, z_high = cylinders[:, 0:1], cylinders[:, 1:2], cylinders[:, 2:3]
     ox, oy, oz = p_RC[:, 0:1], p_RC[:, 1:2], p_RC[:, 2:3]
     dx, dy, dz = rays_R[:, 0], rays_R[:, 1], rays_R[:, 2]
-    a = dx * dx + dy * dy
-    b = ox * dx + oy * dy
-    c = ox * ox + oy * oy - r * r
-    disc = b * b - a * c
     with np.errstate(divide="ignore", invalid="ignore"):
         inverse = 1.0 / dz
         ta, tb = (z_low - oz) * inverse, (z_high - oz) * inverse
-        root = np.sqrt(disc)
-        t_in, t_out = (-b - root) / a, (-b + root) / a
-    start = np.fmax(np.fmax(np.fmin(ta, tb), t_in), t_range[0])
-    end = np.fmin(np.fmin(np.fmax(ta, tb), t_out), t_range[1])
-    # (Along the axis, a = 0: inside the radius, c ≤ 0, or nowhere.)
-    return (disc >= 0.0) & ((a > 0.0) | (c <= 0.0)) & (start <= end)
+        start = np.fmax(np.fmin(ta, tb), t_range[0])
+        end = np.fmin(np.fmax(ta, tb), t_range[1])
+        a = dx * dx + dy * dy
+        b = ox * dx + oy * dy
+        t = np.fmin(np.fmax(-b / a, start), end)
+    f = (a * t + 2.0 * b) * t + (ox * ox + oy * oy - r * r)
+    return (start <= end) & (f <= 0.0)
 
 
 def PoseMatrices(X_WC) -> np.ndarray:
