@@ -271,8 +271,7 @@ class RayCaster:
         the object's spheres (ConesMeetSpheres), and, per pair, which rays'
         segments meet its cylinder (SegmentsMeetCylinders)."""
         owners, z_R, radii = self._spheres
-        K = len(X)
-        if len(owners) == 0 or K == 0:
+        if len(owners) == 0 or len(X) == 0:
             empty = np.zeros(0, dtype=int)
             n = len(self._rays_C)
             return CandidateRays(
