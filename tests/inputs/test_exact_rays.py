@@ -1,22 +1,14 @@
 """The exact ray backend against the render, on the same cones."""
 
 import numpy as np
-from pydrake.geometry import SceneGraph
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import DiagramBuilder
 
 from igrip_drake.estimator.cones import ConeCameraRotation
-from igrip_drake.estimator.diagrams.igrip_estimator import AddIgripEstimator
 from igrip_drake.estimator.objects import WorldPoses
-from igrip_drake.estimator.params import EstimatorParams
 from igrip_drake.estimator.ray_casting import PoseMatrices, RenderRayCaster
 from igrip_drake.estimator.systems.intent_metrics import (
     IntentMetrics,
     IntentMetricsParams,
-)
-from igrip_drake.estimator.systems.object_pose_source import (
-    ObjectPoseSource,
-    ObjectPoseSourceParams,
 )
 from igrip_drake.inputs.exact_rays import ExactRayCaster
 
@@ -101,24 +93,3 @@ def test_the_render_skips_only_cones_that_see_no_object(make_scene, scene_object
     assert (labels[:2] >= 0).sum() > 100 and np.all(labels[2:] == -1)
     X_WR = WorldPoses(query, [o.frame_id for o in scene.objects])
     assert list(caster.Seen(PoseMatrices(poses), X_WR, False)) == [0, 1]
-
-
-def test_only_the_render_backend_adds_a_renderer(scene_objects):
-    # The exact backend needs none: SceneGraph then poses no render actors.
-    def Build(backend):
-        params = EstimatorParams()
-        params.intent_metrics.ray_backend = backend
-        builder = DiagramBuilder()
-        scene_graph = builder.AddSystem(SceneGraph())
-        poses = builder.AddSystem(
-            ObjectPoseSource(scene_graph, scene_objects, ObjectPoseSourceParams(), 0.1)
-        )
-        caster = lambda objects: ExactRayCaster(objects, params.intent_metrics)  # noqa: E731
-        AddIgripEstimator(
-            builder, scene_graph, poses.tracked_objects(), params, ["right"], caster
-        )
-        return scene_graph
-
-    renderer = IntentMetricsParams().renderer_name
-    assert Build("render").HasRenderer(renderer)
-    assert not Build("exact").HasRenderer(renderer)

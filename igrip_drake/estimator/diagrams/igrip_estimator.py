@@ -99,13 +99,13 @@ def AddIgripEstimator(
 
     The objects must already be registered in `scene_graph` (for example by
     ObjectPoseSource, or by a MultibodyPlant, with a perception role carrying
-    their RenderLabel and a watertight proximity geometry). For the render
-    ray backend, a VTK renderer named ``params.intent_metrics.renderer_name``
-    is added to `scene_graph` if it has none of that name. The hands'
-    ``hand_measurements`` inputs are left for the caller to connect.
-    `ray_caster`, called with the objects, makes each hand's ray backend
-    (ray_casting.RayCaster) for a ``ray_backend`` other than "render", e.g.
-    the exact one of igrip_drake.inputs.exact_rays.
+    their RenderLabel and a watertight proximity geometry). A VTK renderer
+    named ``params.intent_metrics.renderer_name`` is added to `scene_graph`
+    if it has none of that name. The hands' ``hand_measurements`` inputs are
+    left for the caller to connect. `ray_caster`, called with the objects,
+    makes each hand's ray backend (ray_casting.RayCaster) for a
+    ``ray_backend`` other than "render", e.g. the exact one of
+    igrip_drake.inputs.exact_rays.
 
     Returns:
       The per-hand ports; systems are named "<hand>/hand_state_estimator",
@@ -115,10 +115,7 @@ def AddIgripEstimator(
       needs, as their own outputs).
     """
     renderer = params.intent_metrics.renderer_name
-    # Only the render backend renders; without a renderer SceneGraph's pose
-    # updates skip its actors (at 32 objects, a sixth of the exact tick).
-    rendered = params.intent_metrics.ray_backend == "render"
-    if rendered and not scene_graph.HasRenderer(renderer):
+    if not scene_graph.HasRenderer(renderer):
         scene_graph.AddRenderer(renderer, MakeRenderEngineVtk(RenderEngineVtkParams()))
     period = params.update_period
     num_points = params.trajectory_predictor.num_points
