@@ -17,8 +17,12 @@ H_POSITION = np.eye(3, STATE_SIZE)
 
 def TransitionMatrix(dt: float) -> np.ndarray:
     """F(dt) of the constant-acceleration model (9×9)."""
-    block = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-    return np.kron(block, np.eye(3))
+    # np.kron(block, I3), written out: it runs several times per hand and tick.
+    F = np.eye(STATE_SIZE)
+    i = np.arange(3)
+    F[i, i + 3] = F[i + 3, i + 6] = dt
+    F[i, i + 6] = 0.5 * dt * dt
+    return F
 
 
 def ProcessNoise(dt: float, jerk_psd: float) -> np.ndarray:

@@ -51,3 +51,9 @@ def test_extrapolation_stops_where_the_hand_would_turn_back():
     assert np.all(np.diff(p[:, 0]) >= -1e-12)
     assert_allclose(v[-1], 0.0)
     assert 0.0 < p[-1, 0] < 0.1
+
+
+def test_transition_matrix_is_the_kronecker_product_of_the_1d_block():
+    for dt in (0.0, 1 / 30, 0.123, 2.0):
+        block = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+        np.testing.assert_array_equal(TransitionMatrix(dt), np.kron(block, np.eye(3)))
