@@ -22,89 +22,91 @@ default) or the paper's velocity-weighted sum of confidences (this module)."""
 class TargetSelectorParams:
     """Parameters of TargetSelector.
 
-    Attributes:
-      method: "evidence" (sequential goal inference, evidence.py: the
-        default) or "weighted_sum" (the paper's method, kept as its
-        baseline and for ablations); see SELECTOR_METHODS.
-      evidence: the evidence selector's parameters.
-
-    The other attributes are the weighted sum's; its per-metric confidences
-    (rays_saturation … future_distance_scale) also fill the
-    `metric_confidences` port whatever the method.
-
-      rays_saturation: ray-hit fraction that counts as full confidence.
-      approach_speed_floor: speed (m/s) below which the approach rate is
-        measured against this floor instead (a still hand approaches nothing).
-      distance_scale: distance (m) at which the distance confidence is 1/e.
-      future_distance_scale: the same for the future distance (m).
-      approach_sharpness: exponent k of the approach confidence
-        (−ḋ/|v|)^k = cos^k of the angle between the hand's velocity and the
-        direction to the object: objects 20° apart must not score alike.
-      transport_speed: speed (m/s) at which rays and distance derivative
-        start to dominate (the blend's centre).
-      speed_width: width of the blend (m/s).
-      close_distance: distance (m) to the nearest object under which the
-        distances dominate whatever the speed (a noisy speed estimate near
-        the object must not hand the decision to the rays).
-      close_width: width of that blend (m).
-      fast_weights, slow_weights: weights of [rays, distance derivative,
-        distance, future distance] in transport and when slow or close.
-      time_constant: of the confidences' exponential integration (s).
-      speed_time_constant: the velocity whose norm drives the weights is
-        averaged over this time (s; 0: the estimate as it is).
-      speed_uncertainty_gain: the weights' speed is that norm minus this
-        many standard deviations of the estimated velocity.
-      commit_threshold, release_threshold, commit_margin, switch_margin:
-        the hysteresis on the argmax (see confidence.NextTarget);
-      commit_share: the share of all confidences the best object needs to
-        commit (0: no such condition).
-      none_confidence: pseudo-confidence of "no target" in the probabilities.
-      require_approach: the movement gate, our safety addition to the
-        paper's method (whose study scores only the movement between onset
-        and contact, so it never meets a still hand; a device does): an
-        object becomes the target (commit or switch) only once the hand has
-        moved toward it beyond its position noise, i.e. its recent progress
-        toward the object, A_j ← e^{−dt/τ_a} A_j − ḋ_j dt, exceeds
-        `approach_sigmas` standard deviations of a displacement's noise,
-        √2 σ_p (σ_p per horizontal axis, from the Kalman covariance). With
-        the slow weights the distances alone reach the commit threshold
-        within 4 cm of an object; without the gate a still hand there
-        commits. False: the paper's method as published.
-      approach_window: τ_a (s), the window of that progress: about half a
-        reach's duration (0.6–1.8 s) and longer than the position noise's
-        correlation time (0.05–0.2 s), so that a reach's progress (its speed
-        × τ_a) outgrows the noise, which stays within a displacement's noise
-        however long the window.
-      approach_sigmas: the gate's one-sided significance, in standard
-        deviations (3: a 0.13 % chance per independent window that noise
-        alone passes it).
+    The attributes after `method` and `evidence` are the weighted sum's; its
+    per-metric confidences (rays_saturation … future_distance_scale) also fill
+    the `metric_confidences` port whatever the method.
     """
 
     method: str = "evidence"
+    """Either "evidence" (sequential goal inference, evidence.py: the default)
+    or "weighted_sum" (the paper's method, kept as its baseline and for
+    ablations); see SELECTOR_METHODS."""
     evidence: EvidenceParams = dataclasses.field(default_factory=EvidenceParams)
+    """The evidence selector's parameters."""
     rays_saturation: float = 0.5
+    """Ray-hit fraction that counts as full confidence."""
     approach_speed_floor: float = 0.15
+    """Speed (m/s) below which the approach rate is measured against this floor
+    instead (a still hand approaches nothing)."""
     approach_sharpness: float = 2.0
+    """Exponent k of the approach confidence (−ḋ/|v|)^k = cos^k of the angle
+    between the hand's velocity and the direction to the object: objects 20°
+    apart must not score alike."""
     distance_scale: float = 0.1
+    """Distance (m) at which the distance confidence is 1/e."""
     future_distance_scale: float = 0.1
+    """The same for the future distance (m)."""
     transport_speed: float = 0.25
+    """Speed (m/s) at which rays and distance derivative start to dominate (the
+    blend's centre)."""
     speed_width: float = 0.06
+    """Width of the blend (m/s)."""
     close_distance: float = 0.1
+    """Distance (m) to the nearest object under which the distances dominate
+    whatever the speed (a noisy speed estimate near the object must not hand the
+    decision to the rays)."""
     close_width: float = 0.02
+    """Width of that blend (m)."""
     fast_weights: list[float] = ListField(0.2, 0.6, 0.0, 0.2)
+    """Weights of [rays, distance derivative, distance, future distance] in
+    transport."""
     slow_weights: list[float] = ListField(0.0, 0.2, 0.5, 0.3)
+    """Weights of [rays, distance derivative, distance, future distance] when
+    slow or close."""
     time_constant: float = 0.15
+    """The time constant of the confidences' exponential integration (s)."""
     speed_time_constant: float = 0.2
+    """The velocity whose norm drives the weights is averaged over this time (s;
+    0: the estimate as it is)."""
     speed_uncertainty_gain: float = 0.5
+    """The weights' speed is that norm minus this many standard deviations of
+    the estimated velocity."""
     commit_threshold: float = 0.4
+    """The hysteresis on the argmax (see confidence.NextTarget): the confidence
+    the best object needs to become the target."""
     release_threshold: float = 0.25
+    """The hysteresis on the argmax: the confidence under which the target is
+    released."""
     commit_margin: float = 0.1
+    """The hysteresis on the argmax: the lead over the runner-up the best
+    object needs to become the target."""
     switch_margin: float = 0.1
+    """The hysteresis on the argmax: the lead over the target another object
+    needs to take its place."""
     commit_share: float = 0.0
+    """The share of all confidences the best object needs to commit (0: no such
+    condition)."""
     none_confidence: float = 0.3
+    """Pseudo-confidence of "no target" in the probabilities."""
     require_approach: bool = True
+    """The movement gate, our safety addition to the paper's method (whose study
+    scores only the movement between onset and contact, so it never meets a
+    still hand; a device does): an object becomes the target (commit or switch)
+    only once the hand has moved toward it beyond its position noise, i.e. its
+    recent progress toward the object, A_j ← e^{−dt/τ_a} A_j − ḋ_j dt, exceeds
+    `approach_sigmas` standard deviations of a displacement's noise, √2 σ_p (σ_p
+    per horizontal axis, from the Kalman covariance). With the slow weights the
+    distances alone reach the commit threshold within 4 cm of an object; without
+    the gate a still hand there commits. False: the paper's method as
+    published."""
     approach_window: float = 0.5
+    """τ_a (s), the window of that progress: about half a reach's duration
+    (0.6–1.8 s) and longer than the position noise's correlation time (0.05–0.2
+    s), so that a reach's progress (its speed × τ_a) outgrows the noise, which
+    stays within a displacement's noise however long the window."""
     approach_sigmas: float = 3.0
+    """The gate's one-sided significance, in standard deviations (3: a 0.13 %
+    chance per independent window that noise alone passes it)."""
 
 
 def MetricConfidences(
@@ -219,22 +221,19 @@ def NextTarget(
 
 @dataclasses.dataclass
 class SelectorState:
-    """What TargetSelector carries from tick to tick.
-
-    Attributes:
-      confidences: (N,) the integrated global confidences.
-      target: the current target (NO_TARGET for none).
-      velocity: the hand's velocity averaged over `speed_time_constant`,
-        whose norm drives the transport weights (noise averages out of it,
-        a real movement does not).
-      progress: (N,) A_j, the recent progress toward each object (m), the
-        movement gate's statistic (see `require_approach`).
-    """
+    """What TargetSelector carries from tick to tick."""
 
     confidences: np.ndarray
+    """(N,) the integrated global confidences."""
     target: int = NO_TARGET
+    """The current target (NO_TARGET for none)."""
     velocity: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    """The hand's velocity averaged over `speed_time_constant`, whose norm
+    drives the transport weights (noise averages out of it, a real movement does
+    not)."""
     progress: np.ndarray | None = None
+    """(N,) A_j, the recent progress toward each object (m), the movement gate's
+    statistic (see `require_approach`)."""
 
     def __post_init__(self):
         if self.progress is None:

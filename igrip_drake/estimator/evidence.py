@@ -138,55 +138,49 @@ NO_TARGET = -1
 
 @dataclasses.dataclass
 class EvidenceParams:
-    """Parameters of the evidence (sequential goal inference) selector.
-
-    Attributes:
-      window: τ_w (s), the time constant of the exponential window over
-        which the recent displacement and progress are taken.
-      heading_spread_deg: σ_h, the reaches' own heading spread about the
-        direction to their goal (deg): a path bowed by 5–10 % of its length
-        starts about 10–20° off.
-      idle_heading_deg: θ₀: a heading this far from an object is as likely
-        under idle motion as under a reach to it (deg).
-      decorrelation_length: ℓ, travel (m) per independent heading
-        observation.
-      max_evidence: Λ_max, the CUSUM's ceiling (nats).
-      leak_time_constant: τ_leak (s), the mean time a goal survives without
-        new evidence (away from the object).
-      future_distance_scale: σ_f (m): per observation, the predicted
-        position's distance to each object beyond the nearest one's, over
-        σ_f, counts against it (0: not used).
-      arrival_distance: within this distance (m) of an object's mesh, or of
-        it at the predicted points, a target is not released, and a hand
-        that has moved toward the object is arriving: its evidence neither
-        leaks nor falls.
-      arrival_rate: evidence (nats/s) that arriving adds (arrival after a
-        movement toward the object; nearness alone adds nothing).
-      approach_window: τ_a (s), the window of the progress toward each
-        object that arriving needs (see the module docstring).
-      approach_sigmas: z, the significance of that progress, in standard
-        deviations of a displacement's noise.
-      no_target_prior: π_∅.
-      commit_probability: posterior at which an object may be committed to.
-      release_probability: a committed object is dropped below this.
-      dwell: time (s) the commit test must hold before a commitment.
-    """
+    """Parameters of the evidence (sequential goal inference) selector."""
 
     window: float = 0.15
+    """τ_w (s), the time constant of the exponential window over which the
+    recent displacement and progress are taken."""
     heading_spread_deg: float = 15.0
+    """σ_h, the reaches' own heading spread about the direction to their goal
+    (deg): a path bowed by 5–10 % of its length starts about 10–20° off."""
     idle_heading_deg: float = 30.0
+    """θ₀: a heading this far from an object is as likely under idle motion as
+    under a reach to it (deg)."""
     decorrelation_length: float = 0.02
+    """ℓ, travel (m) per independent heading observation."""
     max_evidence: float = 8.0
+    """Λ_max, the CUSUM's ceiling (nats)."""
     leak_time_constant: float = 1.5
+    """τ_leak (s), the mean time a goal survives without new evidence (away from
+    the object)."""
     future_distance_scale: float = 0.1
+    """σ_f (m): per observation, the predicted position's distance to each
+    object beyond the nearest one's, over σ_f, counts against it (0: not
+    used)."""
     arrival_distance: float = 0.08
+    """Within this distance (m) of an object's mesh, or of it at the predicted
+    points, a target is not released, and a hand that has moved toward the
+    object is arriving: its evidence neither leaks nor falls."""
     arrival_rate: float = 6.0
+    """Evidence (nats/s) that arriving adds (arrival after a movement toward the
+    object; nearness alone adds nothing)."""
     approach_window: float = 0.5
+    """τ_a (s), the window of the progress toward each object that arriving
+    needs (see the module docstring)."""
     approach_sigmas: float = 3.0
+    """z, the significance of that progress, in standard deviations of a
+    displacement's noise."""
     no_target_prior: float = 0.5
+    """π_∅."""
     commit_probability: float = 0.6
+    """Posterior at which an object may be committed to."""
     release_probability: float = 0.4
+    """A committed object is dropped below this."""
     dwell: float = 0.0
+    """Time (s) the commit test must hold before a commitment."""
 
     def Check(self) -> None:
         """Raises ValueError naming the first field out of its range."""
@@ -216,26 +210,23 @@ class EvidenceParams:
 
 @dataclasses.dataclass
 class EvidenceState:
-    """What the evidence selector carries from tick to tick.
-
-    Attributes:
-      evidence: (N,) Λ_j, the CUSUM statistics (nats).
-      displacement: (2,) D, the hand's recent horizontal displacement (m).
-      progress: (N,) A_j, its recent progress toward each object (m).
-      target: the committed object (NO_TARGET for none).
-      candidate: the object passing the commit test (NO_TARGET for none).
-      dwell: how long it has passed it (s).
-      approach: (N,) the progress toward each object over the
-        `approach_window` (m), arrival's movement test.
-    """
+    """What the evidence selector carries from tick to tick."""
 
     evidence: np.ndarray
+    """(N,) Λ_j, the CUSUM statistics (nats)."""
     displacement: np.ndarray
+    """(2,) D, the hand's recent horizontal displacement (m)."""
     progress: np.ndarray
+    """(N,) A_j, its recent progress toward each object (m)."""
     target: int = NO_TARGET
+    """The committed object (NO_TARGET for none)."""
     candidate: int = NO_TARGET
+    """The object passing the commit test (NO_TARGET for none)."""
     dwell: float = 0.0
+    """How long it has passed it (s)."""
     approach: np.ndarray | None = None
+    """(N,) the progress toward each object over the `approach_window` (m),
+    arrival's movement test."""
 
     def __post_init__(self):
         if self.approach is None:

@@ -37,79 +37,74 @@ LAYOUT_KINDS = ("row", "spread", "depths", "close_pair", "small_line")
 
 @dataclasses.dataclass
 class LayoutParams:
-    """How layouts are drawn (W frame, m, degrees where named).
-
-    Attributes:
-      start: [x, y] of the point the layout is seen from (midway between the
-        rest points of the hands).
-      row_spacing: [min, max] centre-to-centre distance in a row.
-      row_distance: [min, max] distance of a row ahead of the start.
-      row_shift: [min, max] lateral offset of a row's centre.
-      spread_gap_deg: [min, max] angle between neighbours of a spread layout.
-      spread_span_deg: largest angle between its outermost objects.
-      spread_distance: [min, max] distance of a spread layout's objects.
-      depth_distance: [min, max] distances of a depth layout's objects.
-      depth_jitter: largest shift of an object's distance off even steps
-        from the least to the greatest distance.
-      depth_ahead_deg: largest turn of the nearest and farthest objects off
-        straight ahead (and of the others off their bearing).
-      depth_side_deg: bearing of the other objects off straight ahead.
-      depth_near_max_radius: widest bounding cylinder that takes the
-        nearest place of a depth layout: standing straight ahead, it lies
-        between the hands' ways to the farthest object, which pass its axis
-        about 9 cm off (rest points 15 cm to the sides, the nearest 0.2 m
-        and the farthest 0.5 m out), so a wider one (the cracker box, 8.6
-        cm) would block them; it then swaps places with the next object.
-      close_pair_spacing: [min, max] centre-to-centre distance of the pair.
-      small_diameter: [min, max] width of a small object.
-      small_height: [min, max] height of a small object (above its width, so
-        that its long axis stands up).
-      small_count: objects in a line of small objects.
-      small_spacing: centre-to-centre distance in that line.
-      small_distance: [min, max] distance of the line's centre ahead.
-      small_yaw_deg: [min, max] turn of the line about the vertical.
-      wrist_offset: [min, max] distance (m) the tracked point (a wrist) ends
-        short of the grasp point in a line of small objects.
-      min_gap: least distance between two objects' bounding cylinders.
-      path_clearance: least distance of the straight way from a rest point
-        to an object from any other object's bounding cylinder.
-      max_reach: greatest distance from a rest point to an object's axis
-        (each hand reaches every object).
-      empty_clearance: reaches toward empty table space need room: of the
-        straight ways from each rest point to a grid of table points 0.2-0.4
-        m away (-60° to 100° off straight ahead, outward), at least
-        `empty_share` must pass every object at this distance or more (the
-        simulator's `empty_reach_clearance`).
-      empty_share: that share.
-      attempts: draws before giving up on a layout.
-    """
+    """How layouts are drawn (W frame, m, degrees where named)."""
 
     start: list[float] = ListField(0.0, -0.12)
+    """[x, y] of the point the layout is seen from (midway between the rest
+    points of the hands)."""
     row_spacing: list[float] = ListField(0.15, 0.20)
+    """[min, max] centre-to-centre distance in a row."""
     row_distance: list[float] = ListField(0.28, 0.32)
+    """[min, max] distance of a row ahead of the start."""
     row_shift: list[float] = ListField(-0.03, 0.03)
+    """[min, max] lateral offset of a row's centre."""
     spread_gap_deg: list[float] = ListField(20.0, 60.0)
+    """[min, max] angle between neighbours of a spread layout."""
     spread_span_deg: float = 120.0
+    """Largest angle between its outermost objects."""
     spread_distance: list[float] = ListField(0.28, 0.40)
+    """[min, max] distance of a spread layout's objects."""
     depth_distance: list[float] = ListField(0.2, 0.5)
+    """[min, max] distances of a depth layout's objects."""
     depth_jitter: float = 0.02
+    """Largest shift of an object's distance off even steps from the least to
+    the greatest distance."""
     depth_ahead_deg: float = 10.0
+    """Largest turn of the nearest and farthest objects off straight ahead (and
+    of the others off their bearing)."""
     depth_side_deg: float = 45.0
+    """Bearing of the other objects off straight ahead."""
     depth_near_max_radius: float = 0.07
+    """Widest bounding cylinder that takes the nearest place of a depth layout:
+    standing straight ahead, it lies between the hands' ways to the farthest
+    object, which pass its axis about 9 cm off (rest points 15 cm to the sides,
+    the nearest 0.2 m and the farthest 0.5 m out), so a wider one (the cracker
+    box, 8.6 cm) would block them; it then swaps places with the next object."""
     close_pair_spacing: list[float] = ListField(0.12, 0.15)
+    """[min, max] centre-to-centre distance of the pair."""
     small_diameter: list[float] = ListField(0.05, 0.07)
+    """[min, max] width of a small object."""
     small_height: list[float] = ListField(0.08, 0.12)
+    """[min, max] height of a small object (above its width, so that its long
+    axis stands up)."""
     small_count: int = 4
+    """Objects in a line of small objects."""
     small_spacing: float = 0.10
+    """Centre-to-centre distance in that line."""
     small_distance: list[float] = ListField(0.25, 0.35)
+    """[min, max] distance of the line's centre ahead."""
     small_yaw_deg: list[float] = ListField(-20.0, 20.0)
+    """[min, max] turn of the line about the vertical."""
     wrist_offset: list[float] = ListField(0.05, 0.12)
+    """[min, max] distance (m) the tracked point (a wrist) ends short of the
+    grasp point in a line of small objects."""
     min_gap: float = 0.01
+    """Least distance between two objects' bounding cylinders."""
     path_clearance: float = 0.01
+    """Least distance of the straight way from a rest point to an object from
+    any other object's bounding cylinder."""
     max_reach: float = 0.55
+    """Greatest distance from a rest point to an object's axis (each hand
+    reaches every object)."""
     empty_clearance: float = 0.15
+    """Reaches toward empty table space need room: of the straight ways from
+    each rest point to a grid of table points 0.2-0.4 m away (-60° to 100° off
+    straight ahead, outward), at least `empty_share` must pass every object at
+    this distance or more (the simulator's `empty_reach_clearance`)."""
     empty_share: float = 0.1
+    """That share."""
     attempts: int = 500
+    """Draws before giving up on a layout."""
 
 
 @dataclasses.dataclass

@@ -19,28 +19,25 @@ from igrip_drake.estimator.fields import ListField
 
 @dataclasses.dataclass
 class TrialSpec:
-    """One trial of a session.
-
-    Attributes:
-      hand: "left" or "right".
-      target: the target object's name; empty for an idle segment.
-      grip: "palmar" or "pinch"; empty for an idle segment.
-      executed: True when the grasp is executed (the hand goes to contact),
-        False for a simulated grasp (the hand approaches as if to grasp and
-        stops short, no contact). Ignored for idle segments.
-      kind: "reach", or an idle segment: "rest" (hands still), "manipulation"
-        (small in-place hand motions), "empty_reach" (a reach to empty table
-        space).
-      camera_side: which stereo camera films the trial, "left" or "right";
-        the hand on the other side is seen worse.
-    """
+    """One trial of a session."""
 
     hand: str = "right"
+    """Either "left" or "right"."""
     target: str = ""
+    """The target object's name; empty for an idle segment."""
     grip: str = ""
+    """Either "palmar" or "pinch"; empty for an idle segment."""
     executed: bool = True
+    """True when the grasp is executed (the hand goes to contact), False for a
+    simulated grasp (the hand approaches as if to grasp and stops short, no
+    contact). Ignored for idle segments."""
     kind: str = "reach"
+    """Either "reach" or an idle segment: "rest" (hands still), "manipulation"
+    (small in-place hand motions), "empty_reach" (a reach to empty table
+    space)."""
     camera_side: str = "right"
+    """Which stereo camera films the trial, "left" or "right"; the hand on the
+    other side is seen worse."""
 
 
 @dataclasses.dataclass
@@ -75,53 +72,49 @@ class ParticipantParams:
 
 @dataclasses.dataclass
 class Participant:
-    """One simulated participant's characteristics (drawn by DrawParticipant).
-
-    Attributes:
-      participant_id: identifier written into the trials' ground truth.
-      regime: the speed regime ("slow", "ordinary" or "fast"; see
-        `SpeedRegimes`) the pace is drawn from.
-      duration_median: median transport time (s) of a reach of
-        `ReachSimulatorParams.reference_distance`, drawn from the regime.
-      duration_cv: spread of transport times (the log-normal's CV).
-      peak_time_fraction: mean time of the speed peak, as a fraction of the
-        movement time.
-      bow_fraction: largest lateral bow of the path, as a fraction of the
-        distance (each trial: 60-100 % of it, random side).
-      lift: typical rise of the path above the straight line (m).
-      correction_probability: share of reaches with a corrective sub-movement.
-      start_jitter: RMS horizontal offset of the start from the rest point (m).
-      rest_duration: mean rest before a reach (s); trials vary by +-0.15 s.
-      lateral_noise: sigma of the hand-point noise across the line of sight (m).
-      depth_noise_fraction: sigma along the line of sight, fraction of range.
-      noise_correlation_time: time constant of the AR(1) noise (s).
-      outlier_fraction: share of hand frames that are outliers.
-      dropout_fraction: share of hand frames that are missing (bursts).
-      latency: capture-to-availability delay (s), before jitter.
-      object_position_noise: RMS of the object position error (m).
-      object_rotation_noise_deg: RMS of the object rotation error (deg).
-      object_miss_probability: chance that a detection misses an object.
-    """
+    """One simulated participant's characteristics (drawn by DrawParticipant)."""
 
     participant_id: str = "P01"
+    """Identifier written into the trials' ground truth."""
     regime: str = "ordinary"
+    """The speed regime ("slow", "ordinary" or "fast"; see `SpeedRegimes`) the
+    pace is drawn from."""
     duration_median: float = 0.9
+    """Median transport time (s) of a reach of
+    `ReachSimulatorParams.reference_distance`, drawn from the regime."""
     duration_cv: float = 0.15
+    """Spread of transport times (the log-normal's CV)."""
     peak_time_fraction: float = 0.4
+    """Mean time of the speed peak, as a fraction of the movement time."""
     bow_fraction: float = 0.075
+    """Largest lateral bow of the path, as a fraction of the distance (each
+    trial: 60-100 % of it, random side)."""
     lift: float = 0.035
+    """Typical rise of the path above the straight line (m)."""
     correction_probability: float = 0.2
+    """Share of reaches with a corrective sub-movement."""
     start_jitter: float = 0.015
+    """RMS horizontal offset of the start from the rest point (m)."""
     rest_duration: float = 0.65
+    """Mean rest before a reach (s); trials vary by +-0.15 s."""
     lateral_noise: float = 0.005
+    """Sigma of the hand-point noise across the line of sight (m)."""
     depth_noise_fraction: float = 0.015
+    """Sigma along the line of sight, fraction of range."""
     noise_correlation_time: float = 0.1
+    """Time constant of the AR(1) noise (s)."""
     outlier_fraction: float = 0.035
+    """Share of hand frames that are outliers."""
     dropout_fraction: float = 0.03
+    """Share of hand frames that are missing (bursts)."""
     latency: float = 0.065
+    """Capture-to-availability delay (s), before jitter."""
     object_position_noise: float = 0.015
+    """RMS of the object position error (m)."""
     object_rotation_noise_deg: float = 3.5
+    """RMS of the object rotation error (deg)."""
     object_miss_probability: float = 0.05
+    """Chance that a detection misses an object."""
 
 
 SPEED_REGIMES = ("slow", "ordinary", "fast")
@@ -130,23 +123,20 @@ SPEED_REGIMES = ("slow", "ordinary", "fast")
 
 @dataclasses.dataclass
 class SpeedRegime:
-    """The pace of one kind of mover.
-
-    Attributes:
-      duration_median: [low, high] of a participant's median transport time
-        (s) at `ReachSimulatorParams.reference_distance`.
-      peak_speed_limits: [min, max] peak speed (m/s) of the main
-        sub-movement; its duration is stretched or shortened to stay inside.
-      duration_limits: [min, max] transport time (s); applied after the peak
-        speed limits, so a very long reach of a slow mover may peak a little
-        above its speed limit rather than last longer.
-      return_duration: [min, max] duration (s) of the return to rest.
-    """
+    """The pace of one kind of mover."""
 
     duration_median: list[float] = ListField(0.85, 1.05)
+    """[low, high] of a participant's median transport time (s) at
+    `ReachSimulatorParams.reference_distance`."""
     peak_speed_limits: list[float] = ListField(0.5, 1.0)
+    """[min, max] peak speed (m/s) of the main sub-movement; its duration is
+    stretched or shortened to stay inside."""
     duration_limits: list[float] = ListField(0.6, 1.5)
+    """[min, max] transport time (s); applied after the peak speed limits, so a
+    very long reach of a slow mover may peak a little above its speed limit
+    rather than last longer."""
     return_duration: list[float] = ListField(0.7, 1.0)
+    """[min, max] duration (s) of the return to rest."""
 
 
 def _Slow() -> SpeedRegime:
@@ -174,16 +164,14 @@ class SpeedRegimes:
     Unhurried and impaired people reach slowly (peak speeds 0.3-0.5 m/s,
     0.9-1.8 s for 0.2-0.3 m), others at 1 m/s and more; the ordinary pace
     lies between.
-
-    Attributes:
-      slow: peak speeds 0.3-0.5 m/s, 0.9-1.8 s.
-      ordinary: peak speeds 0.5-1.0 m/s, 0.6-1.5 s.
-      fast: peak speeds 1.0-1.3 m/s, 0.6-1.0 s.
     """
 
     slow: SpeedRegime = dataclasses.field(default_factory=_Slow)
+    """Peak speeds 0.3-0.5 m/s, 0.9-1.8 s."""
     ordinary: SpeedRegime = dataclasses.field(default_factory=SpeedRegime)
+    """Peak speeds 0.5-1.0 m/s, 0.6-1.5 s."""
     fast: SpeedRegime = dataclasses.field(default_factory=_Fast)
+    """Peak speeds 1.0-1.3 m/s, 0.6-1.0 s."""
 
     def Get(self, name: str) -> SpeedRegime:
         """The regime called `name` (one of SPEED_REGIMES)."""
@@ -208,255 +196,241 @@ class ManipulationParams:
     direction (elongated for cutting-like strokes), with a small vertical
     part, faded in and out; it is scaled to the burst's peak speed, within
     its extent.
-
-    Attributes:
-      duration: [min, max] duration (s) of a manipulation segment.
-      object_distance: [min, max] distance (m) of the work point from the
-        nearest object's bounding cylinder.
-      work_height: [min, max] height (m) of the hand point above the table.
-      work_area: [lateral, forward] half-width and depth (m) of the region,
-        in front of the hand's rest point, where work points are drawn.
-      approach_duration: [min, max] duration (s) of the moves from rest to the
-        work point and back.
-      burst_duration: [min, max] duration (s) of a burst of strokes.
-      pause_duration: [min, max] duration (s) of a pause between bursts.
-      pause_drift: [min, max] drift (m) of the hand during a pause.
-      peak_speed: [min, max] peak speed (m/s) of a burst.
-      extent: [min, max] largest excursion (m) of a burst from the work point,
-        per axis.
-      frequency: [min, max] frequencies (Hz) of the strokes' components.
-      components: sinusoids per axis.
-      elongation: [min, max] ratio of the across- to the along-stroke
-        amplitude (small: back-and-forth cutting; 1: round drawing).
-      vertical_share: vertical amplitude relative to the horizontal one.
-      fade: time (s) over which a burst fades in and out.
-      shift_probability: chance that the work point shifts after a burst.
-      shift_distance: [min, max] length (m) of such a shift.
-      shift_duration: [min, max] duration (s) of a shift.
-      candidates: work points drawn to choose one from.
-      shift_weight: how much more missing the shift distance costs than
-        missing the object distance, when a shifted work point is chosen.
-      component_weight: [min, max] relative amplitude of each sinusoid.
-      move_bow: sigma of the bow of the moves to, between and from work
-        points, as a fraction of their length (each axis).
-      pause_vertical_share: vertical part of a pause's drift, relative to
-        the horizontal one.
     """
 
     duration: list[float] = ListField(50.0, 70.0)
+    """[min, max] duration (s) of a manipulation segment."""
     object_distance: list[float] = ListField(0.15, 0.25)
+    """[min, max] distance (m) of the work point from the nearest object's
+    bounding cylinder."""
     work_height: list[float] = ListField(0.02, 0.06)
+    """[min, max] height (m) of the hand point above the table."""
     work_area: list[float] = ListField(0.2, 0.3)
+    """[lateral, forward] half-width and depth (m) of the region, in front of
+    the hand's rest point, where work points are drawn."""
     approach_duration: list[float] = ListField(0.8, 1.4)
+    """[min, max] duration (s) of the moves from rest to the work point and
+    back."""
     burst_duration: list[float] = ListField(1.5, 5.0)
+    """[min, max] duration (s) of a burst of strokes."""
     pause_duration: list[float] = ListField(0.3, 1.5)
+    """[min, max] duration (s) of a pause between bursts."""
     pause_drift: list[float] = ListField(0.0, 0.01)
+    """[min, max] drift (m) of the hand during a pause."""
     peak_speed: list[float] = ListField(0.2, 0.4)
+    """[min, max] peak speed (m/s) of a burst."""
     extent: list[float] = ListField(0.015, 0.04)
+    """[min, max] largest excursion (m) of a burst from the work point, per
+    axis."""
     frequency: list[float] = ListField(0.5, 2.5)
+    """[min, max] frequencies (Hz) of the strokes' components."""
     components: int = 3
+    """Sinusoids per axis."""
     elongation: list[float] = ListField(0.15, 1.0)
+    """[min, max] ratio of the across- to the along-stroke amplitude (small:
+    back-and-forth cutting; 1: round drawing)."""
     vertical_share: float = 0.15
+    """Vertical amplitude relative to the horizontal one."""
     fade: float = 0.25
+    """Time (s) over which a burst fades in and out."""
     shift_probability: float = 0.2
+    """Chance that the work point shifts after a burst."""
     shift_distance: list[float] = ListField(0.02, 0.06)
+    """[min, max] length (m) of such a shift."""
     shift_duration: list[float] = ListField(0.4, 0.8)
+    """[min, max] duration (s) of a shift."""
     candidates: int = 256
+    """Work points drawn to choose one from."""
     shift_weight: float = 10.0
+    """How much more missing the shift distance costs than missing the object
+    distance, when a shifted work point is chosen."""
     component_weight: list[float] = ListField(0.3, 1.0)
+    """[min, max] relative amplitude of each sinusoid."""
     move_bow: float = 0.1
+    """Sigma of the bow of the moves to, between and from work points, as a
+    fraction of their length (each axis)."""
     pause_vertical_share: float = 0.3
+    """Vertical part of a pause's drift, relative to the horizontal one."""
 
 
 @dataclasses.dataclass
 class MeasurementParams:
-    """How the hand point and the object poses are measured.
-
-    Attributes:
-      frame_rate: nominal camera rate (Hz).
-      timestamp_jitter: sigma of the capture-time jitter (s), clipped to
-        +-`timestamp_jitter_clip` of the frame period.
-      timestamp_jitter_clip: that clip, as a fraction of the frame period.
-      latency_jitter: sigma of the half-normal latency jitter (s), clipped
-        to `latency_jitter_clip` sigmas; received times are kept monotone.
-      latency_jitter_clip: that clip (sigmas).
-      field_of_view_deg: full cone angle of each camera; a hand outside it is
-        missing.
-      far_side_noise_factor: noise multiplier for the hand on the far side of
-        the trial's camera.
-      far_side_dropout_factor: dropout-rate multiplier for that hand.
-      grasp_dropout_factor: dropout-rate multiplier near the grasp
-        (occlusion), within `grasp_window` of contact.
-      grasp_window: half-width (s) of the window around contact.
-      dropout_burst_length: [min, max] frames of one dropout burst.
-      outlier_magnitude: [min, max] size (m) of an outlier's error.
-      outlier_lateral_share: how much of an outlier's error direction lies
-        across the line of sight (0 = pure depth).
-      confidence_near, confidence_far: mean tracker confidence of the hand on
-        the camera's side and of the other one; `confidence_noise` is its
-        sigma (uninformative of outliers, as real trackers often are).
-      confidence_limits: [min, max] of a frame's confidence.
-      object_rate: object pose detection rate (Hz).
-      object_noise_correlation: correlation of the object pose error from one
-        detection to the next.
-      object_occlusion_factor: miss-probability multiplier of the target
-        while the hand is at it.
-      object_miss_limit: the largest miss probability of a detection.
-    """
+    """How the hand point and the object poses are measured."""
 
     frame_rate: float = 30.0
+    """Nominal camera rate (Hz)."""
     timestamp_jitter: float = 0.002
+    """Sigma of the capture-time jitter (s), clipped to
+    +-`timestamp_jitter_clip` of the frame period."""
     timestamp_jitter_clip: float = 0.3
+    """That clip, as a fraction of the frame period."""
     latency_jitter: float = 0.005
+    """Sigma of the half-normal latency jitter (s), clipped to
+    `latency_jitter_clip` sigmas; received times are kept monotone."""
     latency_jitter_clip: float = 3.0
+    """That clip (sigmas)."""
     field_of_view_deg: float = 100.0
+    """Full cone angle of each camera; a hand outside it is missing."""
     far_side_noise_factor: float = 1.5
+    """Noise multiplier for the hand on the far side of the trial's camera."""
     far_side_dropout_factor: float = 2.0
+    """Dropout-rate multiplier for that hand."""
     grasp_dropout_factor: float = 3.0
+    """Dropout-rate multiplier near the grasp (occlusion), within `grasp_window`
+    of contact."""
     grasp_window: float = 0.3
+    """Half-width (s) of the window around contact."""
     dropout_burst_length: list[int] = ListField(2, 10)
+    """[min, max] frames of one dropout burst."""
     outlier_magnitude: list[float] = ListField(0.03, 0.10)
+    """[min, max] size (m) of an outlier's error."""
     outlier_lateral_share: float = 0.3
+    """How much of an outlier's error direction lies across the line of sight (0
+    = pure depth)."""
     confidence_near: float = 0.9
+    """Mean tracker confidence of the hand on the camera's side."""
     confidence_far: float = 0.75
+    """Mean tracker confidence of the other hand."""
     confidence_noise: float = 0.05
+    """The sigma of the tracker confidence (uninformative of outliers, as real
+    trackers often are)."""
     confidence_limits: list[float] = ListField(0.05, 1.0)
+    """[min, max] of a frame's confidence."""
     object_rate: float = 10.0
+    """Object pose detection rate (Hz)."""
     object_noise_correlation: float = 0.5
+    """Correlation of the object pose error from one detection to the next."""
     object_occlusion_factor: float = 3.0
+    """Miss-probability multiplier of the target while the hand is at it."""
     object_miss_limit: float = 0.9
+    """The largest miss probability of a detection."""
 
 
 @dataclasses.dataclass
 class ReachSimulatorParams:
-    """The simulated scene, task timing and measurement (W frame, SI).
-
-    Attributes:
-      participant: ranges of the participants' characteristics.
-      regimes: the paces of slow, ordinary and fast movers.
-      regime: the regime of a participant drawn without one being named.
-      manipulation: the in-place work of a "manipulation" idle segment.
-      measurement: the measurement model.
-      rest_position_left, rest_position_right: the hand point (palm centre)
-        at rest (m).
-      camera_position_left, camera_position_right: the stereo cameras (m),
-        at shoulder level left and right of the participant.
-      camera_target: the point both cameras look at (m).
-      reference_distance: reach distance (m) of the participant's median
-        duration.
-      duration_distance_exponent: transport time grows as distance^this.
-      peak_time_jitter: sigma of a trial's speed-peak fraction about the
-        participant's, clipped to `peak_time_limits`.
-      peak_time_limits: [min, max] of a trial's speed-peak fraction.
-      bow_scale: [min, max] of a trial's lateral bow, as a fraction of the
-        participant's `bow_fraction` (random side).
-      lift_scale: [min, max] of a trial's lift, as a fraction of the
-        participant's `lift`.
-      pinch_rise_share: a pinch (a higher point reached from above) also
-        rises early by this share of the height gained, and comes down onto
-        it: the path's height goes as dz (1 - (1 - s)^2) for 0.25.
-      correction_amplitude: [min, max] error (m) of the main sub-movement in
-        a corrected reach (mostly undershoot).
-      correction_undershoot_probability: share of corrected reaches whose
-        main sub-movement falls short (the others overshoot).
-      correction_along: [min, max] part of that error along the movement, as
-        a fraction of the amplitude.
-      correction_scatter: sigma of the error's other part (each axis), as a
-        fraction of the amplitude.
-      correction_duration: [min, max] duration (s) of the corrective
-        sub-movement.
-      correction_overlap: [min, max] time (s) the correction starts before
-        the main sub-movement ends.
-      palmar_height_fraction: [min, max] height of a palmar grasp point as a
-        fraction u of the object's height (0 = base, 1 = top).
-      palmar_clearance: [min, max] horizontal distance (m) of the palmar grasp
-        point beyond the object's radius.
-      pinch_height_fraction: [min, max] u of a pinch grasp point.
-      pinch_offset: [min, max] horizontal distance (m) of a pinch grasp point
-        from the object's axis, toward the hand.
-      approach_angle_jitter_deg: sigma of the approach side about the
-        direction from the object to the hand's start, clipped to
-        `approach_angle_clip` sigmas.
-      approach_angle_clip: that clip (sigmas).
-      simulated_stop_short: [min, max] distance (m) a simulated grasp stops
-        before the grasp point.
-      hand_point_offset: [min, max] distance (m) the tracked hand point ends
-        short of the grasp point, along the final approach: 0 for a palm
-        centre, several centimetres for a wrist point.
-      hold_duration: [min, max] hold at contact (s).
-      pause_duration: [min, max] pause of a simulated grasp (s).
-      return_lift: [min, max] lift (m) of the return path.
-      return_bow_share: the lateral bow of a return, as a fraction of the
-        participant's `bow_fraction` (random side).
-      rest_height_jitter: sigma (m) of the rest point's height, on top of the
-        participant's horizontal `start_jitter`.
-      rest_duration_variation: a trial's rest before moving lies within
-        +- this (s) of the participant's `rest_duration`, uniformly ...
-      rest_duration_limits: ... and within these [min, max] (s).
-      idle_duration: [min, max] duration (s) of a rest.
-      empty_reach_distance: [min, max] distance (m) of an empty reach.
-      empty_reach_clearance: least distance (m) of an empty reach's path to
-        any object's bounding cylinder.
-      empty_reach_bearing_deg: [min, max] direction of an empty reach, from
-        straight ahead (+y) toward the hand's own side.
-      empty_reach_height: [min, max] height (m) of its end above the table.
-      empty_reach_min_y: its end lies ahead of this y (m).
-      empty_reach_candidates: ends drawn to find one clear of the objects.
-      session_tail: time (s) recorded after the last trial ends.
-    """
+    """The simulated scene, task timing and measurement (W frame, SI)."""
 
     participant: ParticipantParams = dataclasses.field(
         default_factory=ParticipantParams
     )
+    """Ranges of the participants' characteristics."""
     regimes: SpeedRegimes = dataclasses.field(default_factory=SpeedRegimes)
+    """The paces of slow, ordinary and fast movers."""
     regime: str = "ordinary"
+    """The regime of a participant drawn without one being named."""
     manipulation: ManipulationParams = dataclasses.field(
         default_factory=ManipulationParams
     )
+    """The in-place work of a "manipulation" idle segment."""
     measurement: MeasurementParams = dataclasses.field(
         default_factory=MeasurementParams
     )
+    """The measurement model."""
     rest_position_left: list[float] = ListField(-0.15, -0.12, 0.04)
+    """The left hand point (palm centre) at rest (m)."""
     rest_position_right: list[float] = ListField(0.15, -0.12, 0.04)
+    """The right hand point (palm centre) at rest (m)."""
     camera_position_left: list[float] = ListField(-0.45, -0.35, 0.45)
+    """The left stereo camera (m), at shoulder level left of the participant."""
     camera_position_right: list[float] = ListField(0.45, -0.35, 0.45)
+    """The right stereo camera (m), at shoulder level right of the
+    participant."""
     camera_target: list[float] = ListField(0.0, 0.1, 0.0)
+    """The point both cameras look at (m)."""
     reference_distance: float = 0.35
+    """Reach distance (m) of the participant's median duration."""
     duration_distance_exponent: float = 0.3
+    """Transport time grows as distance^this."""
     peak_time_jitter: float = 0.015
+    """Sigma of a trial's speed-peak fraction about the participant's, clipped
+    to `peak_time_limits`."""
     peak_time_limits: list[float] = ListField(0.355, 0.445)
+    """[min, max] of a trial's speed-peak fraction."""
     bow_scale: list[float] = ListField(0.6, 1.0)
+    """[min, max] of a trial's lateral bow, as a fraction of the participant's
+    `bow_fraction` (random side)."""
     lift_scale: list[float] = ListField(0.7, 1.3)
+    """[min, max] of a trial's lift, as a fraction of the participant's
+    `lift`."""
     pinch_rise_share: float = 0.25
+    """A pinch (a higher point reached from above) also rises early by this
+    share of the height gained, and comes down onto it: the path's height goes
+    as dz (1 - (1 - s)^2) for 0.25."""
     correction_amplitude: list[float] = ListField(0.01, 0.03)
+    """[min, max] error (m) of the main sub-movement in a corrected reach
+    (mostly undershoot)."""
     correction_undershoot_probability: float = 0.75
+    """Share of corrected reaches whose main sub-movement falls short (the
+    others overshoot)."""
     correction_along: list[float] = ListField(0.6, 1.0)
+    """[min, max] part of that error along the movement, as a fraction of the
+    amplitude."""
     correction_scatter: float = 0.3
+    """Sigma of the error's other part (each axis), as a fraction of the
+    amplitude."""
     correction_duration: list[float] = ListField(0.15, 0.3)
+    """[min, max] duration (s) of the corrective sub-movement."""
     correction_overlap: list[float] = ListField(0.03, 0.1)
+    """[min, max] time (s) the correction starts before the main sub-movement
+    ends."""
     palmar_height_fraction: list[float] = ListField(0.35, 0.55)
+    """[min, max] height of a palmar grasp point as a fraction u of the object's
+    height (0 = base, 1 = top)."""
     palmar_clearance: list[float] = ListField(0.03, 0.05)
+    """[min, max] horizontal distance (m) of the palmar grasp point beyond the
+    object's radius."""
     pinch_height_fraction: list[float] = ListField(0.9, 1.1)
+    """[min, max] u of a pinch grasp point."""
     pinch_offset: list[float] = ListField(0.02, 0.05)
+    """[min, max] horizontal distance (m) of a pinch grasp point from the
+    object's axis, toward the hand."""
     approach_angle_jitter_deg: float = 15.0
+    """Sigma of the approach side about the direction from the object to the
+    hand's start, clipped to `approach_angle_clip` sigmas."""
     approach_angle_clip: float = 2.5
+    """That clip (sigmas)."""
     simulated_stop_short: list[float] = ListField(0.01, 0.03)
+    """[min, max] distance (m) a simulated grasp stops before the grasp
+    point."""
     hand_point_offset: list[float] = ListField(0.0, 0.0)
+    """[min, max] distance (m) the tracked hand point ends short of the grasp
+    point, along the final approach: 0 for a palm centre, several centimetres
+    for a wrist point."""
     hold_duration: list[float] = ListField(0.3, 0.6)
+    """[min, max] hold at contact (s)."""
     pause_duration: list[float] = ListField(0.3, 0.6)
+    """[min, max] pause of a simulated grasp (s)."""
     return_lift: list[float] = ListField(0.01, 0.03)
+    """[min, max] lift (m) of the return path."""
     return_bow_share: float = 0.3
+    """The lateral bow of a return, as a fraction of the participant's
+    `bow_fraction` (random side)."""
     rest_height_jitter: float = 0.002
+    """Sigma (m) of the rest point's height, on top of the participant's
+    horizontal `start_jitter`."""
     rest_duration_variation: float = 0.15
+    """A trial's rest before moving lies within +- this (s) of the participant's
+    `rest_duration`, uniformly ..."""
     rest_duration_limits: list[float] = ListField(0.3, 1.0)
+    """... and within these [min, max] (s)."""
     idle_duration: list[float] = ListField(3.0, 6.0)
+    """[min, max] duration (s) of a rest."""
     empty_reach_distance: list[float] = ListField(0.2, 0.4)
+    """[min, max] distance (m) of an empty reach."""
     empty_reach_clearance: float = 0.15
+    """Least distance (m) of an empty reach's path to any object's bounding
+    cylinder."""
     empty_reach_bearing_deg: list[float] = ListField(-60.0, 100.0)
+    """[min, max] direction of an empty reach, from straight ahead (+y) toward
+    the hand's own side."""
     empty_reach_height: list[float] = ListField(0.03, 0.06)
+    """[min, max] height (m) of its end above the table."""
     empty_reach_min_y: float = -0.3
+    """Its end lies ahead of this y (m)."""
     empty_reach_candidates: int = 128
+    """Ends drawn to find one clear of the objects."""
     session_tail: float = 0.1
+    """Time (s) recorded after the last trial ends."""
 
 
 # --- Checks and draws. ---

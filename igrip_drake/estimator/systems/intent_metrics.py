@@ -32,52 +32,47 @@ would need 149 GiB."""
 
 @dataclasses.dataclass
 class IntentMetricsParams:
-    """Parameters of IntentMetrics.
-
-    Attributes:
-      cone_angle_deg: full aperture of each cone of rays (deg), in (0, 180).
-      rays_across: rays across the cone's diameter (the render's width and
-        height in pixels; the cone keeps the pixels of the inscribed circle),
-        2 to MAX_RAYS_ACROSS.
-      max_range: rays stop at this range (m): an object 2 m away must not
-        count like one at 5 cm.
-      min_speed: no rays from a future point slower than this (m/s): its
-        direction means nothing.
-      ray_elevation_gain: the cones' axis is the local velocity with its
-        vertical part scaled by this gain: 1 casts along the velocity itself;
-        0 along its horizontal heading, which still finds the target while
-        the hand rises to come down on a cap or lifts off the table.
-      compute_impacts: also render depth, for ray ranges and impact points
-        (the visualiser draws them); the metrics need the labels only.
-      renderer_name: the SceneGraph renderer that casts the rays.
-      ray_backend: "render" (label images rendered by SceneGraph, the
-        default) or "exact" (the same rays cast against the objects' meshes
-        by an injected caster, see ray_casting.RayCaster).
-      merge_distance, merge_angle_deg: a future point within merge_distance
-        (m) of the last point whose cone was cast, its axis within
-        merge_angle_deg of that cone's, reuses that cone's hits instead of
-        casting again (slow hands put their future points close together);
-        0 casts every cone.
-      distance_threshold: the signed distances are exact up to this
-        distance (m); an object farther from the point than this (its
-        bounding cylinder, the broad phase, says so) gets the distance to its
-        bounding cylinder instead, a lower bound that is at least the
-        threshold. Its distance confidence exp(−d/scale) is then below
-        exp(−threshold/scale) either way (0.05 at 0.3 m with the default
-        0.1 m scale). inf: always exact.
-    """
+    """Parameters of IntentMetrics."""
 
     cone_angle_deg: float = 40.0
+    """Full aperture of each cone of rays (deg), in (0, 180)."""
     rays_across: int = 16
+    """Rays across the cone's diameter (the render's width and height in pixels;
+    the cone keeps the pixels of the inscribed circle), 2 to MAX_RAYS_ACROSS."""
     max_range: float = 0.5
+    """Rays stop at this range (m): an object 2 m away must not count like one
+    at 5 cm."""
     min_speed: float = 0.15
+    """No rays from a future point slower than this (m/s): its direction means
+    nothing."""
     ray_elevation_gain: float = 0.0
+    """The cones' axis is the local velocity with its vertical part scaled by
+    this gain: 1 casts along the velocity itself; 0 along its horizontal
+    heading, which still finds the target while the hand rises to come down on a
+    cap or lifts off the table."""
     compute_impacts: bool = False
+    """Also render depth, for ray ranges and impact points (the visualiser draws
+    them); the metrics need the labels only."""
     renderer_name: str = "igrip_renderer"
+    """The SceneGraph renderer that casts the rays."""
     ray_backend: str = "render"
+    """Either "render" (label images rendered by SceneGraph, the default) or "exact"
+    (the same rays cast against the objects' meshes by an injected caster, see
+    ray_casting.RayCaster)."""
     merge_distance: float = 0.0
+    """A future point within merge_distance (m) of the last point whose cone
+    was cast, its axis within `merge_angle_deg` of that cone's, reuses that
+    cone's hits instead of casting again (slow hands put their future points
+    close together); 0 casts every cone."""
     merge_angle_deg: float = 2.0
+    """The angle of that merge (see `merge_distance`)."""
     distance_threshold: float = 0.3
+    """The signed distances are exact up to this distance (m); an object farther
+    from the point than this (its bounding cylinder, the broad phase, says so)
+    gets the distance to its bounding cylinder instead, a lower bound that is at
+    least the threshold. Its distance confidence exp(−d/scale) is then below
+    exp(−threshold/scale) either way (0.05 at 0.3 m with the default 0.1 m
+    scale). inf: always exact."""
 
     def Check(self) -> None:
         """Raises ValueError "intent_metrics.FIELD: ..." for the first field
@@ -103,30 +98,29 @@ class IntentMetricsParams:
 
 @dataclasses.dataclass
 class IntentMetricsResult:
-    """Everything IntentMetrics computes in one frame (its cache entry).
-
-    Attributes:
-      metrics: (NUM_METRICS, N) rows in METRIC_NAMES order:
-        rays — fraction of all cast rays whose first hit is the object;
-        distance_derivative — d/dt of the hand's distance to the object's
-          axis z_R through its centre (m/s, negative when approaching);
-        distance — signed distance from the hand to the mesh (m);
-        future_distance — from the future points' barycentre to the mesh (m).
-      ray_origins: (K, 3) p_WF of the points rays were cast from.
-      impacts: per ray origin, (n, 3) p_W of its rays' first hits.
-      impact_objects: per ray origin, (n,) object index of each hit (-1 for
-        something that is not a tracked object).
-      ray_directions: (K, 3) the axis of each ray origin's cone, in W (its
-        velocity, the vertical part scaled by ray_elevation_gain).
-    """
+    """Everything IntentMetrics computes in one frame (its cache entry)."""
 
     metrics: np.ndarray
+    """(NUM_METRICS, N) rows in METRIC_NAMES order:
+
+    rays — fraction of all cast rays whose first hit is the object;
+    distance_derivative — d/dt of the hand's distance to the object's
+      axis z_R through its centre (m/s, negative when approaching);
+    distance — signed distance from the hand to the mesh (m);
+    future_distance — from the future points' barycentre to the mesh (m).
+    """
     ray_origins: np.ndarray
+    """(K, 3) p_WF of the points rays were cast from."""
     impacts: list[np.ndarray]
+    """Per ray origin, (n, 3) p_W of its rays' first hits."""
     impact_objects: list[np.ndarray]
+    """Per ray origin, (n,) object index of each hit (-1 for something that is
+    not a tracked object)."""
     ray_directions: np.ndarray = dataclasses.field(
         default_factory=lambda: np.zeros((0, 3))
     )
+    """(K, 3) the axis of each ray origin's cone, in W (its velocity, the
+    vertical part scaled by ray_elevation_gain)."""
 
     @staticmethod
     def Empty(num_objects: int) -> "IntentMetricsResult":

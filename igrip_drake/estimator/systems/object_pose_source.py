@@ -37,19 +37,16 @@ _TIMESTAMP, _DETECTED = POSE_SIZE, POSE_SIZE + 1
 
 @dataclasses.dataclass
 class ObjectPoseSourceParams:
-    """Parameters of ObjectPoseSource.
-
-    Attributes:
-      time_constant: of the exponential smoothing of detected poses (s);
-        detections are noisy (1–2 cm, 2–5°) and objects mostly still.
-      jump_distance: a detection this far (m) from the estimate is a jump...
-      jump_count: ...adopted outright after this many consecutive ones (the
-        object was moved), ignored otherwise (a wrong detection).
-    """
+    """Parameters of ObjectPoseSource."""
 
     time_constant: float = 0.5
+    """The time constant of the exponential smoothing of detected poses (s);
+    detections are noisy (1–2 cm, 2–5°) and objects mostly still."""
     jump_distance: float = 0.06
+    """A detection this far (m) from the estimate is a jump..."""
     jump_count: int = 3
+    """...adopted outright after this many consecutive ones (the object was
+    moved), ignored otherwise (a wrong detection)."""
 
 
 class ObjectPoseSource(LeafSystem):

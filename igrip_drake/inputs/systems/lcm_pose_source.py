@@ -128,26 +128,23 @@ class _Held:
 
 @dataclasses.dataclass
 class LcmPoseSourceParams:
-    """Parameters of LcmPoseSource.
-
-    Attributes:
-      poll_period: how often received messages are taken in (s); the poll
-        times are offset by half a period (odd milliseconds at 2 ms), so
-        that they never coincide with an estimator tick of 1/30 s.
-      gap: a timestamp this much after the previous one (s) is noted as a
-        gap (lost messages).
-      missing_ratio: a timestamp more than this many times the stream's
-        usual interval (the median of the latest ones) after the previous
-        one counts round(interval / usual) - 1 frames as missing.
-      clock_tolerance: timestamps within this of the diagram's clock (s)
-        are taken as on this machine's clock; others relative to the first
-        message (as if it came without latency).
-    """
+    """Parameters of LcmPoseSource."""
 
     poll_period: float = 0.002
+    """How often received messages are taken in (s); the poll times are offset
+    by half a period (odd milliseconds at 2 ms), so that they never coincide
+    with an estimator tick of 1/30 s."""
     gap: float = 0.2
+    """A timestamp this much after the previous one (s) is noted as a gap (lost
+    messages)."""
     missing_ratio: float = 1.5
+    """A timestamp more than this many times the stream's usual interval (the
+    median of the latest ones) after the previous one counts round(interval /
+    usual) - 1 frames as missing."""
     clock_tolerance: float = 10.0
+    """Timestamps within this of the diagram's clock (s) are taken as on this
+    machine's clock; others relative to the first message (as if it came without
+    latency)."""
 
 
 class LcmPoseSource(LeafSystem):

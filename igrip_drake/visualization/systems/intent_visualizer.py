@@ -39,31 +39,28 @@ from igrip_drake.visualization.overlays import (
 
 @dataclasses.dataclass
 class IntentVisualizerParams:
-    """Parameters of IntentVisualizer (sizes in m).
-
-    Attributes:
-      prefix: everything is drawn under "/<prefix>/<hand>/".
-      hand_radius: the hand sphere.
-      trail_length: past positions drawn as spheres (the past trajectory).
-      trail_every: one past position every this many ticks.
-      trail_radius: the past positions' spheres.
-      future_radius: the predicted points' spheres.
-      impact_radius: the ray impacts' dots.
-      max_impacts: impacts drawn per tick (an even subsample of all hits).
-      rim_rays: rays drawn per cone, on its rim (plus its axis).
-      bar_height: a confidence bar's height at confidence 1.
-    """
+    """Parameters of IntentVisualizer (sizes in m)."""
 
     prefix: str = "igrip"
+    """Everything is drawn under "/<prefix>/<hand>/"."""
     hand_radius: float = 0.018
+    """The hand sphere."""
     trail_length: int = 30
+    """Past positions drawn as spheres (the past trajectory)."""
     trail_every: int = 2
+    """One past position every this many ticks."""
     trail_radius: float = 0.005
+    """The past positions' spheres."""
     future_radius: float = 0.007
+    """The predicted points' spheres."""
     impact_radius: float = 0.004
+    """The ray impacts' dots."""
     max_impacts: int = 40
+    """Impacts drawn per tick (an even subsample of all hits)."""
     rim_rays: int = 8
+    """Rays drawn per cone, on its rim (plus its axis)."""
     bar_height: float = 0.12
+    """A confidence bar's height at confidence 1."""
 
 
 class IntentVisualizer(LeafSystem):
