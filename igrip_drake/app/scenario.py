@@ -26,7 +26,7 @@ from igrip_drake.inputs.recording import HANDS, ReadRecording, Recording
 from igrip_drake.simulation.simulator import (
     DefaultSessionTrials,
     ReachSimulatorParams,
-    SimulateSession,
+    SimulateSessionWithTruth,
     TrialSpec,
 )
 from igrip_drake.visualization.systems.intent_visualizer import IntentVisualizerParams
@@ -429,9 +429,9 @@ def LoadScenarioInputs(scenario: Scenario) -> ScenarioInputs:
         scenario.hands = ScenarioHands(scenario)
         placed = [_PlaceObject(scenario, i) for i in range(len(scenario.objects))]
         try:
-            recording = SimulateSession(
+            recording = SimulateSessionWithTruth(
                 placed, source.trials, source.simulator, seed=source.seed
-            )
+            ).recording
         except ValueError as e:
             raise ScenarioError(f"source: {e}") from None
         return ScenarioInputs(recording, placed)

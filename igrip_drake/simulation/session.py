@@ -188,20 +188,3 @@ def SimulateSessionWithTruth(
         dropouts=hands.dropouts,
         trials=[s.truth for s in segments],
     )
-
-
-def SimulateSession(
-    objects: Sequence[PlacedObject],
-    trials: Sequence[TrialSpec],
-    params: ReachSimulatorParams | None = None,
-    seed: int = 0,
-    participant: Participant | None = None,
-) -> Recording:
-    """Simulates a session of trials and returns its recording.
-
-    See SimulateSessionWithTruth for the arguments; this returns only what a
-    tracker would have written (with the ground-truth trials).
-    """
-    return SimulateSessionWithTruth(
-        objects, trials, params, seed, participant
-    ).recording

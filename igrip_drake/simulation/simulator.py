@@ -47,7 +47,6 @@ from igrip_drake.simulation.planners import TrialTruth
 from igrip_drake.simulation.session import (
     DefaultSessionTrials,
     SimulatedSession,
-    SimulateSession,
     SimulateSessionWithTruth,
 )
 
@@ -60,7 +59,6 @@ __all__ = [
     "Participant",
     "ParticipantParams",
     "ReachSimulatorParams",
-    "SimulateSession",
     "SimulateSessionWithTruth",
     "SimulatedSession",
     "SpeedRegime",

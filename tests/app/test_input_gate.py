@@ -428,7 +428,7 @@ def no_work(monkeypatch, request):
     monkeypatch.setattr(sweep, "RunSweep", _Fail)
     monkeypatch.setattr(bench, "RunBench", _Fail)
     if stage in ("simulation", "inputs"):
-        monkeypatch.setattr(scenario, "SimulateSession", _Fail)
+        monkeypatch.setattr(scenario, "SimulateSessionWithTruth", _Fail)
     if stage == "inputs":
         monkeypatch.setattr(scenario, "LoadScenarioInputs", _Fail)
         monkeypatch.setattr(scenario, "ReadRecording", _Fail)

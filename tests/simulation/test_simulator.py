@@ -17,7 +17,6 @@ from igrip_drake.simulation.simulator import (
     Participant,
     ParticipantParams,
     ReachSimulatorParams,
-    SimulateSession,
     SimulateSessionWithTruth,
     TrialSpec,
 )
@@ -124,7 +123,7 @@ def test_default_session(objects):
             "palmar",
             "pinch",
         ]
-    recording = SimulateSession(objects, trials)
+    recording = SimulateSessionWithTruth(objects, trials).recording
     assert 10.0 < recording.duration <= 40.0
     assert len(recording.trials) == len(trials)
     n = recording.num_frames
@@ -439,7 +438,9 @@ def test_idle_segments(objects):
 def test_empty_reach_without_room(objects):
     params = ReachSimulatorParams(empty_reach_clearance=2.0)
     with pytest.raises(ValueError, match="no empty table location"):
-        SimulateSession(objects, [TrialSpec("right", kind="empty_reach")], params)
+        SimulateSessionWithTruth(
+            objects, [TrialSpec("right", kind="empty_reach")], params
+        )
 
 
 def test_empty_reach_in_a_crowded_layout_takes_the_clearest_way(objects):
@@ -475,10 +476,10 @@ def _AssertSameRecording(a, b):
 
 def test_same_seed_same_session(objects):
     trials = DefaultSessionTrials()
-    a = SimulateSession(objects, trials, seed=3)
-    b = SimulateSession(objects, trials, seed=3)
+    a = SimulateSessionWithTruth(objects, trials, seed=3).recording
+    b = SimulateSessionWithTruth(objects, trials, seed=3).recording
     _AssertSameRecording(a, b)
-    c = SimulateSession(objects, trials, seed=4)
+    c = SimulateSessionWithTruth(objects, trials, seed=4).recording
     assert len(c.times) != len(a.times) or not np.array_equal(c.times, a.times)
     n = min(len(a.times), len(c.times))
     assert not np.allclose(a.hands["right"][:n], c.hands["right"][:n], equal_nan=True)
@@ -550,7 +551,7 @@ def test_cohort_durations(objects):
 )
 def test_bad_trial_specs(objects, spec, message):
     with pytest.raises(ValueError, match=message) as info:
-        SimulateSession(objects, [TrialSpec("left", NAMES[0], "palmar"), spec])
+        SimulateSessionWithTruth(objects, [TrialSpec("left", NAMES[0], "palmar"), spec])
     assert str(info.value).startswith("trial 1")
 
 
@@ -573,18 +574,18 @@ rest_position_right: [0.2, -0.1, 0.04]
         ),
         data="trials: [{hand: left, target: 006_mustard_bottle, grip: palmar}]",
     ).trials
-    recording = SimulateSession(objects, trials, params, seed=1)
+    recording = SimulateSessionWithTruth(objects, trials, params, seed=1).recording
     assert np.median(np.diff(recording.times)) == pytest.approx(1 / 60, abs=1e-3)
     assert (recording.received_times - recording.times).min() >= 0.07
     with pytest.raises(ValueError, match="range"):
-        SimulateSession(
+        SimulateSessionWithTruth(
             objects, trials, ReachSimulatorParams(hold_duration=[0.6, 0.3]), seed=1
         )
 
 
 def test_written_and_read_back(objects, tmp_path):
     trials = DefaultSessionTrials() + [TrialSpec("right", kind="manipulation")]
-    recording = SimulateSession(objects, trials, seed=2)
+    recording = SimulateSessionWithTruth(objects, trials, seed=2).recording
     WriteRecording(recording, tmp_path / "session.jsonl", length_unit="mm")
     loaded = ReadRecording(tmp_path / "session.jsonl")
     np.testing.assert_allclose(loaded.hands["left"], recording.hands["left"], atol=1e-6)
