@@ -139,22 +139,18 @@ class SpeedRegime:
     """[min, max] duration (s) of the return to rest."""
 
 
-def _Slow() -> SpeedRegime:
-    return SpeedRegime(
-        duration_median=[1.15, 1.45],
-        peak_speed_limits=[0.3, 0.5],
-        duration_limits=[0.9, 1.8],
-        return_duration=[1.0, 1.4],
-    )
+_PACES = {
+    "slow": ([1.15, 1.45], [0.3, 0.5], [0.9, 1.8], [1.0, 1.4]),
+    "fast": ([0.55, 0.65], [1.0, 1.3], [0.6, 1.0], [0.55, 0.75]),
+}
+"""The slow and fast movers' default figures, in SpeedRegime's field order
+(duration_median, peak_speed_limits, duration_limits, return_duration); the
+ordinary mover's are SpeedRegime's own defaults."""
 
 
-def _Fast() -> SpeedRegime:
-    return SpeedRegime(
-        duration_median=[0.55, 0.65],
-        peak_speed_limits=[1.0, 1.3],
-        duration_limits=[0.6, 1.0],
-        return_duration=[0.55, 0.75],
-    )
+def _Pace(name: str) -> SpeedRegime:
+    """The default regime `name` of _PACES, with lists of its own."""
+    return SpeedRegime(*(list(values) for values in _PACES[name]))
 
 
 @dataclasses.dataclass
@@ -166,11 +162,11 @@ class SpeedRegimes:
     lies between.
     """
 
-    slow: SpeedRegime = dataclasses.field(default_factory=_Slow)
+    slow: SpeedRegime = dataclasses.field(default_factory=lambda: _Pace("slow"))
     """Peak speeds 0.3-0.5 m/s, 0.9-1.8 s."""
     ordinary: SpeedRegime = dataclasses.field(default_factory=SpeedRegime)
     """Peak speeds 0.5-1.0 m/s, 0.6-1.5 s."""
-    fast: SpeedRegime = dataclasses.field(default_factory=_Fast)
+    fast: SpeedRegime = dataclasses.field(default_factory=lambda: _Pace("fast"))
     """Peak speeds 1.0-1.3 m/s, 0.6-1.0 s."""
 
     def Get(self, name: str) -> SpeedRegime:
