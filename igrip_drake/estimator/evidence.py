@@ -88,9 +88,13 @@ leaks nor falls and gains `arrival_rate` nats per second: arrival after an
 approach is evidence of a reach. Arrival without movement is not: a still
 or drifting hand beside an object (the distance alone, whatever it is)
 changes nothing, since its B_j stays within the noise; there its Λ_j
-evolves as anywhere else. A committed target within the zone (by distance)
-is not released. While the hand is not tracked every Λ_j leaks and no
-evidence comes.
+evolves as anywhere else. A committed target is not released while the
+hand is within its zone (by distance) or still moving toward it (B_j
+beyond the noise, as above): a reach that slows, or whose path bends
+near its end (a wrist point that stops short, a close neighbour), keeps
+its target until it stops or turns away, which empties B_j within about
+τ_a; another object that passes the commit test still replaces it.
+While the hand is not tracked every Λ_j leaks and no evidence comes.
 
 The posterior, with prior P(∅) = π_∅ and P(j) = (1 − π_∅) / N:
 
@@ -100,12 +104,13 @@ Commit (Wald's SPRT read on the posterior, A = p / (1 − p)): to the most
 probable object once its posterior reaches p = `commit_probability` (held
 for `dwell` seconds, 0 by default: the threshold crossing is the SPRT's
 decision); a committed object is held while its posterior is at least
-`release_probability` (or the hand is in its arrival zone), replaced by another
+`release_probability` (or while the hand is in its arrival zone or still
+moving toward it), replaced by another
 object that passes the commit test, and dropped at once when the hand is
 lost. Hence a still hand never activates (no travel, no evidence, and no
 arrival without an approach), however close to an object; a hand
 that leaves its object or stops away from it drops the decision (negative
-evidence, or the leak).
+evidence, or the leak, once its movement toward the object has ended).
 
 Assumptions: objects stand upright (the approach is measured across their
 vertical axis); the hand point travels roughly straight toward its goal
@@ -294,10 +299,12 @@ def NextCommitment(
     period: float,
     state: EvidenceState,
     posterior: np.ndarray,
-    in_zone: np.ndarray | None = None,
+    held: np.ndarray | None = None,
 ) -> tuple[int, int, float]:
-    """(target, candidate, dwell) after this tick's posterior; a target in
-    whose arrival zone the hand is (`in_zone`, per object) is not released."""
+    """(target, candidate, dwell) after this tick's posterior; a target that
+    `held` marks (per object: the hand is in its arrival zone or still
+    approaching it) is not released, though another object that passes the
+    commit test replaces it."""
     objects = posterior[:-1]
     if len(objects) == 0:
         return NO_TARGET, NO_TARGET, 0.0
@@ -310,9 +317,9 @@ def NextCommitment(
     else:
         dwell = period
     target = state.target
-    held = in_zone is not None and bool(in_zone[max(target, 0)])
+    keep = held is not None and bool(held[max(target, 0)])
     if target != NO_TARGET and objects[target] < params.release_probability:
-        target = target if held else NO_TARGET
+        target = target if keep else NO_TARGET
     # The dwell counts ticks passed: compare with half a tick's slack.
     if candidate != NO_TARGET and dwell >= params.dwell - 0.5 * period:
         target = candidate
@@ -380,12 +387,16 @@ def EvidenceStep(
     approach -= metrics[1] * period
     sigma_p = HorizontalPositionStd(covariance)
     # Arriving: near j, having moved toward j beyond the position noise.
-    arriving = in_zone & Approached(approach, sigma_p, p.approach_sigmas)
-    held = state.evidence + np.maximum(increments, 0.0) + p.arrival_rate * period
+    approached = Approached(approach, sigma_p, p.approach_sigmas)
+    arriving = in_zone & approached
+    gained = state.evidence + np.maximum(increments, 0.0) + p.arrival_rate * period
     free = state.evidence * leak + increments
-    evidence = Bounded(np.where(arriving, held, free), p)
+    evidence = Bounded(np.where(arriving, gained, free), p)
     posterior = Posterior(p, evidence)
-    target, candidate, dwell = NextCommitment(p, period, state, posterior, in_zone)
+    # A target is kept while the hand is at it or still moving toward it.
+    target, candidate, dwell = NextCommitment(
+        p, period, state, posterior, in_zone | approached
+    )
     next_state = EvidenceState(
         evidence, displacement, progress, target, candidate, dwell, approach
     )

@@ -174,6 +174,40 @@ def test_commitment_needs_the_dwell():
         assert (target == 0) == (tick >= 4)
 
 
+def test_a_target_the_hand_still_moves_toward_is_not_released():
+    """Below the release probability a target is kept while `held` marks it
+    (the hand at it or still approaching it), dropped otherwise, and
+    replaced by an object that passes the commit test in either case."""
+    params = EvidenceParams()
+    state = dataclasses.replace(evidence.EvidenceState.Initial(3), target=1)
+    weak = np.array([0.2, 0.3, 0.1, 0.4])  # target 1 below release (0.4)
+    held = np.array([False, True, False])
+    kept = evidence.NextCommitment(params, PERIOD, state, weak, held)
+    dropped = evidence.NextCommitment(params, PERIOD, state, weak, ~held)
+    assert kept[0] == 1 and dropped[0] == NO_TARGET
+    other = np.array([0.7, 0.1, 0.1, 0.1])  # object 0 passes the commit test
+    assert evidence.NextCommitment(params, PERIOD, state, other, held)[0] == 0
+
+
+def test_step_keeps_a_target_the_hand_still_approaches():
+    """EvidenceStep holds a committed target whose posterior fell below the
+    release probability while the hand's recent progress toward it is beyond
+    the noise, 15 cm outside its arrival zone; without that progress it is
+    released."""
+    p = np.array([0.0, 0.02])
+    v = 0.05 * OBJECTS[1] / np.linalg.norm(OBJECTS[1])  # slowly toward 1
+    x = np.concatenate([p, [0.05], v, [0.0], np.zeros(3)])
+    weak = dataclasses.replace(evidence.EvidenceState.Initial(3), target=1)
+    approaching = dataclasses.replace(weak, approach=np.array([0.0, 0.1, 0.0]))
+    params = EvidenceParams()
+    for state, expected in ((approaching, 1), (weak, NO_TARGET)):
+        after, posterior = evidence.EvidenceStep(
+            params, PERIOD, state, Metrics(p, v), x, Covariance(), True
+        )
+        assert posterior[1] < params.release_probability
+        assert after.target == expected
+
+
 @pytest.mark.parametrize(
     "field, value",
     [
