@@ -314,7 +314,12 @@ def _CheckEstimator(scenario: Scenario) -> Problems:
                 "expected 4 non-negative weights (rays, distance derivative,"
                 " distance, future distance) with a positive sum",
             )
-    for block in (estimator.trajectory_predictor, estimator.intent_metrics):
+    blocks = (
+        estimator.grasp_point,
+        estimator.trajectory_predictor,
+        estimator.intent_metrics,
+    )
+    for block in blocks:
         try:
             block.Check()
         except ValueError as e:  # "block.field: message"

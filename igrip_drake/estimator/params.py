@@ -2,6 +2,7 @@
 
 import dataclasses
 
+from igrip_drake.estimator.systems.grasp_point import GraspPointParams
 from igrip_drake.estimator.systems.grip_selector import GripSelectorParams
 from igrip_drake.estimator.systems.hand_state_estimator import HandStateEstimatorParams
 from igrip_drake.estimator.systems.intent_metrics import IntentMetricsParams
@@ -27,6 +28,7 @@ class EstimatorParams:
 
     update_period: float = 1.0 / 30.0
     hand_state_estimator: HandStateEstimatorParams = _Defaults(HandStateEstimatorParams)
+    grasp_point: GraspPointParams = _Defaults(GraspPointParams)
     trajectory_predictor: TrajectoryPredictorParams = _Defaults(
         TrajectoryPredictorParams
     )

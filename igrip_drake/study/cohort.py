@@ -41,6 +41,7 @@ from igrip_drake.app.scenario import (
 )
 from igrip_drake.estimator.confidence import ReplaySelector, TargetSelectorParams
 from igrip_drake.estimator.objects import GRIPS, PlacedObject
+from igrip_drake.estimator.systems.grasp_point import WRIST_OFFSET
 from igrip_drake.estimator.wires import NUM_METRICS
 from igrip_drake.inputs.models import DefaultCacheDir, LoadCatalogue
 from igrip_drake.inputs.recording import (
@@ -211,16 +212,23 @@ def ParticipantScenario(
     base: Scenario, kind: str, params: CohortParams, rng: np.random.Generator
 ) -> Scenario:
     """The base scenario with one participant's layout (and, for a line of
-    small objects, the wrist as the tracked hand point)."""
+    small objects, the wrist as the tracked hand point: the simulator's
+    point stops short by a drawn offset, and the estimator is told it
+    tracks a wrist, as a user of a wrist tracker would configure it)."""
     objects = _LayoutObjects(base, kind, params.layout, rng)
     simulator = base.source.simulator
+    estimator = base.estimator
     if kind == "small_line":
         simulator = dataclasses.replace(
             simulator, hand_point_offset=list(params.layout.wrist_offset)
         )
+        grasp = dataclasses.replace(estimator.grasp_point, offset=WRIST_OFFSET)
+        estimator = dataclasses.replace(estimator, grasp_point=grasp)
     source = dataclasses.replace(base.source, simulator=simulator)
     hands = ScenarioHands(base)
-    return dataclasses.replace(base, objects=objects, source=source, hands=hands)
+    return dataclasses.replace(
+        base, objects=objects, source=source, hands=hands, estimator=estimator
+    )
 
 
 def ParticipantConditions(params: CohortParams) -> list[tuple[str, str]]:

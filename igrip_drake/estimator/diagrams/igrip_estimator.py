@@ -15,6 +15,7 @@ from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 from igrip_drake.estimator.objects import TrackedObject
 from igrip_drake.estimator.params import EstimatorParams
 from igrip_drake.estimator.ray_casting import RayCaster
+from igrip_drake.estimator.systems.grasp_point import GraspPoint
 from igrip_drake.estimator.systems.grip_selector import GripSelector
 from igrip_drake.estimator.systems.hand_state_estimator import HandStateEstimator
 from igrip_drake.estimator.systems.intent_metrics import IntentMetrics
@@ -26,6 +27,7 @@ HAND_STATE_OUTPUTS = (
     "estimated_hand_state",
     "hand_state_covariance",
     "hand_tracking",
+    "grasp_point_state",
     "target_object_index",
     "target_confidence",
     "object_confidences",
@@ -109,7 +111,7 @@ def AddIgripEstimator(
 
     Returns:
       The per-hand ports; systems are named "<hand>/hand_state_estimator",
-      "<hand>/trajectory_predictor", "<hand>/intent_metrics",
+      "<hand>/grasp_point", "<hand>/trajectory_predictor", "<hand>/intent_metrics",
       "<hand>/target_selector", "<hand>/grip_selector" and
       "<hand>/target_distance" (the hand-to-object distances a device
       needs, as their own outputs).
@@ -125,6 +127,9 @@ def AddIgripEstimator(
         estimator = builder.AddNamedSystem(
             f"{hand}/hand_state_estimator",
             HandStateEstimator(params.hand_state_estimator, period),
+        )
+        grasp = builder.AddNamedSystem(
+            f"{hand}/grasp_point", GraspPoint(params.grasp_point, period)
         )
         predictor = builder.AddNamedSystem(
             f"{hand}/trajectory_predictor",
@@ -150,8 +155,19 @@ def AddIgripEstimator(
         distance = builder.AddNamedSystem(
             f"{hand}/target_distance", TargetDistance(len(objects))
         )
-        state = estimator.get_estimated_hand_state_output_port()
         tracking = estimator.get_hand_tracking_output_port()
+        builder.Connect(
+            estimator.get_estimated_hand_state_output_port(),
+            grasp.get_estimated_hand_state_input_port(),
+        )
+        builder.Connect(
+            estimator.get_hand_state_covariance_output_port(),
+            grasp.get_hand_state_covariance_input_port(),
+        )
+        builder.Connect(tracking, grasp.get_hand_tracking_input_port())
+        # Everything downstream reads the grasp point (the tracked point when
+        # params.grasp_point.offset is 0).
+        state = grasp.get_grasp_point_state_output_port()
         trajectory = predictor.get_future_trajectory_output_port()
         for consumer in (predictor, metrics, target, grip):
             builder.Connect(state, consumer.get_estimated_hand_state_input_port())
@@ -180,7 +196,7 @@ def AddIgripEstimator(
             distance.get_last_intent_metrics_input_port(),
         )
         outputs = {}
-        for system in (estimator, predictor, metrics, target, grip, distance):
+        for system in (estimator, grasp, predictor, metrics, target, grip, distance):
             for i in range(system.num_output_ports()):
                 port = system.get_output_port(i)
                 outputs[port.get_name()] = port

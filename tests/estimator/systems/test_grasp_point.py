@@ -1,0 +1,105 @@
+import dataclasses
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from igrip_drake.estimator.systems.grasp_point import (
+    WRIST_OFFSET,
+    GraspPoint,
+    GraspPointParams,
+    GraspPointStep,
+)
+
+PERIOD = 1 / 30
+COVARIANCE = np.diag(np.repeat([0.005**2, 0.1**2, 1.0], 3)).ravel()
+
+
+def State(p, v):
+    return np.concatenate([p, v, np.zeros(3)])
+
+
+def Steps(params, states, tracked=None):
+    """GraspPointStep along a sequence of states; the grasp states."""
+    displacement, heading = np.zeros(2), np.zeros(2)
+    out = []
+    for k, x in enumerate(states):
+        ok = True if tracked is None else bool(tracked[k])
+        displacement, heading, grasp = GraspPointStep(
+            params, PERIOD, displacement, heading, x, COVARIANCE, ok
+        )
+        out.append(grasp)
+    return np.array(out)
+
+
+def Moving(speed=0.5, ticks=30, direction=(1.0, 0.0)):
+    u = np.append(np.asarray(direction) / np.linalg.norm(direction), 0.0)
+    return [State(speed * k * PERIOD * u, speed * u) for k in range(ticks)]
+
+
+def test_offset_zero_passes_the_state_through_unchanged():
+    states = Moving()
+    assert np.array_equal(Steps(GraspPointParams(), states), np.array(states))
+
+
+def test_the_grasp_point_lies_offset_ahead_along_the_heading():
+    params = GraspPointParams(offset=WRIST_OFFSET)
+    states = Moving(direction=(1.0, 1.0))
+    grasp = Steps(params, states)
+    ahead = WRIST_OFFSET * np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    assert_allclose(grasp[-1, :3], states[-1][:3] + ahead, atol=1e-12)
+    assert_allclose(grasp[:, 3:], np.array(states)[:, 3:])  # v, a unchanged
+
+
+def test_no_heading_no_offset_and_a_still_hand_keeps_its_heading():
+    params = GraspPointParams(offset=WRIST_OFFSET)
+    still = [State([0.1, 0.2, 0.0], [0.0, 0.0, 0.0])] * 30
+    assert_allclose(Steps(params, still), np.array(still))  # never moved
+    moved = Moving(ticks=20)
+    stopped = [State(moved[-1][:3], np.zeros(3))] * 60
+    grasp = Steps(params, moved + stopped)
+    assert_allclose(grasp[-1, :3], moved[-1][:3] + [WRIST_OFFSET, 0.0, 0.0])
+
+
+def test_a_lost_hand_forgets_its_heading():
+    params = GraspPointParams(offset=WRIST_OFFSET)
+    states = Moving(ticks=40)
+    tracked = np.ones(40, dtype=bool)
+    tracked[20] = False
+    grasp = Steps(params, states, tracked)
+    assert_allclose(grasp[20], states[20])  # lost: the tracked point
+    assert_allclose(grasp[21, :3], states[21][:3])  # no heading yet
+    assert_allclose(grasp[-1, :3], states[-1][:3] + [WRIST_OFFSET, 0.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    "field, value", [("offset", -0.01), ("heading_window", 0.0), ("heading_sigmas", -1)]
+)
+def test_check_names_the_bad_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        dataclasses.replace(GraspPointParams(), **{field: value}).Check()
+
+
+def test_system_outputs_this_ticks_step_and_the_update_stores_it():
+    params = GraspPointParams(offset=WRIST_OFFSET)
+    system = GraspPoint(params, PERIOD)
+    context = system.CreateDefaultContext()
+    x = State([0.0, 0.0, 0.0], [0.5, 0.0, 0.0])
+    system.get_estimated_hand_state_input_port().FixValue(context, x)
+    system.get_hand_state_covariance_input_port().FixValue(context, COVARIANCE)
+    system.get_hand_tracking_input_port().FixValue(context, [1.0, 0.0])
+    expected = Steps(params, [x] * 6)
+    assert system.num_discrete_state_groups() == 2
+    for k in range(6):
+        output = system.get_grasp_point_state_output_port().Eval(context)
+        assert_allclose(output, expected[k], atol=1e-12)
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+    assert expected[-1][0] == WRIST_OFFSET  # the heading was found
+
+
+def test_ports_and_feedthrough():
+    system = GraspPoint(GraspPointParams(), PERIOD)
+    assert system.GetInputPort("estimated_hand_state").size() == 9
+    assert system.GetInputPort("hand_state_covariance").size() == 81
+    assert system.GetOutputPort("grasp_point_state").size() == 9
+    assert system.HasDirectFeedthrough(0, 0)
