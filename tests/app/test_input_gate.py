@@ -218,6 +218,17 @@ CASES = [
         "inputs",
     ),
     (
+        "grasp_point offset -0.08",
+        [
+            "run",
+            *MUSTARD,
+            "--scenario_text",
+            "{estimator: {grasp_point: {offset: -0.08}}}",
+        ],
+        "estimator.grasp_point.offset: expected 0 or more (m)",
+        "inputs",
+    ),
+    (
         "rays_across 100000",
         [
             "run",

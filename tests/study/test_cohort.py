@@ -10,6 +10,7 @@ from igrip_drake.app.runner import RunScenario
 from igrip_drake.app.scenario import PrepareObject, Scenario
 from igrip_drake.cli import main
 from igrip_drake.estimator.confidence import SELECTOR_METHODS, ReplaySelector
+from igrip_drake.estimator.systems.grasp_point import WRIST_OFFSET
 from igrip_drake.inputs.recording import Trial
 from igrip_drake.simulation.layouts import LAYOUT_KINDS
 from igrip_drake.study import cohort
@@ -74,6 +75,10 @@ def test_default_cohort_spans_regimes_and_layouts(default_cohort):
         reaches = [t for t in task.trials if t.kind == "reach"]
         assert {t.target for t in reaches} <= set(names)
         offset = task.scenario.source.simulator.hand_point_offset
+        # The estimator is told the tracked point is a wrist, not how short
+        # of the object it stops.
+        grasp = task.scenario.estimator.grasp_point.offset
+        assert grasp == (WRIST_OFFSET if task.layout == "small_line" else 0.0)
         if task.layout == "small_line":
             assert names == ["small_1", "small_2", "small_3", "small_4"]
             widths = [
