@@ -227,6 +227,16 @@ def _BuildLiveDiagram(
     scenario's estimator → per hand IntentSignal → LcmPublisherSystem; the
     decisions logged (RUN_REPORT_OUTPUTS), and the per-frame CSV streamed to
     `log_stream` if given (HandLogWriter)."""
+    # The placements are only a prior: adopt each object's first detection,
+    # as `igrip run` on the recording written here starts from it.
+    estimator = scenario.estimator
+    poses = dataclasses.replace(
+        estimator.object_pose_source, adopt_first_detection=True
+    )
+    scenario = dataclasses.replace(
+        scenario,
+        estimator=dataclasses.replace(estimator, object_pose_source=poses),
+    )
     builder = DiagramBuilder()
     builder.AddNamedSystem("lcm", LcmInterfaceSystem(lcm))
     subscriber = builder.AddNamedSystem(

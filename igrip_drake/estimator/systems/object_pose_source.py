@@ -47,6 +47,12 @@ class ObjectPoseSourceParams:
     jump_count: int = 3
     """...adopted outright after this many consecutive ones (the object was
     moved), ignored otherwise (a wrong detection)."""
+    adopt_first_detection: bool = False
+    """Whether an object's first detection replaces its initial pose
+    outright, however far from it: for initial poses that are only a prior
+    (a live scene's placements; a recording's replay starts from the first
+    detections themselves). Otherwise the initial pose is an estimate like
+    any other, and a first detection far from it must persist."""
 
 
 class ObjectPoseSource(LeafSystem):
@@ -255,7 +261,8 @@ class ObjectPoseSource(LeafSystem):
         `dt` (s, n) after their previous ones.
 
         Per object: a detection farther than jump_distance from the held
-        position is one more pending jump, and ignored until jump_count of
+        position (unless it is the first and adopt_first_detection is set)
+        is one more pending jump, and ignored until jump_count of
         them in a row, then adopted outright (alpha = 1); a near one is
         blended in with alpha = 1 − exp(−dt/time_constant) (first order).
         The detected quaternion is taken on the held one's side (q and −q
@@ -264,6 +271,8 @@ class ObjectPoseSource(LeafSystem):
         p = self._params
         detected = self._Detected(observations, j)
         far = np.linalg.norm(detected[:, :3] - poses[:, :3], axis=1) > p.jump_distance
+        if p.adopt_first_detection:
+            far &= np.isfinite(dt)  # never detected: dt is inf
         jumps = np.where(far, jumps + 1, 0.0)
         waiting = far & (jumps < p.jump_count)
         alpha = np.where(far, 1.0, 1.0 - np.exp(-dt / p.time_constant))

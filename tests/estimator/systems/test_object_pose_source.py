@@ -102,6 +102,26 @@ def test_a_single_wrong_detection_is_ignored_a_move_is_adopted(source, scene_obj
     assert_allclose(poses[0, :3], scene_objects[0].X_WR[:3, 3] + moved, atol=1e-9)
 
 
+def test_a_first_detection_replaces_a_prior_only_when_told(scene_objects):
+    """With adopt_first_detection an object's first detection replaces its
+    initial pose however far from it (a live scene's placements are only a
+    prior); later far detections still have to persist."""
+    far = [0.3, 0.0, 0.0]
+    params = ObjectPoseSourceParams(adopt_first_detection=True)
+    system = ObjectPoseSource(SceneGraph(), scene_objects, params, 0.1)
+    first = [[Observation(scene_objects[0], far, 0.1), np.zeros(9)]]
+    poses, _ = Run(system, first)
+    assert_allclose(poses[0, :3], scene_objects[0].X_WR[:3, 3] + far, atol=1e-9)
+    wrong = [*first, [Observation(scene_objects[0], [0.3, 0.1, 0.0], 0.2), np.zeros(9)]]
+    poses, _ = Run(system, wrong)
+    assert_allclose(poses[0, :3], scene_objects[0].X_WR[:3, 3] + far, atol=1e-9)
+    default = ObjectPoseSource(
+        SceneGraph(), scene_objects, ObjectPoseSourceParams(), 0.1
+    )
+    poses, _ = Run(default, first)
+    assert_allclose(poses[0, :3], scene_objects[0].X_WR[:3, 3], atol=1e-9)
+
+
 def test_object_poses_is_the_pose_state_group(source, scene_objects):
     _, system = source
     poses, context = Run(system, [np.zeros(2 * OBSERVATION_SIZE)])
