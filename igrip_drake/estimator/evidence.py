@@ -379,13 +379,13 @@ def EvidenceStep(
     forget = np.exp(-period / p.window)
     displacement = forget * state.displacement + np.asarray(x_WH)[3:5] * period
     progress = forget * state.progress - metrics[1] * period
+    sigma_p = HorizontalPositionStd(covariance)
     increments = EvidenceIncrements(
-        p, period, displacement, progress, HorizontalPositionStd(covariance), metrics[3]
+        p, period, displacement, progress, sigma_p, metrics[3]
     )
     in_zone = np.minimum(metrics[2], metrics[3]) <= p.arrival_distance
     approach = np.exp(-period / p.approach_window) * state.approach
     approach -= metrics[1] * period
-    sigma_p = HorizontalPositionStd(covariance)
     # Arriving: near j, having moved toward j beyond the position noise.
     approached = Approached(approach, sigma_p, p.approach_sigmas)
     arriving = in_zone & approached

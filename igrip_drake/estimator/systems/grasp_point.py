@@ -70,6 +70,8 @@ def GraspPointStep(
       is_tracked: False while the hand is lost: no heading, no offset.
     """
     x = np.array(x_WH, dtype=float)
+    if params.offset == 0.0:  # a palm-centre point: nothing to follow
+        return np.asarray(displacement), np.asarray(heading), x
     if not is_tracked:
         return np.zeros(2), np.zeros(2), x
     forget = np.exp(-period / params.heading_window)
