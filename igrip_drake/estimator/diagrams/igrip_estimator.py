@@ -150,7 +150,13 @@ def AddIgripEstimator(
         )
         grip = builder.AddNamedSystem(
             f"{hand}/grip_selector",
-            GripSelector(objects, num_points, params.grip_selector, period),
+            GripSelector(
+                objects,
+                num_points,
+                params.grip_selector,
+                period,
+                grasp_offset=params.grasp_point.offset,
+            ),
         )
         distance = builder.AddNamedSystem(
             f"{hand}/target_distance", TargetDistance(len(objects))

@@ -22,6 +22,16 @@ the target commits (on the development cohort, seed 101: the palmar grip
 right at the target's first commitment in 51 % of strict reaches; with the
 arc, joint target + grip strict 47.7 → 57.0 % on the same targets).
 
+A tracked wrist (GraspPointParams.offset > 0: the estimate input is the
+wrist's point moved `offset` ahead horizontally, to where the hand closes)
+arrives above the grasp: the hand's axis at arrival descends like the
+path, at m_a, so the point it closes on lies −m_a·offset below the wrist's
+height (GripSelector's `grasp_offset`). On the development cohort's line of
+small objects, whose palmar and pinch bands are 1.2 cm apart, the wrist's
+arrival height read palmar grasps as pinch (palmar right at contact in 22 %
+of reaches); with the drop, the line's grip (paper rule) went 53.1 →
+73.4 % (seed 7: 48.4 → 75.0 %).
+
 The heights are smoothed (first order, `time_constant`) before the zones.
 The zones' hysteresis (the gap keeps the previous grip) holds a decision
 that is being output: it applies to the object that was the target at the
@@ -74,9 +84,14 @@ class GripSelectorParams:
       arrival_slope: for "heading", m_a, the vertical slope (m of height per
         m of horizontal approach) at which the hand point arrives: 0 arrives
         level, negative comes down onto the grasp. A slope, not a speed: the
-        same for slow and fast movers. −0.2 (about 11° down) on the
-        development cohort (seed 101), where 0 to −0.4 score within 3 points
-        of joint strict success.
+        same for slow and fast movers. −0.4 (about 22° down) on the
+        development cohort (seed 101, every layout, with the wrist's drop
+        below): joint strict 62.2 % at −0.2, 63.8 at −0.3, 65.4 at −0.4,
+        65.6 at −0.5 and 66.1 at −0.6, where the nearer layouts gain and the
+        objects at different distances lose (71.9, 73.4, 71.9, 68.8,
+        65.6 %); the reaches' own final slopes, over their last 0.15 s,
+        have medians of −0.15 to −0.6 by layout. Checked on seed 7: joint
+        strict 60.2 % at −0.2 without the drop, 63.8 % at −0.4 with it.
       time_constant: of the first-order smoothing of the heights (s):
         0.05 on the development cohort, where the truth object's grip is
         right at τ = 0.4 / 0.5 / 0.6 of the reach in 65 / 80 / 85 % of
@@ -88,7 +103,7 @@ class GripSelectorParams:
     reference_point: str = "heading"
     approach_clearance: float = 0.04
     max_lookahead: float = 0.4
-    arrival_slope: float = -0.2
+    arrival_slope: float = -0.4
     time_constant: float = 0.05
 
 
@@ -198,13 +213,17 @@ def ReferenceHeights(
     objects: GripZoneArrays,
     p_RH: np.ndarray,
     v_RH: np.ndarray,
+    grasp_offset: float = 0.0,
 ) -> np.ndarray:
     """The unsmoothed reference height in every object frame (…, N), for the
     reference points that need only the hand's position and velocity in
-    the frames R (…, N, 3): "heading" and "hand"."""
+    the frames R (…, N, 3): "heading" and "hand". `grasp_offset` is how far
+    the hand point was moved ahead of the tracked point (GraspPoint's
+    offset; see GripSelector): "heading" lowers its arrival height by
+    the arrival slope over that distance."""
     p = params
     if p.reference_point == "heading":
-        return ArrivalHeights(
+        arrival = ArrivalHeights(
             p_RH,
             v_RH,
             objects.radii,
@@ -212,6 +231,7 @@ def ReferenceHeights(
             p.max_lookahead,
             p.arrival_slope,
         )
+        return arrival + p.arrival_slope * grasp_offset
     if p.reference_point == "hand":
         return np.asarray(p_RH, dtype=float)[..., 2]
     raise ValueError(
@@ -254,14 +274,16 @@ def ReplayGrips(
     v_RH: np.ndarray,
     tracked: np.ndarray,
     targets: np.ndarray,
+    grasp_offset: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """GripSelector over a logged sequence, e.g. to tune it without the
     diagram: given the hand's position and velocity in each object frame
-    at each tick (T, N, 3) (what its step reads: the estimate of that tick
-    and SceneGraph's poses), whether it was tracked (T,) and the target
-    input (T,) (-1 none), it reproduces the `object_grips` and
-    `hand_heights` outputs ((T, N) each; zeros while not tracked)."""
-    heights = ReferenceHeights(params, objects, p_RH, v_RH)
+    at each tick (T, N, 3) (what its step reads: the hand point of that
+    tick and SceneGraph's poses), whether it was tracked (T,), the target
+    input (T,) (-1 none) and the system's `grasp_offset`, it reproduces the
+    `object_grips` and `hand_heights` outputs ((T, N) each; zeros while not
+    tracked)."""
+    heights = ReferenceHeights(params, objects, p_RH, v_RH, grasp_offset)
     n = len(objects.radii)
     grips_out, heights_out = np.zeros((len(heights), n)), np.zeros((len(heights), n))
     previous, smoothed, held = np.zeros(n, dtype=int), None, -1
@@ -328,6 +350,13 @@ class GripSelector(LeafSystem):
       num_future_points: K, as in TrajectoryPredictorParams.
       params: GripSelectorParams.
       update_period: the tick (s).
+      grasp_offset: how far (m) the hand point on the estimate input was
+        moved horizontally ahead of the tracked point (GraspPointParams'
+        offset: a wrist's point moved to where the hand closes; 0 for a
+        tracked palm). The hand's axis at arrival descends like the path,
+        at the arrival slope, so the point it closes on arrives
+        −arrival_slope × grasp_offset below the tracked point's height
+        ("heading" subtracts it; ReferenceHeights).
     """
 
     def __init__(
@@ -336,6 +365,7 @@ class GripSelector(LeafSystem):
         num_future_points: int,
         params: GripSelectorParams,
         update_period: float,
+        grasp_offset: float = 0.0,
     ):
         super().__init__()
         if params.reference_point not in REFERENCE_POINTS:
@@ -343,7 +373,13 @@ class GripSelector(LeafSystem):
                 f"grip_selector.reference_point: expected one of {REFERENCE_POINTS},"
                 f" got {params.reference_point!r}"
             )
+        if not (np.isfinite(grasp_offset) and grasp_offset >= 0.0):
+            raise ValueError(
+                "GripSelector: grasp_offset: expected a finite distance >= 0 (m),"
+                f" got {grasp_offset!r}"
+            )
         self._params = params
+        self._grasp_offset = float(grasp_offset)
         self._n = len(objects)
         self._frame_ids = [o.frame_id for o in objects]
         self._zones = GripZoneArrays.Of([o.model for o in objects])
@@ -424,7 +460,7 @@ class GripSelector(LeafSystem):
         if p.reference_point in ("heading", "hand"):
             p_RH = np.einsum("nji,nj->ni", R_WR, x.position - p_WR)
             v_RH = np.einsum("nji,j->ni", R_WR, x.velocity)
-            return ReferenceHeights(p, self._zones, p_RH, v_RH)
+            return ReferenceHeights(p, self._zones, p_RH, v_RH, self._grasp_offset)
         future = FuturePositions(self._trajectory.Eval(context))
         last = p.reference_point == "future_end"
         p_WQ = future[-1] if last else future.mean(axis=0)

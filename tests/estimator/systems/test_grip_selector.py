@@ -28,11 +28,13 @@ def test_classify_grip_zones_and_gap():
 
 @pytest.fixture
 def grip_scene(make_scene):
-    def make(reference="hand", time_constant=1e-6):
+    def make(reference="hand", time_constant=1e-6, grasp_offset=0.0):
         params = GripSelectorParams(
             reference_point=reference, time_constant=time_constant
         )
-        return make_scene(lambda objects: GripSelector(objects, K, params, 1 / 30))
+        return make_scene(
+            lambda objects: GripSelector(objects, K, params, 1 / 30, grasp_offset)
+        )
 
     return make
 
@@ -251,3 +253,49 @@ def test_object_grips_and_heights_show_this_ticks_step(grip_scene, scene_objects
         o = system.GetOutputPort(name).get_index()
         assert system.HasDirectFeedthrough(state_port, o)
         assert not system.HasDirectFeedthrough(target_port, o)
+
+
+def test_a_wrist_point_arrives_above_the_grasp(grip_scene, scene_objects):
+    """With the hand point moved `grasp_offset` ahead of a tracked wrist,
+    the point the hand closes on arrives the arrival slope times that
+    distance below the wrist's height: a wrist just inside the pinch band
+    asks for a palmar grasp once its offset lowers it past the zones' gap;
+    the replay agrees."""
+    params = GripSelectorParams()
+    mustard = scene_objects[0]
+    zones = mustard.model.grip_zones
+    palmar_top, pinch_bottom = zones.palmar[1], zones.pinch[0]
+    offset = (pinch_bottom - palmar_top + 0.01) / -params.arrival_slope
+    p_WH = mustard.X_WR[:3, 3] + [0.0, -0.2, pinch_bottom + 0.002]
+    found = {}
+    for grasp_offset in (0.0, offset):
+        scene = grip_scene("heading", grasp_offset=grasp_offset)
+        found[grasp_offset] = Step(scene, p_WH, target=0)
+    assert found[0.0][0] == PINCH
+    assert found[offset][0] == PALMAR
+    drop = found[0.0][2] - found[offset][2]
+    assert_allclose(drop, -params.arrival_slope * offset, atol=1e-12)
+    X_WR = np.array([o.X_WR for o in scene_objects])
+    R, p_WR = X_WR[:, :3, :3], X_WR[:, :3, 3]
+    p_RH = np.einsum("nji,nj->ni", R, p_WH - p_WR)[None]
+    zone_arrays = GripZoneArrays.Of([o.model for o in scene_objects])
+    grips, heights = ReplayGrips(
+        params,
+        1 / 30,
+        zone_arrays,
+        p_RH,
+        np.zeros_like(p_RH),
+        np.ones(1, bool),
+        np.zeros(1),
+        offset,
+    )
+    np.testing.assert_array_equal(grips[0], found[offset][1])
+    assert_allclose(heights[0], found[offset][2], atol=1e-12)
+
+
+@pytest.mark.parametrize("bad", [-0.01, float("nan"), float("inf")])
+def test_grasp_offset_is_checked(make_scene, bad):
+    with pytest.raises(ValueError, match="grasp_offset"):
+        make_scene(
+            lambda objects: GripSelector(objects, K, GripSelectorParams(), 1 / 30, bad)
+        )
