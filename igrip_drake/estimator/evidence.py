@@ -127,9 +127,11 @@ starts the path 10–20° off its chord); τ_w = 0.15 s, ℓ = 2 cm,
 cohort (`igrip evaluate --seed 101`, 6 participants × 64 reaches, every
 speed regime and layout) through ReplayEvidence, on the frontier of
 earliness against false activations in in-place manipulation; none of
-them is a speed. τ_a and z are not tuned: they follow from a reach's
-duration, the noise's correlation time and the test's significance (see
-Arrival).
+them is a speed. (With HandStateEstimator's drift model on,
+`correlated_noise` > 0, the dev cohort's best ℓ is 1.2 cm: README,
+"The tracker's drift in the filter".) τ_a and z are not tuned: they
+follow from a reach's duration, the noise's correlation time and the
+test's significance (see Arrival).
 """
 
 import dataclasses

@@ -1,4 +1,4 @@
-"""Kalman filter of one hand's position, velocity and acceleration."""
+"""Kalman filter of one hand's position, velocity, acceleration (and tracker drift)."""
 
 import dataclasses
 
@@ -25,13 +25,27 @@ from igrip_drake.estimator.wires import (
     HandTracking,
 )
 
+NOISE_SIZE = 3
+"""The correlated measurement noise's states, b (m, in W)."""
+
 
 @dataclasses.dataclass
 class HandStateEstimatorParams:
     """Parameters of HandStateEstimator.
 
     Attributes:
-      measurement_noise: σ of a hand-point measurement (m), isotropic.
+      measurement_noise: σ of a hand-point measurement's white noise (m),
+        isotropic: what is independent from frame to frame.
+      correlated_noise: σ of its correlated part (m), isotropic: a
+        tracker's error that drifts over several frames (a skeleton fit, a
+        depth estimate), a first-order Gauss–Markov process of time
+        constant `noise_correlation_time`, estimated as three more states
+        (the class docstring). 0, the default, treats all of the noise as
+        white (measurement_noise is then the whole σ). Off by default: the
+        position covariance it gives grows by the drift's share, which the
+        evidence selector reads as displacement noise (README, "The
+        tracker's drift in the filter").
+      noise_correlation_time: that process's time constant (s).
       jerk_psd: spectral density of the white-noise jerk (m²/s⁵).
       initial_velocity_std: σ of the velocity when tracking starts (m/s).
       initial_acceleration_std: σ of the acceleration when tracking starts.
@@ -46,12 +60,34 @@ class HandStateEstimatorParams:
     """
 
     measurement_noise: float = 0.012
+    correlated_noise: float = 0.0
+    noise_correlation_time: float = 0.1
     jerk_psd: float = 30.0
     initial_velocity_std: float = 0.3
     initial_acceleration_std: float = 2.0
     gate_chi2: float = 16.27
     max_consecutive_rejections: int = 4
     reset_after: float = 0.5
+
+    def Check(self) -> None:
+        """Raises ValueError naming the field when a noise is negative or not
+        finite."""
+        for name in ("measurement_noise", "correlated_noise", "noise_correlation_time"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(
+                    f"hand_state_estimator.{name}: expected a finite value >= 0,"
+                    f" got {value!r}"
+                )
+        if self.measurement_noise == 0.0 and not self.Correlated():
+            raise ValueError(
+                "hand_state_estimator.measurement_noise: expected > 0 when there"
+                " is no correlated noise (a filter needs some measurement noise)"
+            )
+
+    def Correlated(self) -> bool:
+        """Whether the filter models a correlated part of the noise."""
+        return self.correlated_noise > 0.0 and self.noise_correlation_time > 0.0
 
 
 FilterStatus = namedview(
@@ -86,7 +122,17 @@ class HandStateEstimator(LeafSystem):
         - hand_tracking
 
     A constant-acceleration Kalman filter (filterpy's ``predict`` and
-    ``update`` on state held in the Context). Each tick processes, in order,
+    ``update`` on state held in the Context). A tracker's error is not white:
+    a skeleton fit or a depth estimate drifts over several frames, and a
+    white-noise filter reads that drift as the hand's motion, in the
+    velocity and so in the heading. So the measurement is modelled as
+    z = p + b + w, w white (σ `measurement_noise`) and b a first-order
+    Gauss–Markov process (σ `correlated_noise`, time constant τ_c =
+    `noise_correlation_time`: b' = φ b + n, φ = e^{−dt/τ_c}, var n =
+    (1 − φ²) σ_b²), whose three components are estimated with the hand's
+    nine (Bryson & Henrikson's state augmentation for coloured measurement
+    noise). The outputs are the hand's nine and their covariance, which
+    includes what b leaves unknown of the position. Each tick processes, in order,
     the buffered camera frames newer than the last one it saw, with the real
     time between their timestamps: a frame in which the hand was not seen
     (dropout) advances the prediction only; a measurement outside the
@@ -115,8 +161,9 @@ class HandStateEstimator(LeafSystem):
       hand_tracking: [tracked (0/1), estimate time (s)].
 
     State (discrete groups), as of the last tick:
-      estimate: the HandState.
-      covariance: P.
+      estimate: the HandState, then b (NOISE_SIZE) when the correlated
+        noise is modelled.
+      covariance: P, of all of them.
       status: the FilterStatus.
 
     Args:
@@ -126,12 +173,18 @@ class HandStateEstimator(LeafSystem):
 
     def __init__(self, params: HandStateEstimatorParams, update_period: float):
         super().__init__()
+        params.Check()
         self._params = params
+        # The filter's state: the hand's nine, then b's three if modelled.
+        self._size = STATE_SIZE + (NOISE_SIZE if params.Correlated() else 0)
+        self._H = np.zeros((3, self._size))
+        self._H[:, 0:3] = np.eye(3)
+        self._H[:, STATE_SIZE:] = np.eye(3)[:, : self._size - STATE_SIZE]
         self._measurements = self.DeclareVectorInputPort(
             "hand_measurements", MEASUREMENT_BUFFER * MEASUREMENT_SIZE
         )
-        self._x = self.DeclareDiscreteState(STATE_SIZE)
-        self._P = self.DeclareDiscreteState(np.eye(STATE_SIZE).ravel())
+        self._x = self.DeclareDiscreteState(self._size)
+        self._P = self.DeclareDiscreteState(np.eye(self._size).ravel())
         status = FilterStatus(np.zeros(len(FilterStatus.get_fields())))
         status.estimate_time = -np.inf
         status.newest_frame_time = status.newest_measurement_time = -np.inf
@@ -199,7 +252,7 @@ class HandStateEstimator(LeafSystem):
         )
         x = context.get_discrete_state(self._x).get_value().copy()
         P = context.get_discrete_state(self._P).get_value()
-        P = P.reshape(STATE_SIZE, STATE_SIZE).copy()
+        P = P.reshape(self._size, self._size).copy()
         frames = self._measurements.Eval(context).reshape(
             MEASUREMENT_BUFFER, MEASUREMENT_SIZE
         )
@@ -231,16 +284,12 @@ class HandStateEstimator(LeafSystem):
                 status.tracked, status.rejections = 1.0, 0.0
             return x, P
         dt = stamp - status.estimate_time
-        x, P = predict(
-            x,
-            P,
-            F=motion_model.TransitionMatrix(dt),
-            Q=motion_model.ProcessNoise(dt, params.jerk_psd),
-        )
+        F, Q = self._Transition(dt)
+        x, P = predict(x, P, F=F, Q=Q)
         status.estimate_time = stamp
         if not seen:
             return x, P
-        H = motion_model.H_POSITION
+        H = self._H
         R = np.eye(3) * params.measurement_noise**2
         innovation = p_WH - H @ x
         S = H @ P @ H.T + R
@@ -254,25 +303,50 @@ class HandStateEstimator(LeafSystem):
         status.newest_measurement_time, status.rejections = stamp, 0.0
         return x, P
 
+    def _Transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(F, Q) over dt of the filter's state: the motion model's, and b's
+        Gauss–Markov step."""
+        F = np.eye(self._size)
+        Q = np.zeros((self._size, self._size))
+        hand = slice(0, STATE_SIZE)
+        F[hand, hand] = motion_model.TransitionMatrix(dt)
+        Q[hand, hand] = motion_model.ProcessNoise(dt, self._params.jerk_psd)
+        if self._size > STATE_SIZE:
+            phi = np.exp(-dt / self._params.noise_correlation_time)
+            b = np.arange(STATE_SIZE, self._size)
+            F[b, b] = phi
+            Q[b, b] = (1.0 - phi**2) * self._params.correlated_noise**2
+        return F, Q
+
     def _Initial(self, p_WH: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The filter on a first measurement z: p = z − b − w, b at its prior
+        (0, σ_b²), so var p = σ_w² + σ_b² and cov(p, b) = −σ_b²."""
         params = self._params
-        x = np.zeros(STATE_SIZE)
-        HandState(x).position = p_WH
+        x = np.zeros(self._size)
+        HandState(x[:STATE_SIZE]).position = p_WH
+        drift = params.correlated_noise**2 if self._size > STATE_SIZE else 0.0
         variances = np.repeat(
             [
-                params.measurement_noise**2,
+                params.measurement_noise**2 + drift,
                 params.initial_velocity_std**2,
                 params.initial_acceleration_std**2,
             ],
             3,
         )
-        return x, np.diag(variances)
+        P = np.zeros((self._size, self._size))
+        P[:STATE_SIZE, :STATE_SIZE] = np.diag(variances)
+        if self._size > STATE_SIZE:
+            p, b = np.arange(3), np.arange(STATE_SIZE, self._size)
+            P[b, b] = drift
+            P[p, b] = P[b, p] = -drift
+        return x, P
 
     def CalcEstimatedHandState(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._step.Eval(context)[0])
+        output.SetFromVector(self._step.Eval(context)[0][:STATE_SIZE])
 
     def CalcHandStateCovariance(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._step.Eval(context)[1])
+        P = self._step.Eval(context)[1].reshape(self._size, self._size)
+        output.SetFromVector(P[:STATE_SIZE, :STATE_SIZE].ravel())
 
     def CalcHandTracking(self, context: Context, output: BasicVector) -> None:
         status = FilterStatus(self._step.Eval(context)[2])

@@ -6,7 +6,7 @@ from igrip_drake.estimator.systems.hand_state_estimator import (
     HandStateEstimator,
     HandStateEstimatorParams,
 )
-from igrip_drake.estimator.wires import MEASUREMENT_BUFFER, MEASUREMENT_SIZE
+from igrip_drake.estimator.wires import MEASUREMENT_BUFFER, MEASUREMENT_SIZE, STATE_SIZE
 
 PERIOD = 1 / 30
 
@@ -145,10 +145,11 @@ def test_outputs_are_this_ticks_step_and_the_update_stores_it():
     h.Tick(0.0, [(0.0, (0.1, 0.2, 0.3))])
     h.Tick(PERIOD, [(PERIOD, (0.11, 0.2, 0.3))])
     system = h.system
-    # One group each for the estimate, its covariance and the bookkeeping.
+    # One group each for the estimate (the hand's nine, then the drift's),
+    # its covariance and the bookkeeping.
     assert system.num_discrete_state_groups() == 3
     # After the update the state is the step the outputs showed.
-    assert_allclose(h.State(), h.context.get_discrete_state(0).get_value())
+    assert_allclose(h.State(), h.context.get_discrete_state(0).get_value()[:STATE_SIZE])
     assert_allclose(h.Tracking(), [1.0, PERIOD])
     # A frame delivered at a tick is in that tick's outputs, before the
     # tick's update (Drake computes the outputs first): no tick of latency.
@@ -211,3 +212,66 @@ def test_frames_with_a_non_finite_timestamp_are_ignored():
     h.Tick(11 * PERIOD, [(11 * PERIOD, Line(11 * PERIOD))])
     assert_allclose(h.Tracking(), [1, 11 * PERIOD])
     assert_allclose(h.State()[:3], Line(11 * PERIOD), atol=0.005)
+
+
+def _DriftingStillHand(seconds=6.0, seed=4):
+    """A still hand seen through 4 mm of white noise plus 12 mm of noise
+    correlated over 0.1 s (first order), one frame per tick."""
+    rng = np.random.default_rng(seed)
+    phi = np.exp(-PERIOD / 0.1)
+    drift = np.zeros(3)
+    frames = []
+    for _ in range(int(seconds / PERIOD)):
+        drift = phi * drift + rng.normal(0.0, 0.012 * np.sqrt(1 - phi**2), 3)
+        frames.append(np.array([0.1, 0.3, 0.05]) + drift + rng.normal(0, 0.004, 3))
+    return frames
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_the_drift_model_reads_a_trackers_drift_as_noise_not_motion(seed):
+    """A still hand whose tracker drifts: modelling the drift gives a
+    smaller speed than treating the same noise as white (the default), and
+    a position covariance that owns the drift's share."""
+    white = HandStateEstimatorParams(measurement_noise=np.hypot(0.004, 0.012))
+    drift = HandStateEstimatorParams(measurement_noise=0.004, correlated_noise=0.012)
+    speeds = {}
+    for name, params in (("drift", drift), ("white", white)):
+        h = Harness(params)
+        rms = []
+        for k, p in enumerate(_DriftingStillHand(seed=seed)):
+            h.Tick(k * PERIOD, [(k * PERIOD, p)])
+            if k * PERIOD > 1.0:
+                rms.append(np.linalg.norm(h.State()[3:6]))
+        speeds[name] = np.sqrt(np.mean(np.square(rms)))
+        covariance = h.system.get_hand_state_covariance_output_port().Eval(h.context)
+        P = covariance.reshape(STATE_SIZE, STATE_SIZE)
+        assert np.allclose(P, P.T) and np.all(np.linalg.eigvalsh(P) > 0)
+        if name == "drift":
+            assert h.context.get_discrete_state(0).size() == STATE_SIZE + 3
+            assert P[0, 0] > 0.004**2
+    assert speeds["drift"] < 0.97 * speeds["white"]
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("measurement_noise", -0.001),
+        ("correlated_noise", float("nan")),
+        ("noise_correlation_time", float("inf")),
+    ],
+)
+def test_noise_parameters_are_checked(field, value):
+    with pytest.raises(ValueError, match=f"hand_state_estimator.{field}"):
+        HandStateEstimator(HandStateEstimatorParams(**{field: value}), PERIOD)
+
+
+def test_white_noise_only_needs_a_measurement_noise():
+    params = HandStateEstimatorParams(measurement_noise=0.0)
+    with pytest.raises(ValueError, match="measurement_noise"):
+        HandStateEstimator(params, PERIOD)
+    for params in (
+        HandStateEstimatorParams(),
+        HandStateEstimatorParams(correlated_noise=0.01, noise_correlation_time=0.0),
+    ):
+        white = HandStateEstimator(params, PERIOD)
+        assert white.CreateDefaultContext().get_discrete_state(0).size() == STATE_SIZE
