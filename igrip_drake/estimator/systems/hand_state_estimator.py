@@ -15,6 +15,7 @@ from pydrake.systems.framework import (
 )
 
 from igrip_drake.estimator import motion_model
+from igrip_drake.estimator.fields import CheckFiniteNonNegative
 from igrip_drake.estimator.wires import (
     MEASUREMENT_BUFFER,
     MEASUREMENT_SIZE,
@@ -72,13 +73,11 @@ class HandStateEstimatorParams:
     def Check(self) -> None:
         """Raises ValueError naming the field when a noise is negative or not
         finite."""
-        for name in ("measurement_noise", "correlated_noise", "noise_correlation_time"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
-                raise ValueError(
-                    f"hand_state_estimator.{name}: expected a finite value >= 0,"
-                    f" got {value!r}"
-                )
+        CheckFiniteNonNegative(
+            self,
+            "hand_state_estimator",
+            ("measurement_noise", "correlated_noise", "noise_correlation_time"),
+        )
         if self.measurement_noise == 0.0 and not self.Correlated():
             raise ValueError(
                 "hand_state_estimator.measurement_noise: expected > 0 when there"

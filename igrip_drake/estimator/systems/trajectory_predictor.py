@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
+from igrip_drake.estimator.fields import CheckFiniteNonNegative
 from igrip_drake.estimator.motion_model import ExtrapolateMotion
 from igrip_drake.estimator.wires import (
     FUTURE_POINT_SIZE,
@@ -46,13 +47,11 @@ class TrajectoryPredictorParams:
                 f"trajectory_predictor.num_points: expected 1 to {MAX_FUTURE_POINTS},"
                 f" got {self.num_points}"
             )
-        for name in ("horizon_per_speed", "max_horizon", "acceleration_decay"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(
-                    f"trajectory_predictor.{name}: expected a finite value ≥ 0,"
-                    f" got {value}"
-                )
+        CheckFiniteNonNegative(
+            self,
+            "trajectory_predictor",
+            ("horizon_per_speed", "max_horizon", "acceleration_decay"),
+        )
 
 
 class TrajectoryPredictor(LeafSystem):
