@@ -124,7 +124,8 @@ class HandStateEstimator(LeafSystem):
     ``update`` on state held in the Context). A tracker's error is not white:
     a skeleton fit or a depth estimate drifts over several frames, and a
     white-noise filter reads that drift as the hand's motion, in the
-    velocity and so in the heading. So the measurement is modelled as
+    velocity and so in the heading. With `correlated_noise` > 0 (off by
+    default) the measurement is modelled as
     z = p + b + w, w white (σ `measurement_noise`) and b a first-order
     Gauss–Markov process (σ `correlated_noise`, time constant τ_c =
     `noise_correlation_time`: b' = φ b + n, φ = e^{−dt/τ_c}, var n =
@@ -176,8 +177,9 @@ class HandStateEstimator(LeafSystem):
         self._params = params
         # The filter's state: the hand's nine, then b's three if modelled.
         self._size = STATE_SIZE + (NOISE_SIZE if params.Correlated() else 0)
+        # z = H x: the hand's position, plus b when it is modelled.
         self._H = np.zeros((3, self._size))
-        self._H[:, 0:3] = np.eye(3)
+        self._H[:, :STATE_SIZE] = motion_model.H_POSITION
         self._H[:, STATE_SIZE:] = np.eye(3)[:, : self._size - STATE_SIZE]
         self._measurements = self.DeclareVectorInputPort(
             "hand_measurements", MEASUREMENT_BUFFER * MEASUREMENT_SIZE
