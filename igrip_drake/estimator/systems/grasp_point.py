@@ -43,11 +43,11 @@ class GraspPointParams:
     def Check(self) -> None:
         """Raises ValueError "grasp_point.FIELD: ..." for the first field out
         of its range."""
-        if not self.offset >= 0:
+        if not (np.isfinite(self.offset) and self.offset >= 0):
             raise ValueError("grasp_point.offset: expected 0 or more (m)")
-        if not self.heading_window > 0:
+        if not (np.isfinite(self.heading_window) and self.heading_window > 0):
             raise ValueError("grasp_point.heading_window: expected a positive time (s)")
-        if not self.heading_sigmas >= 0:
+        if not (np.isfinite(self.heading_sigmas) and self.heading_sigmas >= 0):
             raise ValueError("grasp_point.heading_sigmas: expected 0 or more")
 
 

@@ -176,11 +176,12 @@ class HandStateEstimator(LeafSystem):
         params.Check()
         self._params = params
         # The filter's state: the hand's nine, then b's three if modelled.
-        self._size = STATE_SIZE + (NOISE_SIZE if params.Correlated() else 0)
+        self._drift = params.Correlated()
+        self._size = STATE_SIZE + (NOISE_SIZE if self._drift else 0)
         # z = H x: the hand's position, plus b when it is modelled.
-        self._H = np.zeros((3, self._size))
-        self._H[:, :STATE_SIZE] = motion_model.H_POSITION
-        self._H[:, STATE_SIZE:] = np.eye(3)[:, : self._size - STATE_SIZE]
+        self._H = motion_model.H_POSITION
+        if self._drift:
+            self._H = np.hstack([self._H, np.eye(NOISE_SIZE)])
         self._measurements = self.DeclareVectorInputPort(
             "hand_measurements", MEASUREMENT_BUFFER * MEASUREMENT_SIZE
         )
@@ -307,16 +308,17 @@ class HandStateEstimator(LeafSystem):
     def _Transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(F, Q) over dt of the filter's state: the motion model's, and b's
         Gauss–Markov step."""
+        F_hand = motion_model.TransitionMatrix(dt)
+        Q_hand = motion_model.ProcessNoise(dt, self._params.jerk_psd)
+        if not self._drift:
+            return F_hand, Q_hand
+        phi = np.exp(-dt / self._params.noise_correlation_time)
         F = np.eye(self._size)
         Q = np.zeros((self._size, self._size))
-        hand = slice(0, STATE_SIZE)
-        F[hand, hand] = motion_model.TransitionMatrix(dt)
-        Q[hand, hand] = motion_model.ProcessNoise(dt, self._params.jerk_psd)
-        if self._size > STATE_SIZE:
-            phi = np.exp(-dt / self._params.noise_correlation_time)
-            b = np.arange(STATE_SIZE, self._size)
-            F[b, b] = phi
-            Q[b, b] = (1.0 - phi**2) * self._params.correlated_noise**2
+        F[:STATE_SIZE, :STATE_SIZE], Q[:STATE_SIZE, :STATE_SIZE] = F_hand, Q_hand
+        b = np.arange(STATE_SIZE, self._size)
+        F[b, b] = phi
+        Q[b, b] = (1.0 - phi**2) * self._params.correlated_noise**2
         return F, Q
 
     def _Initial(self, p_WH: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -325,7 +327,7 @@ class HandStateEstimator(LeafSystem):
         params = self._params
         x = np.zeros(self._size)
         HandState(x[:STATE_SIZE]).position = p_WH
-        drift = params.correlated_noise**2 if self._size > STATE_SIZE else 0.0
+        drift = params.correlated_noise**2 if self._drift else 0.0
         variances = np.repeat(
             [
                 params.measurement_noise**2 + drift,
@@ -336,7 +338,7 @@ class HandStateEstimator(LeafSystem):
         )
         P = np.zeros((self._size, self._size))
         P[:STATE_SIZE, :STATE_SIZE] = np.diag(variances)
-        if self._size > STATE_SIZE:
+        if self._drift:
             p, b = np.arange(3), np.arange(STATE_SIZE, self._size)
             P[b, b] = drift
             P[p, b] = P[b, p] = -drift
