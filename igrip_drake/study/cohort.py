@@ -479,7 +479,8 @@ class TrialScore:
     log_loss: float = float("nan")
     brier: float = float("nan")
     cue_accuracy_tau: np.ndarray | None = None  # (4, len(TAUS)), i-GRIP rows
-    oracle_accuracy_tau: np.ndarray | None = None  # (2, len(TAUS)), simulated
+    oracle_accuracy_tau: np.ndarray | None = None  # (3, len(TAUS)), simulated
+    estimate_accuracy_tau: np.ndarray | None = None  # (2, len(TAUS)), i-GRIP rows
 
 
 @dataclasses.dataclass
@@ -635,8 +636,38 @@ def CueAccuracy(log: HandLog, trial: Trial, names: list[str]) -> np.ndarray:
     return (best == truth) & (index > 0)
 
 
-ORACLE_NAMES = ("oracle: true displacement", "oracle: true extrapolation")
+ORACLE_NAMES = (
+    "oracle: true displacement",
+    "oracle: true extrapolation",
+    "oracle: true displacement, as delivered",
+)
 """The rows of OracleAccuracy."""
+
+ESTIMATE_NAMES = (
+    "estimate: displacement since onset",
+    "i-GRIP: most probable, before the commit test",
+)
+"""The rows of EstimateAccuracy."""
+
+
+def _Displacements(start: np.ndarray, now: np.ndarray, objects) -> tuple:
+    """(unit displacements (τ, 2), moved (τ,), object centres seen from the
+    start (N, 2)) of the horizontal displacements now − start."""
+    centres = np.array([np.asarray(o.X_WR)[:2, 3] for o in objects]) - start
+    d = now - start
+    length = np.linalg.norm(d, axis=1)
+    moved = np.isfinite(length) & (length > 1e-6)
+    u = np.where(moved[:, None], d, 0.0) / np.maximum(length, 1e-9)[:, None]
+    return np.nan_to_num(u), moved, centres
+
+
+def _AlignedRight(start, now, objects, truth: int) -> np.ndarray:
+    """(τ,) whether the object whose direction from `start` is best aligned
+    with the displacement now − start is the `truth` (False where the hand
+    has not moved)."""
+    u, moved, centres = _Displacements(start, now, objects)
+    cosine = (u @ centres.T) / np.maximum(np.linalg.norm(centres, axis=1), 1e-9)
+    return moved & (cosine.argmax(axis=1) == truth)
 
 
 def OracleAccuracy(
@@ -644,37 +675,83 @@ def OracleAccuracy(
     true_positions: np.ndarray,
     trial: Trial,
     objects: Sequence[PlacedObject],
+    delivered: np.ndarray,
 ) -> np.ndarray:
-    """(2, len(TAUS)): whether an oracle that sees the simulator's true,
+    """(3, len(TAUS)): whether an oracle that sees the simulator's true,
     noise-free and latency-free hand positions picks the target at each τ:
     the object whose direction from the true start is best aligned with
     the true displacement since the true onset t0, and the object whose axis
     is nearest to the straight line extrapolated from the start through the
     current position (forward only). Horizontal plane (the path's lift says
     nothing of the object); object axes at their poses' origins. What any
-    selector could know from the positions alone, before contact."""
+    selector could know from the positions alone, before contact. The third
+    row is the first rule on the true position at `delivered` (len(TAUS),
+    s): the capture times of the newest frames the estimator had at each τ,
+    what the camera's latency leaves of it (NaN, not tracked: wrong)."""
     xy = np.asarray(true_positions, dtype=float)[:, :2]
     at = np.concatenate(
         [[trial.onset_time], ev.TauTimes(trial.onset_time, trial.contact_time)]
     )
     p = np.column_stack([np.interp(at, times, xy[:, k]) for k in range(2)])
     start, now = p[0], p[1:]
-    centres = np.array([np.asarray(o.X_WR)[:2, 3] for o in objects]) - start
-    d = now - start  # (τ, 2)
-    length = np.linalg.norm(d, axis=1)
-    u = d / np.maximum(length, 1e-9)[:, None]
+    late = np.column_stack([np.interp(delivered, times, xy[:, k]) for k in range(2)])
+    late[~np.isfinite(delivered)] = np.nan
+    truth = [o.name for o in objects].index(trial.target)
+    u, moved, centres = _Displacements(start, now, objects)
     along = u @ centres.T  # (τ, objects)
-    cosine = along / np.maximum(np.linalg.norm(centres, axis=1), 1e-9)
     across = np.abs(u[:, 0:1] * centres[:, 1] - u[:, 1:2] * centres[:, 0])
     off_line = np.where(along >= 0.0, across, np.linalg.norm(centres, axis=1))
-    truth = [o.name for o in objects].index(trial.target)
-    moved = length > 1e-6
     return np.stack(
         [
-            moved & (cosine.argmax(axis=1) == truth),
+            _AlignedRight(start, now, objects, truth),
             moved & (off_line.argmin(axis=1) == truth),
+            _AlignedRight(start, late, objects, truth),
         ]
     )
+
+
+def _TauTicks(log: HandLog, trial: Trial) -> np.ndarray:
+    """(len(TAUS),) the index of the tick at or before each τ (-1 before the
+    first tick)."""
+    times = ev.TauTimes(trial.onset_time, trial.contact_time)
+    return np.searchsorted(log.times, times, "right") - 1
+
+
+def DeliveredTimes(log: HandLog, trial: Trial) -> np.ndarray:
+    """(len(TAUS),) the capture time of the newest frame the estimate had at
+    each τ (NaN where the hand was not tracked)."""
+    ticks = _TauTicks(log, trial)
+    tracking = log.outputs["hand_tracking"][np.maximum(ticks, 0)]
+    seen = (ticks >= 0) & (tracking[:, 0] > 0.5)
+    return np.where(seen, tracking[:, 1], np.nan)
+
+
+def EstimateAccuracy(
+    log: HandLog, trial: Trial, objects: Sequence[PlacedObject]
+) -> np.ndarray:
+    """(2, len(TAUS)): at each τ, whether the estimate's displacement since
+    onset (the estimated position at the τ tick less that at the onset
+    tick: OracleAccuracy's first rule after latency, noise and the filter)
+    is best aligned with the target, and whether i-GRIP's most probable
+    outcome (of the objects and no target) is the target before any commit
+    test. From the log alone: recordings have them too."""
+    truth = [o.name for o in objects].index(trial.target)
+    ticks = _TauTicks(log, trial)
+    onset = int(np.searchsorted(log.times, trial.onset_time, "right")) - 1
+    state = log.outputs["estimated_hand_state"][:, :2]
+    tracked = log.outputs["hand_tracking"][:, 0] > 0.5
+    now = np.where(
+        ((ticks >= 0) & tracked[np.maximum(ticks, 0)])[:, None],
+        state[np.maximum(ticks, 0)],
+        np.nan,
+    )
+    if onset >= 0 and tracked[onset]:
+        aligned = _AlignedRight(state[onset], now, objects, truth)
+    else:
+        aligned = np.zeros(len(ticks), bool)
+    posterior = log.outputs["target_probabilities"][np.maximum(ticks, 0)]
+    probable = (ticks >= 0) & (posterior.argmax(axis=1) == truth)
+    return np.stack([aligned, probable])
 
 
 def _IdleWindows(recording: Recording, hands: Sequence[str]):
@@ -738,12 +815,16 @@ def _ScoreReaches(
             )
             if method == "igrip":
                 score.cue_accuracy_tau = CueAccuracy(log, trial, names)
+                score.estimate_accuracy_tau = EstimateAccuracy(
+                    log, trial, result.inputs.objects
+                )
                 if true_hands is not None:
                     score.oracle_accuracy_tau = OracleAccuracy(
                         recording.times,
                         true_hands[trial.hand],
                         trial,
                         result.inputs.objects,
+                        DeliveredTimes(log, trial),
                     )
                 window = (log.times >= trial.onset_time) & (
                     log.times <= trial.contact_time

@@ -13,6 +13,7 @@ from igrip_drake.simulation.layouts import LAYOUT_KINDS
 from igrip_drake.simulation.simulator import SPEED_REGIMES
 from igrip_drake.study import scoring as ev
 from igrip_drake.study.cohort import (
+    ESTIMATE_NAMES,
     METHODS,
     ORACLE_NAMES,
     IdleScore,
@@ -75,6 +76,7 @@ GROUP_KEYS = (
     "joint_success_strict",
     "accuracy_tau_area",
     "oracle_accuracy_tau",
+    "estimate_accuracy_tau",
     "target_success_paper_speed",
     "mean_delay_target_speed_s",
     "mean_delay_grip_speed_s",
@@ -171,6 +173,8 @@ def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
     cues = [r.cue_accuracy_tau for r in reaches if r.cue_accuracy_tau is not None]
     oracle = [r.oracle_accuracy_tau for r in reaches]
     oracle = [o for o in oracle if o is not None]
+    estimate = [r.estimate_accuracy_tau for r in reaches]
+    estimate = [e for e in estimate if e is not None]
     minutes, activations, rate = _Rate(idle)
     m_minutes, m_activations, m_rate = _Rate(
         [i for i in idle if i.kind == "manipulation"]
@@ -188,6 +192,9 @@ def Summarize(reaches: Sequence[TrialScore], idle: Sequence[IdleScore]) -> dict:
         "cue_accuracy_tau": np.mean(cues, axis=0).tolist() if cues else [],
         # Simulated cohorts: what the true positions alone tell (cohort.OracleAccuracy).
         "oracle_accuracy_tau": np.mean(oracle, axis=0).tolist() if oracle else [],
+        # What the estimate and the posterior tell before the commit test
+        # (cohort.EstimateAccuracy).
+        "estimate_accuracy_tau": np.mean(estimate, axis=0).tolist() if estimate else [],
         "stable_decision_time_s": _Mean(r.stable_time for r in reaches),
         "stable_decision_lead_s": _Mean(r.lead_time for r in reaches),
         "first_commitment_accuracy": _Mean(r.first_commitment_right for r in committed),
@@ -522,12 +529,20 @@ def _TauTables(summary: dict) -> list[str]:
     lines += [
         "",
         "What each metric alone knows, frame by frame (the share of reaches"
-        " whose target it ranks first at τ; no selector, no integration):",
+        " whose target it ranks first at τ; no selector, no integration),"
+        " then what the estimate's displacement since onset and i-GRIP's"
+        " posterior name, before any commit test:",
         "",
         *_Header(["metric", *taus]),
         *[
             _Row([name, *(_Pct(a) for a in row)])
             for name, row in zip(METRIC_NAMES, g["cue_accuracy_tau"], strict=False)
+        ],
+        *[
+            _Row([name, *(_Pct(a) for a in row)])
+            for name, row in zip(
+                ESTIMATE_NAMES, g["estimate_accuracy_tau"], strict=False
+            )
         ],
         *_OracleRows(summary, taus),
         "Accuracy before contact: "
@@ -566,7 +581,14 @@ def _OracleRows(summary: dict, taus: list[str]) -> list[str]:
         " noise-free, latency-free positions. No selector can know more from"
         " the positions; a selector behind them loses to noise, latency or"
         " caution, one ahead of them uses what the layout tells (e.g. which"
-        " object the path can still reach). By speed regime and layout:",
+        " object the path can still reach). Step by step, the displacement"
+        " rows say where accuracy is lost: the true displacement as"
+        " delivered (the true position when the newest frame the estimator"
+        " had was captured) loses the camera's latency; the estimate's"
+        " displacement since onset (above) loses noise and the filter's lag"
+        " as well; the most probable outcome of i-GRIP's posterior (above)"
+        " loses the evidence it waits for; the accuracy versus τ (first table)"
+        " is after the commit test. By speed regime and layout:",
         "",
         *_Header(["oracle, group", *taus]),
     ]
@@ -697,6 +719,7 @@ def WriteTrialsCsv(study: StudyResult, path: Path) -> None:
                 "accuracy_before_contact",
                 "cue_accuracy_tau",
                 "oracle_accuracy_tau",
+                "estimate_accuracy_tau",
             )
         ]
         writer.writerow(

@@ -6,7 +6,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from igrip_drake.app.runner import RunScenario
+from igrip_drake.app.runner import HandLog, RunScenario
 from igrip_drake.app.scenario import PrepareObject, Scenario
 from igrip_drake.cli import main
 from igrip_drake.estimator.confidence import SELECTOR_METHODS, ReplaySelector
@@ -208,7 +208,7 @@ def test_small_cohort_end_to_end(tmp_path, capsys):
     assert "i-GRIP on 16 reaches" in capsys.readouterr().out
     # The oracle (simulated truth) and the authors' speed window.
     oracle = np.array(summary["oracle_accuracy_tau"])
-    assert oracle.shape == (2, len(ev.TAUS))
+    assert oracle.shape == (3, len(ev.TAUS))
     assert np.all((0.0 <= oracle) & (oracle <= 1.0)) and oracle[0, -1] > 0.5
     assert abs(summary["speed_onset_error_median_s"]) < 0.25
     assert "information limit" in (out / "report.md").read_text()
@@ -231,13 +231,72 @@ def test_oracle_accuracy_from_the_true_path():
     bow = -0.5 * np.sin(np.pi * s) * 0.1  # toward -x mid-way
     path = np.column_stack([0.1 * s + bow, 0.3 * s, 0.05 * np.sin(np.pi * s)])
     trial = Trial("right", "b", "pinch", True, 0.0, 0.5, 1.5, 2.0)
-    right = cohort.OracleAccuracy(times, path, trial, objects)
-    assert right.shape == (2, len(ev.TAUS))
+    at = ev.TauTimes(0.5, 1.5)
+    right = cohort.OracleAccuracy(times, path, trial, objects, at)
+    assert right.shape == (3, len(ev.TAUS))
+    assert np.array_equal(right[2], right[0])  # delivered at once: no latency
     assert not right[0, 0] and right[0, -1] and right[1, -1]
     trial_a = dataclasses.replace(trial, target="a")
-    assert cohort.OracleAccuracy(times, path, trial_a, objects)[0, 0]
+    assert cohort.OracleAccuracy(times, path, trial_a, objects, at)[0, 0]
     still = np.zeros_like(path)  # no displacement: no pick
-    assert not cohort.OracleAccuracy(times, still, trial, objects).any()
+    assert not cohort.OracleAccuracy(times, still, trial, objects, at).any()
+
+
+def _BowedReach():
+    """The reach of test_oracle_accuracy_from_the_true_path: (objects,
+    times, path, trial)."""
+    objects = [_Object("a", -0.1, 0.3), _Object("b", 0.1, 0.3), _Object("c", 0, -0.3)]
+    times = np.linspace(0.0, 2.0, 61)
+    s = np.clip(times - 0.5, 0.0, 1.0)
+    bow = -0.5 * np.sin(np.pi * s) * 0.1
+    path = np.column_stack([0.1 * s + bow, 0.3 * s, 0.05 * np.sin(np.pi * s)])
+    return objects, times, path, Trial("right", "b", "pinch", True, 0.0, 0.5, 1.5, 2.0)
+
+
+def test_the_delivered_oracle_sees_the_path_as_late_as_the_camera():
+    """Frames 0.25 s old show the bowed path's early heading, toward a: the
+    delivered row is wrong where the oracle is already right; frames of a
+    hand that is not tracked (NaN) name nothing."""
+    objects, times, path, trial = _BowedReach()
+    at = ev.TauTimes(trial.onset_time, trial.contact_time)
+    now = cohort.OracleAccuracy(times, path, trial, objects, at)
+    late = cohort.OracleAccuracy(times, path, trial, objects, at - 0.25)
+    assert np.any(now[0] & ~late[2])
+    assert np.array_equal(late[:2], now[:2])
+    lost = cohort.OracleAccuracy(times, path, trial, objects, np.full_like(at, np.nan))
+    assert not lost[2].any()
+
+
+def test_estimate_accuracy_reads_the_log():
+    """The estimate's displacement since onset and the posterior's most
+    probable outcome, at each τ tick; untracked ticks name nothing."""
+    objects, times, path, trial = _BowedReach()
+    log_times = np.arange(0.0, 2.0, 1 / 30)
+    state = np.zeros((len(log_times), 9))
+    for k in range(3):
+        state[:, k] = np.interp(log_times, times, path[:, k])
+    tracking = np.column_stack([np.ones(len(log_times)), log_times])
+    probabilities = np.zeros((len(log_times), 4))
+    probabilities[:, 3] = 1.0  # no target ...
+    late = log_times >= 1.2
+    probabilities[late, 3], probabilities[late, 1] = 0.2, 0.8  # ... then b
+    outputs = {
+        "estimated_hand_state": state,
+        "hand_tracking": tracking,
+        "target_probabilities": probabilities,
+    }
+    log = HandLog(log_times, outputs)
+    rows = cohort.EstimateAccuracy(log, trial, objects)
+    assert rows.shape == (2, len(ev.TAUS))
+    at = ev.TauTimes(trial.onset_time, trial.contact_time)
+    # The log's positions are the true ones: the oracle's first rule, at
+    # the ticks.
+    ticks = np.searchsorted(log_times, at, "right") - 1
+    oracle = cohort.OracleAccuracy(times, path, trial, objects, log_times[ticks])
+    assert np.array_equal(rows[0], oracle[2])
+    assert np.array_equal(rows[1], log_times[ticks] >= 1.2)
+    tracking[:, 0] = 0.0
+    assert not cohort.EstimateAccuracy(log, trial, objects)[0].any()
 
 
 def test_evaluate_bad_recordings_folder(tmp_path, capsys):

@@ -59,7 +59,14 @@ def _Reach(participant, regime, layout, method, strict, target="a") -> TrialScor
         accuracy_before_contact=np.ones(len(ev.BEFORE_CONTACT)),
         cue_accuracy_tau=np.zeros((4, len(ev.TAUS)), dtype=bool),
         oracle_accuracy_tau=np.stack(
-            [np.ones(len(ev.TAUS), bool), np.arange(len(ev.TAUS)) >= 5]
+            [
+                np.ones(len(ev.TAUS), bool),
+                np.arange(len(ev.TAUS)) >= 5,
+                np.arange(len(ev.TAUS)) >= 2,
+            ]
+        ),
+        estimate_accuracy_tau=np.stack(
+            [np.arange(len(ev.TAUS)) >= 3, np.arange(len(ev.TAUS)) >= 6]
         ),
     )
 
@@ -132,6 +139,14 @@ def test_markdown_tables():
     assert oracle in text
     assert "| displacement, small_line |" + " 100.0 % |" * 10 in text
     assert "information limit" in text
+    # Where accuracy is lost: latency, then the estimate, then the posterior.
+    delivered = "| **oracle: true displacement, as delivered** |"
+    assert delivered + " 0.0 % |" * 2 + " 100.0 % |" * 8 in text
+    estimate = "| estimate: displacement since onset |"
+    assert estimate + " 0.0 % |" * 3 + " 100.0 % |" * 7 in text
+    probable = "| i-GRIP: most probable, before the commit test |"
+    assert probable + " 0.0 % |" * 6 + " 100.0 % |" * 4 in text
+    assert "loses the camera's latency" in text
     # Both paper-rule windows, and which one the headline uses.
     assert "| mean target delay (successes) | 0.30 s |" in text
     assert "| mean target delay (speed window) | 0.20 s |" in text
@@ -146,6 +161,8 @@ def test_speed_window_figures_in_the_json():
     assert headline["speed_onset_error_median_s"] == pytest.approx(0.075)
     assert headline["by_regime"]["slow"]["igrip"]["speed_onset_error_median_s"] == 0.1
     assert headline["oracle_accuracy_tau"][0] == [1.0] * len(ev.TAUS)
+    assert len(headline["estimate_accuracy_tau"]) == 2
+    assert len(headline["by_layout"]["row"]["igrip"]["estimate_accuracy_tau"]) == 2
     assert "movement onset t0" in headline["paper_variant"]
 
 
