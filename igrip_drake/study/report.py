@@ -588,14 +588,20 @@ def _OracleRows(summary: dict, taus: list[str]) -> list[str]:
         " displacement since onset (above) loses noise and the filter's lag"
         " as well; the most probable outcome of i-GRIP's posterior (above)"
         " loses the evidence it waits for; the accuracy versus τ (first table)"
-        " is after the commit test. By speed regime and layout:",
+        " is after the commit test. By speed regime and layout, the same"
+        " rows:",
         "",
-        *_Header(["oracle, group", *taus]),
+        *_Header(["row, group", *taus]),
+    ]
+    short_names = [
+        *(name.removeprefix("oracle: true ") for name in ORACLE_NAMES),
+        "estimate",
+        "most probable",
     ]
     for factor, value, title in _GroupColumns(summary):
         rows = summary["groups"][factor][value]["methods"]["igrip"]
-        for name, row in zip(ORACLE_NAMES, rows["oracle_accuracy_tau"], strict=True):
-            short = name.removeprefix("oracle: true ")
+        table = [*rows["oracle_accuracy_tau"], *rows["estimate_accuracy_tau"]]
+        for short, row in zip(short_names, table, strict=False):
             lines.append(_Row([f"{short}, {title}", *(_Pct(a) for a in row)]))
     return [*lines, ""]
 

@@ -147,6 +147,8 @@ def test_markdown_tables():
     probable = "| i-GRIP: most probable, before the commit test |"
     assert probable + " 0.0 % |" * 6 + " 100.0 % |" * 4 in text
     assert "loses the camera's latency" in text
+    assert "| estimate, small_line |" + " 0.0 % |" * 3 + " 100.0 % |" * 7 in text
+    assert "| most probable, slow |" + " 0.0 % |" * 6 + " 100.0 % |" * 4 in text
     # Both paper-rule windows, and which one the headline uses.
     assert "| mean target delay (successes) | 0.30 s |" in text
     assert "| mean target delay (speed window) | 0.20 s |" in text
