@@ -620,10 +620,8 @@ def CueAccuracy(log: HandLog, trial: Trial, names: list[str]) -> np.ndarray:
     the future): how much each cue knows, before any selector logic."""
     n = len(names)
     metrics = log.outputs["last_intent_metrics"].reshape(-1, NUM_METRICS, n)
-    index = np.searchsorted(
-        log.times, ev.TauTimes(trial.onset_time, trial.contact_time), "right"
-    )
-    frames = metrics[np.clip(index - 1, 0, len(metrics) - 1)]
+    ticks = _TauTicks(log, trial)
+    frames = metrics[np.maximum(ticks, 0)]
     truth = names.index(trial.target)
     best = np.stack(
         [
@@ -633,7 +631,7 @@ def CueAccuracy(log: HandLog, trial: Trial, names: list[str]) -> np.ndarray:
             frames[:, 3].argmin(axis=1),
         ]
     )
-    return (best == truth) & (index > 0)
+    return (best == truth) & (ticks >= 0)
 
 
 ORACLE_NAMES = (
@@ -657,8 +655,9 @@ def _Displacements(start: np.ndarray, now: np.ndarray, objects) -> tuple:
     d = now - start
     length = np.linalg.norm(d, axis=1)
     moved = np.isfinite(length) & (length > 1e-6)
-    u = np.where(moved[:, None], d, 0.0) / np.maximum(length, 1e-9)[:, None]
-    return np.nan_to_num(u), moved, centres
+    # Rows that did not move (or are NaN: not tracked) get no direction.
+    u = np.where(moved[:, None], d, 0.0) / np.where(moved, length, 1.0)[:, None]
+    return u, moved, centres
 
 
 def _AlignedRight(start, now, objects, truth: int) -> np.ndarray:
@@ -722,8 +721,7 @@ def DeliveredTimes(log: HandLog, trial: Trial) -> np.ndarray:
     each τ (NaN where the hand was not tracked)."""
     ticks = _TauTicks(log, trial)
     tracking = log.outputs["hand_tracking"][np.maximum(ticks, 0)]
-    seen = (ticks >= 0) & (tracking[:, 0] > 0.5)
-    return np.where(seen, tracking[:, 1], np.nan)
+    return np.where((ticks >= 0) & (tracking[:, 0] > 0.5), tracking[:, 1], np.nan)
 
 
 def EstimateAccuracy(
@@ -737,21 +735,17 @@ def EstimateAccuracy(
     test. From the log alone: recordings have them too."""
     truth = [o.name for o in objects].index(trial.target)
     ticks = _TauTicks(log, trial)
+    rows, logged = np.maximum(ticks, 0), ticks >= 0
     onset = int(np.searchsorted(log.times, trial.onset_time, "right")) - 1
     state = log.outputs["estimated_hand_state"][:, :2]
     tracked = log.outputs["hand_tracking"][:, 0] > 0.5
-    now = np.where(
-        ((ticks >= 0) & tracked[np.maximum(ticks, 0)])[:, None],
-        state[np.maximum(ticks, 0)],
-        np.nan,
-    )
+    now = np.where((logged & tracked[rows])[:, None], state[rows], np.nan)
     if onset >= 0 and tracked[onset]:
         aligned = _AlignedRight(state[onset], now, objects, truth)
     else:
         aligned = np.zeros(len(ticks), bool)
-    posterior = log.outputs["target_probabilities"][np.maximum(ticks, 0)]
-    probable = (ticks >= 0) & (posterior.argmax(axis=1) == truth)
-    return np.stack([aligned, probable])
+    posterior = log.outputs["target_probabilities"][rows]
+    return np.stack([aligned, logged & (posterior.argmax(axis=1) == truth)])
 
 
 def _IdleWindows(recording: Recording, hands: Sequence[str]):
