@@ -350,14 +350,18 @@ def ReplaySelector(
     states: np.ndarray,
     tracked: np.ndarray,
     covariances: np.ndarray,
+    half_widths: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Runs the selector of `params.method` over a logged sequence, e.g. to
     tune or ablate it without casting the rays again. Given what
-    TargetSelector read at each update, it reproduces its outputs exactly.
+    TargetSelector read at each update (and its half_widths), it reproduces
+    its outputs exactly.
 
     Args:
       metrics: (T, 4, N) per-tick metrics; states: (T, 9) [p, v, a];
       tracked: (T,) bool; covariances: (T, 81) of the states.
+      half_widths: (N,) the objects' mean half-widths (m), the evidence
+        selector's goal spans; None: axes.
 
     Returns:
       (targets (T,) int, target probabilities (T, N + 1), the last column
@@ -365,7 +369,7 @@ def ReplaySelector(
     """
     if params.method == "evidence":
         return evidence.ReplayEvidence(
-            params.evidence, period, metrics, states, covariances, tracked
+            params.evidence, period, metrics, states, covariances, tracked, half_widths
         )
     steps, n = len(states), metrics.shape[-1]
     targets = np.empty(steps, dtype=int)

@@ -26,7 +26,22 @@ is that of a slow reach's peak speed). Per tick of length dt:
   estimated velocity), and A_j ← e^{−dt/τ_w} A_j − ḋ_j dt, the recent
   progress toward object j's axis (ḋ_j the distance derivative metric), so
   c_j = A_j / |D| is the cosine between the recent path and the direction
-  to j;
+  to j's axis;
+- the goal is a set, not a point (the goal sets of Dragan, Ratliff &
+  Srinivasa 2011): the hand closes on the object's side that faces it,
+  anywhere across its width (BENCHMARK.md §2: a palmar grasp beside the
+  body, its side jittered about the direction from the start), so a heading
+  that points into the object is on its goal. Seen from the hand, object j
+  spans α_j = asin(w_j / (d_j + w_j)) either side of its axis, with w_j its
+  mean half-width (ObjectModel.half_width: the mean of the horizontal
+  section's half-widths over all directions, its convex hull's perimeter
+  / 2π by Cauchy's formula) and d_j the distance to its mesh (metric 2),
+  so d_j + w_j is about the distance to the axis; the heading's angle to
+  the goal is what lies beyond that span, and c_j becomes
+  cos(max(0, arccos c_j − α_j)). A near, wide object takes a wider span
+  of headings than a far or narrow one (20° for the cracker box 20 cm
+  away, 5° for a small can 30 cm away); an object given no width (w_j = 0)
+  is its axis;
 - the heading is a von Mises variable about the direction to the goal whose
   concentration adds the reaches' own heading spread σ_h (curved paths) and
   the heading noise of D, σ_D / |D| (small-angle), σ_D = √2 σ_p with σ_p the
@@ -120,9 +135,11 @@ cast only above a speed threshold (IntentMetricsParams.min_speed, the m/s
 scale this selector avoids) and carry the heading's information again; the
 distance enters through arrival, the future distance as above.
 
-Parameters (EvidenceParams) and how they were chosen: σ_h = 15° and
-θ₀ = 30° from the reaches' curvature (a bow of 5–10 % of the distance
-starts the path 10–20° off its chord); τ_w = 0.15 s, ℓ = 2 cm,
+Parameters (EvidenceParams) and how they were chosen: σ_h = 15° from the
+reaches' curvature (a bow of 5–10 % of the distance starts the path
+10–20° off its chord); θ₀ = 25° (30° before the goal had a width: the
+width takes up part of what θ₀ allowed; 25° keeps the false activations of
+the development cohort where 30° left them without it); τ_w = 0.15 s, ℓ = 2 cm,
 σ_f = 10 cm, the arrival terms and p = 0.6 by replaying a development
 cohort (`igrip evaluate --seed 101`, 6 participants × 64 reaches, every
 speed regime and layout) through ReplayEvidence, on the frontier of
@@ -153,9 +170,9 @@ class EvidenceParams:
     heading_spread_deg: float = 15.0
     """σ_h, the reaches' own heading spread about the direction to their goal
     (deg): a path bowed by 5–10 % of its length starts about 10–20° off."""
-    idle_heading_deg: float = 30.0
-    """θ₀: a heading this far from an object is as likely under idle motion as
-    under a reach to it (deg)."""
+    idle_heading_deg: float = 25.0
+    """θ₀: a heading this far beyond an object's span is as likely under idle
+    motion as under a reach to it (deg)."""
     decorrelation_length: float = 0.02
     """ℓ, travel (m) per independent heading observation."""
     max_evidence: float = 8.0
@@ -251,6 +268,22 @@ def HorizontalPositionStd(covariance: np.ndarray) -> float:
     return float(np.sqrt(max(0.0, 0.5 * (P[0, 0] + P[1, 1]))))
 
 
+def GoalHalfAngles(half_widths: np.ndarray, distances: np.ndarray) -> np.ndarray:
+    """(N,) α_j (rad): how far either side of its axis object j spans, seen
+    from the hand, asin(w_j / (d_j + w_j)) (see the module docstring).
+
+    Args:
+      half_widths: (N,) w_j, the objects' mean half-widths (m).
+      distances: (N,) d_j, the hand's distances to their meshes (m; within
+        an object, 0; inf, far: no span).
+    """
+    w = np.asarray(half_widths, dtype=float)
+    reach = np.maximum(np.asarray(distances, dtype=float), 0.0) + w
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(reach > 0.0, w / reach, 0.0)
+    return np.arcsin(np.clip(np.nan_to_num(ratio), 0.0, 1.0))
+
+
 def EvidenceIncrements(
     params: EvidenceParams,
     period: float,
@@ -258,6 +291,7 @@ def EvidenceIncrements(
     progress: np.ndarray,
     position_std: float,
     future_distances: np.ndarray | None = None,
+    half_angles: np.ndarray | None = None,
 ) -> np.ndarray:
     """ΔΛ_j of one tick (see the module docstring).
 
@@ -266,6 +300,8 @@ def EvidenceIncrements(
       progress: (N,) A_j, the recent progress toward each object (m).
       position_std: σ_p (m per horizontal axis).
       future_distances: (N,) the future distance metric (m), if any.
+      half_angles: (N,) α_j (rad, GoalHalfAngles), the objects' spans
+        either side of their axes; None: points (0).
     """
     length = float(np.hypot(*displacement))
     noise = np.sqrt(2.0) * position_std  # σ_D: D is a difference of positions
@@ -274,6 +310,9 @@ def EvidenceIncrements(
         return np.zeros(len(progress))
     travel *= period / params.window
     cosines = np.clip(np.asarray(progress) / length, -1.0, 1.0)
+    if half_angles is not None:
+        # The heading's angle beyond the object's span (0 within it).
+        cosines = np.cos(np.maximum(0.0, np.arccos(cosines) - half_angles))
     spread = np.radians(params.heading_spread_deg)
     kappa = 1.0 / (spread**2 + (noise / length) ** 2)
     idle = np.cos(np.radians(params.idle_heading_deg))
@@ -362,6 +401,7 @@ def EvidenceStep(
     x_WH: np.ndarray,
     covariance: np.ndarray,
     tracked: bool,
+    half_widths: np.ndarray | None = None,
 ) -> tuple[EvidenceState, np.ndarray]:
     """One tick: (the next state, the (N + 1) posterior).
 
@@ -370,6 +410,8 @@ def EvidenceStep(
       x_WH: the hand's estimated state [p, v, a] (9).
       covariance: its flattened 9×9 covariance (81).
       tracked: False while the hand is lost: evidence leaks, no target.
+      half_widths: (N,) the objects' mean half-widths w_j (m,
+        ObjectModel.half_width); None: points.
     """
     p = params
     leak = np.exp(-period / p.leak_time_constant)
@@ -382,8 +424,11 @@ def EvidenceStep(
     displacement = forget * state.displacement + np.asarray(x_WH)[3:5] * period
     progress = forget * state.progress - metrics[1] * period
     sigma_p = HorizontalPositionStd(covariance)
+    half_angles = (
+        None if half_widths is None else GoalHalfAngles(half_widths, metrics[2])
+    )
     increments = EvidenceIncrements(
-        p, period, displacement, progress, sigma_p, metrics[3]
+        p, period, displacement, progress, sigma_p, metrics[3], half_angles
     )
     in_zone = np.minimum(metrics[2], metrics[3]) <= p.arrival_distance
     approach = np.exp(-period / p.approach_window) * state.approach
@@ -412,11 +457,13 @@ def ReplayEvidence(
     states: np.ndarray,
     covariances: np.ndarray,
     tracked: np.ndarray,
+    half_widths: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """EvidenceStep over a logged sequence.
 
     Args:
       metrics: (T, 4, N); states: (T, 9); covariances: (T, 81); tracked: (T,).
+      half_widths: (N,) the objects' mean half-widths (m); None: points.
 
     Returns:
       (targets (T,) int, posteriors (T, N + 1)).
@@ -434,6 +481,7 @@ def ReplayEvidence(
             states[k],
             covariances[k],
             bool(tracked[k]),
+            half_widths,
         )
         targets[k] = state.target
     return targets, posteriors

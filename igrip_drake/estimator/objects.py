@@ -42,6 +42,10 @@ class ObjectModel:
       proximity_mesh: watertight OBJ with normals, in R (signed distances).
       X_OR: 4x4 homogeneous pose of R in O.
       radius: the bounding cylinder's radius about the z_R axis (m).
+      half_width: the mean half-width of the horizontal section (m): over all
+        horizontal directions, half the visual mesh's extent across them
+        (its convex hull's perimeter / 2π, Cauchy's formula); how wide the
+        object looks, on average, from the side (a cylinder: its radius).
       z_min_R, z_max_R: the bounding cylinder's ends along z_R (m); z_min_R
         is negative (the base lies below the centre of mass).
       grip_zones: the grip bands of the hand's z in R.
@@ -56,6 +60,7 @@ class ObjectModel:
     z_min_R: float
     z_max_R: float
     grip_zones: GripZones
+    half_width: float
     rgba: tuple[float, float, float, float] = (0.7, 0.7, 0.7, 1.0)
 
     @property

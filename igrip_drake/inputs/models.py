@@ -39,7 +39,7 @@ from igrip_drake.estimator.objects import GripZones, ObjectModel
 
 _logger = logging.getLogger(__name__)
 
-PIPELINE_VERSION = 2
+PIPELINE_VERSION = 3
 """Bump whenever the processing changes: it is part of the cache key."""
 
 AXIS_SNAP_DEG = 10.0
@@ -524,6 +524,20 @@ def _ObjectFrame(
     return X_OR
 
 
+def MeanHalfWidth(points: np.ndarray, directions: int = 720) -> float:
+    """The mean half-width (m) of a planar point set (n, 2): half its extent
+    across each of `directions` directions spread over a half turn,
+    averaged. For the convex hull that is its perimeter / 2π (Cauchy's
+    formula; `directions` = 720 is within 1e-5 of it); a disc gives its
+    radius, a square of side a, 2a/π."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(points) == 0:
+        return 0.0
+    angles = np.arange(directions) * (np.pi / directions)
+    along = points @ np.stack([np.cos(angles), np.sin(angles)])  # (n, directions)
+    return float(0.5 * np.mean(along.max(axis=0) - along.min(axis=0)))
+
+
 def _Build(folder: Path, entry: CatalogueEntry, source: Path, params: dict) -> None:
     """Processes `source` and writes the cache entry `folder` atomically."""
     mesh = _LoadMesh(source)
@@ -549,6 +563,7 @@ def _Build(folder: Path, entry: CatalogueEntry, source: Path, params: dict) -> N
         "params": params,
         "X_OR": X_OR.tolist(),
         "radius": float(np.max(np.hypot(p_RV[:, 0], p_RV[:, 1]))),
+        "half_width": MeanHalfWidth(p_RV[:, :2]),
         "z_min_R": float(np.min(p_RV[:, 2])),
         "z_max_R": float(np.max(p_RV[:, 2])),
         "proximity_kind": kind,
@@ -684,6 +699,7 @@ def _MakeModel(entry: CatalogueEntry, folder: Path, info: dict) -> ObjectModel:
         proximity_mesh=folder / _PROXIMITY_FILE,
         X_OR=np.array(info["X_OR"], dtype=float),
         radius=float(info["radius"]),
+        half_width=float(info["half_width"]),
         z_min_R=z_min_R,
         z_max_R=z_max_R,
         grip_zones=GripZones(palmar=Band(entry.palmar), pinch=Band(entry.pinch)),

@@ -393,9 +393,15 @@ def _ReplayParams(base: TargetSelectorParams, method: str) -> TargetSelectorPara
 
 
 def MethodTargets(
-    log: HandLog, method: str, params: TargetSelectorParams, period: float
+    log: HandLog,
+    method: str,
+    params: TargetSelectorParams,
+    period: float,
+    half_widths: Sequence[float] | None = None,
 ) -> np.ndarray:
-    """Per-frame target indices (-1 none) of `method` on one hand's log."""
+    """Per-frame target indices (-1 none) of `method` on one hand's log;
+    `half_widths`, the objects' (ObjectModel.half_width), as the estimator
+    had them (the evidence selector's replay needs them)."""
     o = log.outputs
     if method == "igrip":
         return o["target_object_index"][:, 0].astype(int)
@@ -415,7 +421,13 @@ def MethodTargets(
         return np.where(moving, np.argmax(cosine, axis=1), -1)
     covariance = o["hand_state_covariance"]
     targets, _ = ReplaySelector(
-        _ReplayParams(params, method), period, metrics, state, tracked, covariance
+        _ReplayParams(params, method),
+        period,
+        metrics,
+        state,
+        tracked,
+        covariance,
+        half_widths,
     )
     return targets
 
@@ -864,8 +876,9 @@ def RunTask(task: _Task) -> TaskResult:
     result = _Diagrams().Run(task.scenario, inputs)
     params = task.scenario.estimator.target_selector
     period = task.scenario.estimator.update_period
+    half_widths = [o.model.half_width for o in result.inputs.objects]
     targets = {
-        (hand, method): MethodTargets(log, method, params, period)
+        (hand, method): MethodTargets(log, method, params, period, half_widths)
         for hand, log in result.hands.items()
         for method in METHODS
     }

@@ -160,6 +160,39 @@ def test_uncertain_motion_gives_no_evidence():
     )
 
 
+def test_goal_half_angles():
+    """An object spans asin(w / (d + w)) either side of its axis: wide and
+    near is wide, far or narrow is narrow, within it the whole half turn."""
+    widths = np.array([0.07, 0.07, 0.03, 0.0, 0.05])
+    distances = np.array([0.2, 1.0, 0.3, 0.2, -0.01])
+    alpha = np.degrees(evidence.GoalHalfAngles(widths, distances))
+    assert_allclose(
+        alpha[:3], np.degrees(np.arcsin([0.07 / 0.27, 0.07 / 1.07, 0.03 / 0.33]))
+    )
+    assert alpha[3] == 0 and alpha[4] == 90
+    assert np.all(evidence.GoalHalfAngles([0.05, 0.0], [np.inf, 0.0]) == 0)
+
+
+def test_a_heading_into_a_wide_near_object_is_on_its_goal():
+    """A heading 28° off a near, wide object's axis, 10° beyond its span, is
+    evidence for it; aimed at its axis alone it is not (beyond θ₀); with no
+    width the span changes nothing."""
+    params = EvidenceParams()
+    off = np.radians(28)
+    displacement = 0.03 * np.array([np.sin(off), np.cos(off)])
+    progress = np.array([0.03 * np.cos(off)])
+    axis = evidence.EvidenceIncrements(params, PERIOD, displacement, progress, 0.002)
+    half_angles = evidence.GoalHalfAngles([0.07], [0.15])  # about 18.5°
+    span = evidence.EvidenceIncrements(
+        params, PERIOD, displacement, progress, 0.002, None, half_angles
+    )
+    assert axis[0] < 0 < span[0]
+    none = evidence.EvidenceIncrements(
+        params, PERIOD, displacement, progress, 0.002, None, np.zeros(1)
+    )
+    assert_allclose(none, axis)
+
+
 def test_commitment_needs_the_dwell():
     params = EvidenceParams(dwell=0.2)
     state = evidence.EvidenceState.Initial(2)

@@ -370,7 +370,15 @@ def Pose(q: np.ndarray, p: np.ndarray) -> np.ndarray:
 @given(ROTATIONS, Vectors(3, 2.0), ROTATIONS, Vectors(3, 0.2))
 def test_placed_object_mesh_frame_round_trips(q_WR, p_WR, q_OR, p_OR):
     model = ObjectModel(
-        "x", None, None, Pose(q_OR, p_OR), 0.04, -0.1, 0.1, GripZones((-1, 0), (0, 1))
+        "x",
+        None,
+        None,
+        Pose(q_OR, p_OR),
+        0.04,
+        -0.1,
+        0.1,
+        GripZones((-1, 0), (0, 1)),
+        0.035,
     )
     placed = PlacedObject(model, Pose(q_WR, p_WR))
     Check(placed.X_WO)

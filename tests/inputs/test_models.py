@@ -183,6 +183,20 @@ def test_catalogue_relative_source(tmp_path, cache_dir):
     assert catalogue["cube"].source == str(tmp_path / "cube.stl")
     model = PrepareObjectModel("cube", catalogue=catalogue, cache_dir=cache_dir)
     assert_allclose(model.height, 0.04, atol=1e-9)
+    # A square of side a: its mean half-width is 2a/π (Cauchy: perimeter/2π).
+    assert_allclose(model.half_width, 2 * 0.04 / np.pi, rtol=1e-5)
+
+
+def test_mean_half_width_of_discs_squares_and_segments():
+    angles = np.linspace(0.0, 2 * np.pi, 3600, endpoint=False)
+    disc = 0.03 * np.column_stack([np.cos(angles), np.sin(angles)]) + [1.0, -2.0]
+    assert_allclose(models.MeanHalfWidth(disc), 0.03, rtol=1e-5)
+    square = np.array([[0, 0], [0.1, 0], [0.1, 0.1], [0, 0.1], [0.05, 0.05]])
+    assert_allclose(models.MeanHalfWidth(square), 0.2 / np.pi, rtol=1e-5)
+    # A segment of length L (a flat plate seen from above): L/π.
+    segment = np.array([[0.0, 0.0], [0.2, 0.0]])
+    assert_allclose(models.MeanHalfWidth(segment), 0.2 / np.pi, rtol=1e-5)
+    assert models.MeanHalfWidth(np.zeros((0, 2))) == 0.0
 
 
 # --- the four objects --------------------------------------------------------
@@ -196,6 +210,9 @@ def test_proximity_mesh_is_a_volume_centred_in_R(prepared, name):
     assert mesh.is_volume
     assert_allclose(mesh.center_mass, np.zeros(3), atol=1e-6)
     assert len(mesh.faces) <= 3000
+    # The mean half-width is at most the bounding radius (a cylinder's
+    # equals it) and more than half of it for these compact objects.
+    assert 0.5 * model.radius < model.half_width <= model.radius
 
 
 @pytest.mark.parametrize("name", NAMES)

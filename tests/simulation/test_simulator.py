@@ -48,6 +48,7 @@ def _MakeObjects() -> list[PlacedObject]:
             proximity_mesh=Path("fake.obj"),
             X_OR=X_OR,
             radius=radius,
+            half_width=radius,
             z_min_R=z_min,
             z_max_R=z_min + height,
             grip_zones=GripZones(

@@ -150,9 +150,11 @@ def test_replay_reproduces_the_online_selector(small_task_log):
     params = task.scenario.estimator.target_selector
     period = task.scenario.estimator.update_period
     committed = 0
+    widths = [o.model.half_width for o in result.inputs.objects]
+    assert min(widths) > 0
     for log in result.hands.values():
         online = cohort.MethodTargets(log, "igrip", params, period)
-        replayed = cohort.MethodTargets(log, "_replay_check", params, period)
+        replayed = cohort.MethodTargets(log, "_replay_check", params, period, widths)
         np.testing.assert_array_equal(replayed, online)
         committed += np.count_nonzero(online >= 0)
         o = log.outputs
@@ -164,6 +166,7 @@ def test_replay_reproduces_the_online_selector(small_task_log):
             o["estimated_hand_state"],  # a tick's step reads that tick's estimate
             o["hand_tracking"][:, 0] > 0.5,
             o["hand_state_covariance"],
+            widths,
         )
         np.testing.assert_allclose(probabilities, o["target_probabilities"])
     assert committed > 0

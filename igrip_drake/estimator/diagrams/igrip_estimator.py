@@ -146,7 +146,12 @@ def AddIgripEstimator(
         )
         target = builder.AddNamedSystem(
             f"{hand}/target_selector",
-            TargetSelector(len(objects), params.target_selector, period),
+            TargetSelector(
+                len(objects),
+                params.target_selector,
+                period,
+                [o.model.half_width for o in objects],
+            ),
         )
         grip = builder.AddNamedSystem(
             f"{hand}/grip_selector",

@@ -100,12 +100,26 @@ class TargetSelector(LeafSystem):
       num_objects: N.
       params: TargetSelectorParams.
       update_period: the tick (s).
+      half_widths: (N,) the objects' mean half-widths (m,
+        ObjectModel.half_width): the evidence selector's goals are the
+        objects' spans, not their axes (evidence.py); None: axes (0).
     """
 
     def __init__(
-        self, num_objects: int, params: TargetSelectorParams, update_period: float
+        self,
+        num_objects: int,
+        params: TargetSelectorParams,
+        update_period: float,
+        half_widths=None,
     ):
         super().__init__()
+        if half_widths is not None:
+            half_widths = np.asarray(half_widths, dtype=float)
+            if half_widths.shape != (num_objects,) or not np.all(half_widths >= 0):
+                raise ValueError(
+                    f"half_widths: expected {num_objects} widths of 0 or more (m)"
+                )
+        self._half_widths = half_widths
         if params.method not in SELECTOR_METHODS:
             raise ValueError(
                 f"target_selector.method: expected one of {SELECTOR_METHODS},"
@@ -260,6 +274,7 @@ class TargetSelector(LeafSystem):
             x_WH,
             covariance,
             tracked,
+            self._half_widths,
         )
         return {
             "evidence": state.evidence,

@@ -137,6 +137,12 @@ def test_unknown_method_is_one_clear_error():
         TargetSelector(N, TargetSelectorParams(method="vote"), 1 / 30)
 
 
+@pytest.mark.parametrize("widths", [[0.05] * (N + 1), [-0.01] + [0.05] * (N - 1)])
+def test_half_widths_are_checked(widths):
+    with pytest.raises(ValueError, match="half_widths"):
+        TargetSelector(N, TargetSelectorParams(), 1 / 30, widths)
+
+
 def ReachMetrics(speed):
     """Metrics of a hand heading straight at object 1 at `speed`, with
     objects 0 and 2 25° to either side, 0.3 m away."""
