@@ -22,31 +22,39 @@ def ConeCameraRotation(direction_W: np.ndarray) -> np.ndarray:
       ValueError: `direction_W` is zero or not finite (no axis to look along).
     """
     d = np.asarray(direction_W, dtype=float)
-    norm = np.linalg.norm(d)
-    if not 1e-100 <= norm < np.inf:
-        # The squared norm of a tiny direction loses its digits or underflows
-        # to 0: scale it first.
-        largest = np.max(np.abs(d))
-        if not 0 < largest < np.inf:
-            raise ValueError(f"a cone needs a finite non-zero direction, got {d}")
-        d = d / largest
-        norm = np.linalg.norm(d)
-    zx, zy, zz = d / norm
-    if abs(zz) > 0.99:
-        down = (0.0, -1.0, 0.0)
-    else:
-        down = (0.0, 0.0, -1.0)
-    along = down[1] * zy + down[2] * zz
-    y = np.array([-along * zx, down[1] - along * zy, down[2] - along * zz])
-    yx, yy, yz = y / np.sqrt(y @ y)
+    largest = np.max(np.abs(d))
+    if not 0 < largest < np.inf:
+        raise ValueError(f"a cone needs a finite non-zero direction, got {d}")
+    return ConeCameraRotations(d[None, :])[0]
+
+
+def ConeCameraRotations(directions_W: np.ndarray) -> np.ndarray:
+    """(K, 3, 3) R_WC of K cameras, each looking along its row of
+    `directions_W` (K, 3), with ConeCameraRotation's fixed roll. The rows
+    must be finite and non-zero (not checked: the caller casts only along
+    velocities it has found fast enough)."""
+    d = np.asarray(directions_W, dtype=float).reshape(-1, 3)
+    # Scaled by the largest component first, so that a tiny direction's
+    # squared norm neither loses its digits nor underflows to 0.
+    d = d / np.abs(d).max(axis=1, keepdims=True)
+    R = np.empty((len(d), 3, 3))
+    z = R[:, :, 2]
+    np.divide(d, np.sqrt(np.einsum("ki,ki->k", d, d))[:, None], out=z)
+    # Image down (+y): world −z off the axis, or world −y for a vertical
+    # axis (down·z is −z_z or −z_y).
+    vertical = np.abs(z[:, 2]) > 0.99
+    y = R[:, :, 1]
+    np.multiply(z, np.where(vertical, z[:, 1], z[:, 2])[:, None], out=y)
+    y[vertical, 1] -= 1.0
+    y[~vertical, 2] -= 1.0
+    y /= np.sqrt(np.einsum("ki,ki->k", y, y))[:, None]
     # x = y × z (written out: np.cross costs more than the rest together).
-    return np.array(
-        [
-            [yy * zz - yz * zy, yx, zx],
-            [yz * zx - yx * zz, yy, zy],
-            [yx * zy - yy * zx, yz, zz],
-        ]
-    )
+    yx, yy, yz = y.T
+    zx, zy, zz = z.T
+    R[:, 0, 0] = yy * zz - yz * zy
+    R[:, 1, 0] = yz * zx - yx * zz
+    R[:, 2, 0] = yx * zy - yy * zx
+    return R
 
 
 def ConeMask(width: int, height: int) -> np.ndarray:

@@ -8,7 +8,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
-from igrip_drake.estimator.cones import ConeCameraRotation
+from igrip_drake.estimator.cones import ConeCameraRotations
 from igrip_drake.estimator.objects import TrackedObject, WorldPoses
 from igrip_drake.estimator.ray_casting import (
     RAY_BACKENDS,
@@ -314,23 +314,31 @@ class IntentMetrics(LeafSystem):
         # A point at rest has no axis to cast along, whatever min_speed is.
         fast = (speeds >= self._params.min_speed) & (speeds > 0)
         origins, axes = future[fast, :3], axes[fast]
-        units = axes / speeds[fast, None]
-        cast, cast_index = [], np.empty(len(origins), dtype=int)
+        cast = self._MergedCones(origins, axes / speeds[fast, None])
+        is_cast = np.zeros(len(origins), dtype=bool)
+        is_cast[cast] = True
+        cast_index = np.cumsum(is_cast) - 1
+        poses = np.empty((len(cast), 3, 4))
+        poses[:, :, :3] = ConeCameraRotations(axes[cast])
+        poses[:, :, 3] = origins[cast]
+        return origins, axes, poses, cast_index
+
+    def _MergedCones(self, origins: np.ndarray, units: np.ndarray) -> np.ndarray:
+        """The indices of the points whose cones are cast: every point, or
+        with merge_distance > 0 those not within it (and merge_angle_deg) of
+        the last cast one."""
+        if self._params.merge_distance <= 0:
+            return np.arange(len(origins))
+        cast = []
         for k in range(len(origins)):
             if cast and (
                 np.linalg.norm(origins[k] - origins[cast[-1]])
                 <= self._params.merge_distance
                 and units[k] @ units[cast[-1]] >= self._cos_merge
             ):
-                cast_index[k] = len(cast) - 1
                 continue
             cast.append(k)
-            cast_index[k] = len(cast) - 1
-        poses = np.empty((len(cast), 3, 4))
-        for m, k in enumerate(cast):
-            poses[m, :, :3] = ConeCameraRotation(axes[k])
-        poses[:, :, 3] = origins[cast]
-        return origins, axes, poses, cast_index
+        return np.array(cast, dtype=int)
 
     def _CastRays(self, query: QueryObject, future: np.ndarray, X_WR: np.ndarray):
         """Casts the cones (the objects at X_WR, (N, 3, 4), as `query` has
