@@ -301,16 +301,22 @@ def _StudySummary(g: dict) -> str:
 
 
 def _Models(args: argparse.Namespace) -> int:
-    """prepare the object models and show their cylinders and grip zones"""
+    """prepare the object models and show their cylinders, widths and grip zones"""
     from igrip_drake.inputs.models import LoadCatalogue, PrepareObjectModel
 
     names = args.names or list(LoadCatalogue())
-    print(f"{'object':22} {'height':>7} {'radius':>7}  palmar z (m)     pinch z (m)")
+    print(
+        f"{'object':22} {'height':>7} {'radius':>7} {'width/2':>7}"
+        "  palmar z (m)     pinch z (m)"
+    )
     for name in names:
         m = PrepareObjectModel(name)
         palmar = "[{:+.3f}, {:+.3f}]".format(*m.grip_zones.palmar)
         pinch = "[{:+.3f}, {:+.3f}]".format(*m.grip_zones.pinch)
-        print(f"{m.name:22} {m.height:7.3f} {m.radius:7.3f}  {palmar:16} {pinch}")
+        print(
+            f"{m.name:22} {m.height:7.3f} {m.radius:7.3f} {m.half_width:7.3f}"
+            f"  {palmar:16} {pinch}"
+        )
     return 0
 
 

@@ -58,6 +58,19 @@ def test_simulate_writes_a_recording(tmp_path, capsys):
     assert path.read_text().startswith('{"type": "header"') or path.stat().st_size
 
 
+def test_models_shows_the_cylinder_and_the_mean_half_width(capsys):
+    assert main(["models", "005_tomato_soup_can", "003_cracker_box"]) == 0
+    header, *rows = capsys.readouterr().out.splitlines()
+    assert header.split()[:4] == ["object", "height", "radius", "width/2"]
+    widths = {row.split()[0]: [float(x) for x in row.split()[2:4]] for row in rows}
+    # A can's mean half-width is its radius; a box's is less than its
+    # bounding radius (its hull's perimeter / 2π).
+    radius, half_width = widths["005_tomato_soup_can"]
+    assert half_width == pytest.approx(radius, abs=0.003)
+    radius, half_width = widths["003_cracker_box"]
+    assert 0.5 * radius < half_width < radius
+
+
 def test_bad_scenario_is_one_line_and_exit_2(tmp_path, capsys):
     path = tmp_path / "bad.yaml"
     path.write_text("hands: [left]\nestimator: {grip_selektor: {}}\n")
