@@ -848,20 +848,12 @@ def _ScoreReaches(
 def _ScoreIdle(
     task: _Task, recording: Recording, result: RunResult, targets: dict
 ) -> list[IdleScore]:
-    """Every method's commitments in every idle window; a commitment held
-    across two windows of a hand counts once (scoring.WindowCommitments)."""
-    windows = list(_IdleWindows(recording, list(result.hands)))
-    counts = {}  # (hand, method) -> an iterator over its windows' counts
-    for hand, log in result.hands.items():
-        spans = [(start, end) for h, _, start, end in windows if h == hand]
+    """Every method's commitments in every idle window."""
+    idle = []
+    for hand, kind, t_start, t_end in _IdleWindows(recording, list(result.hands)):
+        log = result.hands[hand]
         for method in METHODS:
             committed = targets[(hand, method)] >= 0
-            counts[hand, method] = iter(
-                ev.WindowCommitments(log.times, committed, spans)
-            )
-    idle = []
-    for hand, kind, t_start, t_end in windows:
-        for method in METHODS:
             idle.append(
                 IdleScore(
                     task.participant,
@@ -869,7 +861,7 @@ def _ScoreIdle(
                     hand,
                     kind,
                     (t_end - t_start) / 60.0,
-                    next(counts[hand, method]),
+                    ev.CountCommitments(log.times, committed, t_start, t_end),
                     task.regime,
                     task.layout,
                 )

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from collections.abc import Sequence
 
 import numpy as np
 
@@ -74,30 +73,6 @@ def CountCommitments(
     if len(c) == 0:
         return 0
     return int(c[0]) + int(np.count_nonzero(c[1:] & ~c[:-1]))
-
-
-def WindowCommitments(
-    times: np.ndarray, committed: np.ndarray, windows: Sequence[tuple[float, float]]
-) -> list[int]:
-    """Per window [start, end] of `windows`, the commitments it holds, like
-    CountCommitments, but each commitment counted once: in the earliest
-    window that holds it. (A target committed in one window and still held
-    when the next opens, e.g. an empty reach's activation held into the
-    other hand's reach, is one activation, not two.)"""
-    committed = np.asarray(committed, dtype=bool)
-    # Each run of committed frames gets an id; frames not committed get -1.
-    run = np.where(
-        committed, np.cumsum(committed & ~np.r_[False, committed[:-1]]) - 1, -1
-    )
-    counted: set[int] = set()
-    counts = [0] * len(windows)
-    for i in sorted(range(len(windows)), key=lambda i: windows[i]):
-        start, end = windows[i]
-        held = np.unique(run[(times >= start) & (times <= end) & committed])
-        fresh = set(held.tolist()) - counted
-        counts[i] = len(fresh)
-        counted |= fresh
-    return counts
 
 
 def EvaluateTrial(

@@ -147,20 +147,6 @@ def test_false_activations_count_commitments():
     assert ev.CountCommitments(T, committed[:21], 0.25, 0.75) == 2  # held at 0.3
 
 
-def test_a_commitment_held_across_two_windows_counts_once():
-    committed = Flags("0011000111000000000011")[:21]  # runs at 0.2, 0.7, 2.0
-    windows = [(0.6, 0.85), (0.0, 0.5), (0.85, 1.5), (1.9, 2.1)]
-    # The run from 0.7 to 0.9 is held in the first and the third window:
-    # counted in the earlier one only.
-    assert ev.WindowCommitments(T, committed, windows) == [1, 1, 0, 1]
-    # Alone, each window counts what it holds, as CountCommitments does.
-    for window in windows:
-        assert ev.WindowCommitments(T, committed, [window]) == [
-            ev.CountCommitments(T, committed, *window)
-        ]
-    assert ev.WindowCommitments(T, committed, []) == []
-
-
 def test_probability_scores():
     p = np.array([[0.7, 0.2, 0.1], [0.1, 0.1, 0.8]])
     log_loss, brier, confidence, hit = ev.ProbabilityScores(p, truth=0)
