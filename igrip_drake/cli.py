@@ -40,9 +40,12 @@ from igrip_drake.visualization.replay import ReplayError
 USER_ERRORS = (ScenarioError, RecordingError, ModelError, ReplayError)
 
 
-def _Progress(args: argparse.Namespace, unit: str, decimals: int):
-    """The progress bar (drawn on a terminal only), unless --quiet."""
-    return None if args.quiet else ProgressBar(unit, decimals)
+def _Progress(
+    args: argparse.Namespace, unit: str, decimals: int, log_step: float | None = None
+):
+    """The progress bar, unless --quiet: drawn on a terminal; off one, a
+    plain line per `log_step` of the total (None: nothing)."""
+    return None if args.quiet else ProgressBar(unit, decimals, log_step=log_step)
 
 
 def _Run(args: argparse.Namespace) -> int:
@@ -258,7 +261,7 @@ def _Evaluate(args: argparse.Namespace) -> int:
             f" idle segments each), seed {params.seed}"
         )
     print(f"igrip: evaluating {source}: {len(tasks)} tasks")
-    progress = _Progress(args, "tasks", 0)
+    progress = _Progress(args, "tasks", 0, log_step=0.1)
     study = RunStudy(
         tasks,
         jobs=args.jobs,

@@ -21,6 +21,8 @@ class ProgressBar:
       decimals: decimals of the counts.
       stream: where it draws (standard error by default).
       width: characters of the bar.
+      log_step: off a terminal, the share of the total between plain lines
+        (None: none).
     """
 
     def __init__(
@@ -29,12 +31,15 @@ class ProgressBar:
         decimals: int = 0,
         stream: TextIO | None = None,
         width: int = 30,
+        log_step: float | None = None,
     ):
         self.unit = unit
         self.decimals = decimals
         self.stream = stream if stream is not None else sys.stderr
         self.width = width
         self.start = time.perf_counter()
+        self.log_step = log_step
+        self._logged = 0  # plain lines written so far
 
     def Line(self, done: float, total: float, elapsed: float) -> str:
         """The bar's text (without the leading carriage return)."""
@@ -48,11 +53,22 @@ class ProgressBar:
         )
 
     def __call__(self, done: float, total: float, elapsed: float | None = None) -> None:
-        if not self.stream.isatty():
-            return
         if elapsed is None:
             elapsed = time.perf_counter() - self.start
+        if not self.stream.isatty():
+            self._Log(done, total, elapsed)
+            return
         self.stream.write("\r" + self.Line(done, total, elapsed))
         if done >= total:
             self.stream.write("\n")
         self.stream.flush()
+
+    def _Log(self, done: float, total: float, elapsed: float) -> None:
+        """Off a terminal: a plain line per `log_step` of the total done."""
+        if not self.log_step or not total:
+            return
+        steps = int(min(done, total) / total / self.log_step + 1e-9)
+        if steps > self._logged:
+            self._logged = steps
+            self.stream.write(self.Line(done, total, elapsed).strip() + "\n")
+            self.stream.flush()

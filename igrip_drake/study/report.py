@@ -682,7 +682,8 @@ def _FalseActivationsTable(summary: dict) -> list[str]:
         "Idle windows: rest, in-place manipulation (writing-, cutting- and"
         " drawing-like strokes 15–25 cm from the objects, up to 0.4 m/s) and"
         " reaches toward empty table space; `other_hand_rest` is the hand that"
-        " does not reach, during every reach of the other.",
+        " does not reach, during every reach of the other. A target already"
+        " held when a window opens counts there as one activation.",
         "",
     ]
     return lines

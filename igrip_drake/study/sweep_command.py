@@ -28,7 +28,7 @@ def Sweep(args) -> int:
     spec = LoadSweep(path)
     points = Points(spec)
     print(f"igrip: sweeping {len(points)} point(s) of {', '.join(spec.grid)}")
-    progress = None if args.quiet else ProgressBar("points")
+    progress = None if args.quiet else ProgressBar("points", log_step=0.1)
     start = time.perf_counter()
 
     rows = RunSweep(

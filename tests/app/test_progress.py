@@ -30,3 +30,19 @@ def test_bar_draws_nothing_off_a_terminal():
     stream = io.StringIO()
     ProgressBar("s", stream=stream)(1, 2)
     assert stream.getvalue() == ""
+
+
+def test_off_a_terminal_a_log_step_writes_plain_lines():
+    stream = io.StringIO()
+    bar = ProgressBar("tasks", stream=stream, log_step=0.25)
+    for done in range(11):
+        bar(done, 10, elapsed=float(done))
+    lines = stream.getvalue().splitlines()
+    # At 3, 5, 8 and 10 of 10: each time another quarter is done.
+    assert [line.split("]")[1].split(",")[0] for line in lines] == [
+        " 3/10 tasks",
+        " 5/10 tasks",
+        " 8/10 tasks",
+        " 10/10 tasks",
+    ]
+    assert "\r" not in stream.getvalue()
