@@ -26,6 +26,7 @@ numpy and filterpy only.
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 from collections.abc import Sequence
 
@@ -192,7 +193,7 @@ class CandidateRays:
     meets: np.ndarray
 
 
-class RayCaster:
+class RayCaster(abc.ABC):
     """The base of the ray backends: what IntentMetrics needs of one.
 
     A backend implements _CastInto; Cast reads the poses and hands it the
@@ -253,6 +254,7 @@ class RayCaster:
             self._CastInto(query, X, X_WR, objects, depths)
         return objects, depths
 
+    @abc.abstractmethod
     def _CastInto(
         self,
         query: QueryObject,
@@ -263,7 +265,6 @@ class RayCaster:
     ) -> None:
         """Fills `objects` (and `depths`, unless None) for the cones at X
         (K, 3, 4); they arrive as -1 and inf."""
-        raise NotImplementedError
 
     def Candidates(self, X: np.ndarray, X_WR: np.ndarray) -> CandidateRays:
         """The broad phase for the cones at X (K, 3, 4) and the objects at

@@ -672,11 +672,10 @@ def _Displacements(start: np.ndarray, now: np.ndarray, objects) -> tuple:
     return u, moved, centres
 
 
-def _AlignedRight(start, now, objects, truth: int) -> np.ndarray:
-    """(τ,) whether the object whose direction from `start` is best aligned
-    with the displacement now − start is the `truth` (False where the hand
-    has not moved)."""
-    u, moved, centres = _Displacements(start, now, objects)
+def _AlignedRight(u, moved, centres, truth: int) -> np.ndarray:
+    """(τ,) whether the object whose direction from the start is best
+    aligned with the displacement is the `truth` (False where the hand has
+    not moved), from _Displacements' (u, moved, centres)."""
     cosine = (u @ centres.T) / np.maximum(np.linalg.norm(centres, axis=1), 1e-9)
     return moved & (cosine.argmax(axis=1) == truth)
 
@@ -708,15 +707,16 @@ def OracleAccuracy(
     late = np.column_stack([np.interp(delivered, times, xy[:, k]) for k in range(2)])
     late[~np.isfinite(delivered)] = np.nan
     truth = [o.name for o in objects].index(trial.target)
-    u, moved, centres = _Displacements(start, now, objects)
+    displacements = _Displacements(start, now, objects)
+    u, moved, centres = displacements
     along = u @ centres.T  # (τ, objects)
     across = np.abs(u[:, 0:1] * centres[:, 1] - u[:, 1:2] * centres[:, 0])
     off_line = np.where(along >= 0.0, across, np.linalg.norm(centres, axis=1))
     return np.stack(
         [
-            _AlignedRight(start, now, objects, truth),
+            _AlignedRight(*displacements, truth),
             moved & (off_line.argmin(axis=1) == truth),
-            _AlignedRight(start, late, objects, truth),
+            _AlignedRight(*_Displacements(start, late, objects), truth),
         ]
     )
 
@@ -753,7 +753,7 @@ def EstimateAccuracy(
     tracked = log.outputs["hand_tracking"][:, 0] > 0.5
     now = np.where((logged & tracked[rows])[:, None], state[rows], np.nan)
     if onset >= 0 and tracked[onset]:
-        aligned = _AlignedRight(state[onset], now, objects, truth)
+        aligned = _AlignedRight(*_Displacements(state[onset], now, objects), truth)
     else:
         aligned = np.zeros(len(ticks), bool)
     posterior = log.outputs["target_probabilities"][rows]
