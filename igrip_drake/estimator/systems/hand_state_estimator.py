@@ -29,6 +29,12 @@ from igrip_drake.estimator.wires import (
 NOISE_SIZE = 3
 """The correlated measurement noise's states, b (m, in W)."""
 
+OUTLIER_DECISION = float(np.log(19.0))
+"""The second look's decision bound on the log odds of an outlier, Wald's
+log((1 − β) / α) with both errors at 5 %: a measurement is looked at again
+if its prior odds are above −bound (a suspect), and decided once the odds
+leave [−bound, bound]; undecided after `outlier_look_frames`, it is kept."""
+
 
 @dataclasses.dataclass
 class HandStateEstimatorParams:
@@ -55,6 +61,14 @@ class HandStateEstimatorParams:
       max_consecutive_rejections: after this many rejected measurements in a
         row the filter re-initialises on the measurement (the hand really
         moved, the filter did not follow).
+      outlier_fraction: ε, the tracker's share of outlier frames, for the
+        second look at an accepted measurement (the class docstring); 0
+        turns the second look off.
+      outlier_spread: σ_o (m), how far an outlier lies from the hand point
+        (per axis, isotropic): a skeleton fit that jumps to a neighbouring
+        limb, a depth read off an edge, a few centimetres.
+      outlier_look_frames: the most measurements the second look waits for
+        before it keeps the measurement it doubts.
       reset_after: tracking is lost after this long without a measurement
         (s, by the frames' timestamps), or without any new frame (s, by the
         estimator's clock: a camera stall).
@@ -69,6 +83,9 @@ class HandStateEstimatorParams:
     gate_chi2: float = 16.27
     max_consecutive_rejections: int = 4
     reset_after: float = 0.5
+    outlier_fraction: float = 0.03
+    outlier_spread: float = 0.05
+    outlier_look_frames: int = 3
 
     def Check(self) -> None:
         """Raises ValueError naming the field when a noise is negative or not
@@ -78,6 +95,23 @@ class HandStateEstimatorParams:
             "hand_state_estimator",
             ("measurement_noise", "correlated_noise", "noise_correlation_time"),
         )
+        if not 0.0 <= self.outlier_fraction < 1.0:
+            raise ValueError(
+                "hand_state_estimator.outlier_fraction: expected a share in [0, 1),"
+                f" got {self.outlier_fraction}"
+            )
+        if not (
+            isinstance(self.outlier_look_frames, int) and self.outlier_look_frames >= 1
+        ):
+            raise ValueError(
+                "hand_state_estimator.outlier_look_frames: expected a whole number"
+                f" ≥ 1, got {self.outlier_look_frames}"
+            )
+        if not (np.isfinite(self.outlier_spread) and self.outlier_spread > 0.0):
+            raise ValueError(
+                "hand_state_estimator.outlier_spread: expected a positive distance"
+                f" (m), got {self.outlier_spread}"
+            )
         if self.measurement_noise == 0.0 and not self.Correlated():
             raise ValueError(
                 "hand_state_estimator.measurement_noise: expected > 0 when there"
@@ -98,13 +132,17 @@ FilterStatus = namedview(
         "newest_frame_arrival",
         "tracked",
         "rejections",
+        "outlier_log_odds",
+        "look_frames",
     ],
 )
 """HandStateEstimator's bookkeeping state group: the time of the estimate,
 of the newest processed frame and of the newest accepted measurement (s,
 capture timestamps, −inf before the first), the estimator's time when it
 processed the newest frame (s, −inf before the first), tracked (0/1),
-consecutive rejected measurements."""
+consecutive rejected measurements, and the log odds that the newest
+accepted suspect measurement was an outlier (−inf while no second look is
+open) and how many frames that look has seen."""
 
 
 class HandStateEstimator(LeafSystem):
@@ -144,6 +182,37 @@ class HandStateEstimator(LeafSystem):
     one); it restarts at the next measurement. Frames with a non-finite
     timestamp are ignored.
 
+    A second look at a suspect measurement. An outlier within the gate (a
+    few centimetres, while the filter's own uncertainty is large) is taken
+    as motion: the velocity jumps, the next true measurements may then fall
+    outside the gate and be rejected, and the filter extrapolates an
+    imaginary movement of up to 1 m/s until it restarts — to a selector, a
+    brief fast reach. The next measurements say which it was. An accepted
+    measurement z_k whose prior log odds of being an outlier,
+
+        L_k = log ε N(z_k; ẑ_k, S_k + σ_o² I) − log (1 − ε) N(z_k; ẑ_k, S_k),
+
+    (ε = `outlier_fraction`, σ_o = `outlier_spread`, ẑ_k, S_k the predicted
+    measurement and its covariance) are above −A is a suspect: beside the
+    filter runs its alternative, the same filter had z_k been an outlier
+    (the prediction alone at z_k, then the same later measurements, gated).
+    Each later measurement z adds the log ratio of its predictive
+    likelihoods under the two, each a mixture since z may be an outlier
+    too, p(z | b) = (1 − ε) N(z; ẑ_b, S_b) + ε N(z; ẑ_b, S_b + σ_o² I):
+
+        L ← L + log p(z | outlier) − log p(z | inlier),
+
+    a sequential probability ratio test (Wald) between the two branches
+    with A = log 19 (both errors at 5 %): above A the filter takes the
+    alternative before it processes z; below −A, or undecided after
+    `outlier_look_frames` measurements, it keeps z_k (the plain filter
+    unless the evidence is clear; deciding by the sign of L at the last
+    measurement instead did no better on the development cohort). This is the pruned
+    form of the Gaussian-mixture posterior of a Kalman filter with an
+    outlier model, with a decision lag of a few frames. The outputs of the
+    ticks before the decision showed the inlier branch; they are never
+    revised, only the state the filter goes on from.
+
     The outputs are this tick's filter: the state carried from the last
     tick, stepped through the frames delivered by now (a cache entry, as in
     TargetSelector); the periodic update stores that step as the state the
@@ -165,6 +234,8 @@ class HandStateEstimator(LeafSystem):
         noise is modelled.
       covariance: P, of all of them.
       status: the FilterStatus.
+      alternative: the second look's branch, (x, P) of the same sizes,
+        flattened (meaningful while status.outlier_log_odds is finite).
 
     Args:
       params: HandStateEstimatorParams.
@@ -191,7 +262,11 @@ class HandStateEstimator(LeafSystem):
         status.estimate_time = -np.inf
         status.newest_frame_time = status.newest_measurement_time = -np.inf
         status.newest_frame_arrival = -np.inf
+        status.outlier_log_odds = -np.inf
         self._status = self.DeclareDiscreteState(status[:])
+        self._alternative = self.DeclareDiscreteState(
+            np.zeros(self._size + self._size**2)
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=update_period, offset_sec=0.0, update=self.DoUpdate
         )
@@ -241,10 +316,11 @@ class HandStateEstimator(LeafSystem):
 
     def DoUpdate(self, context: Context, discrete_state: DiscreteValues) -> None:
         """Stores this tick's step (what the outputs show) as the state."""
-        x, P, status = self._step.Eval(context)
+        x, P, status, alternative = self._step.Eval(context)
         discrete_state.set_value(self._x, x)
         discrete_state.set_value(self._P, P)
         discrete_state.set_value(self._status, status)
+        discrete_state.set_value(self._alternative, alternative)
 
     def _CalcStep(self, context: Context, value: AbstractValue) -> None:
         """(x, P flattened, status) after the frames delivered by now, from
@@ -255,6 +331,11 @@ class HandStateEstimator(LeafSystem):
         x = context.get_discrete_state(self._x).get_value().copy()
         P = context.get_discrete_state(self._P).get_value()
         P = P.reshape(self._size, self._size).copy()
+        stored = context.get_discrete_state(self._alternative).get_value()
+        alternative = (
+            stored[: self._size].copy(),
+            stored[self._size :].reshape(self._size, self._size).copy(),
+        )
         frames = self._measurements.Eval(context).reshape(
             MEASUREMENT_BUFFER, MEASUREMENT_SIZE
         )
@@ -262,16 +343,30 @@ class HandStateEstimator(LeafSystem):
         for frame in map(HandMeasurement, frames):
             stamp = frame.timestamp
             if np.isfinite(stamp) and stamp > status.newest_frame_time:
-                x, P = self._ProcessFrame(frame, x, P, status)
+                x, P, alternative = self._ProcessFrame(frame, x, P, status, alternative)
                 status.newest_frame_arrival = now
         if now - status.newest_frame_arrival > self._params.reset_after:
             status.tracked = 0.0  # a stall: no frame for reset_after
-        value.set_value((x, P.ravel(), np.array(status[:])))
+            status.outlier_log_odds = -np.inf
+        value.set_value(
+            (
+                x,
+                P.ravel(),
+                np.array(status[:]),
+                np.concatenate([alternative[0], alternative[1].ravel()]),
+            )
+        )
 
     def _ProcessFrame(
-        self, frame: HandMeasurement, x: np.ndarray, P: np.ndarray, status: FilterStatus
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The filter (x, P) after one new frame; updates `status` in place."""
+        self,
+        frame: HandMeasurement,
+        x: np.ndarray,
+        P: np.ndarray,
+        status: FilterStatus,
+        alternative: tuple[np.ndarray, np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """The filter (x, P) and the second look's alternative after one new
+        frame; updates `status` in place."""
         params = self._params
         stamp, p_WH = frame.timestamp, frame.position
         status.newest_frame_time = stamp
@@ -280,19 +375,25 @@ class HandStateEstimator(LeafSystem):
         if status.tracked and since_measured > params.reset_after:
             status.tracked = 0.0
         if not status.tracked:
+            status.outlier_log_odds = -np.inf
             if seen:
                 x, P = self._Initial(p_WH)
                 status.estimate_time = status.newest_measurement_time = stamp
                 status.tracked, status.rejections = 1.0, 0.0
-            return x, P
+            return x, P, alternative
         dt = stamp - status.estimate_time
         F, Q = self._Transition(dt)
         x, P = predict(x, P, F=F, Q=Q)
+        looking = np.isfinite(status.outlier_log_odds)
+        if looking:
+            alternative = predict(*alternative, F=F, Q=Q)
         status.estimate_time = stamp
         if not seen:
-            return x, P
+            return x, P, alternative
         H = self._H
         R = np.eye(3) * params.measurement_noise**2
+        if looking:
+            x, P, alternative = self._LookAgain(p_WH, x, P, R, status, alternative)
         innovation = p_WH - H @ x
         S = H @ P @ H.T + R
         if innovation @ np.linalg.solve(S, innovation) > params.gate_chi2:
@@ -300,10 +401,89 @@ class HandStateEstimator(LeafSystem):
             if status.rejections >= params.max_consecutive_rejections:
                 x, P = self._Initial(p_WH)
                 status.newest_measurement_time, status.rejections = stamp, 0.0
-            return x, P
+                status.outlier_log_odds = -np.inf
+            return x, P, alternative
+        if params.outlier_fraction > 0.0 and not np.isfinite(status.outlier_log_odds):
+            alternative = self._Suspect(innovation, S, x, P, status, alternative)
         x, P = update(x, P, p_WH, R, H)
         status.newest_measurement_time, status.rejections = stamp, 0.0
-        return x, P
+        return x, P, alternative
+
+    def _Suspect(
+        self,
+        innovation: np.ndarray,
+        S: np.ndarray,
+        x: np.ndarray,
+        P: np.ndarray,
+        status: FilterStatus,
+        alternative: tuple[np.ndarray, np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Opens a second look at an accepted measurement whose prior log
+        odds of being an outlier are above −A (x, P: the prediction at it);
+        returns the alternative."""
+        params = self._params
+        spread = np.eye(3) * params.outlier_spread**2
+        odds = (
+            np.log(params.outlier_fraction)
+            + _LogGaussian(innovation, S + spread)
+            - np.log1p(-params.outlier_fraction)
+            - _LogGaussian(innovation, S)
+        )
+        if odds < -OUTLIER_DECISION:
+            return alternative
+        status.outlier_log_odds, status.look_frames = odds, 0.0
+        return x.copy(), P.copy()
+
+    def _LookAgain(
+        self,
+        z: np.ndarray,
+        x: np.ndarray,
+        P: np.ndarray,
+        R: np.ndarray,
+        status: FilterStatus,
+        alternative: tuple[np.ndarray, np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """The second look's step on a new measurement z (the class
+        docstring): (x, P) to go on from, and the alternative."""
+        odds = status.outlier_log_odds
+        odds += self._MeasurementLogLikelihood(z, *alternative, R)
+        odds -= self._MeasurementLogLikelihood(z, x, P, R)
+        status.look_frames += 1
+        status.outlier_log_odds = -np.inf
+        if odds > OUTLIER_DECISION:
+            return *alternative, alternative
+        if odds >= -OUTLIER_DECISION and (
+            status.look_frames < self._params.outlier_look_frames
+        ):
+            status.outlier_log_odds = odds
+            alternative = self._Corrected(z, *alternative, R)
+        return x, P, alternative
+
+    def _Corrected(
+        self, z: np.ndarray, x: np.ndarray, P: np.ndarray, R: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(x, P) updated with z if z is within the gate."""
+        innovation = z - self._H @ x
+        S = self._H @ P @ self._H.T + R
+        if innovation @ np.linalg.solve(S, innovation) > self._params.gate_chi2:
+            return x, P
+        return update(x, P, z, R, self._H)
+
+    def _MeasurementLogLikelihood(
+        self, z: np.ndarray, x: np.ndarray, P: np.ndarray, R: np.ndarray
+    ) -> float:
+        """log p(z | x, P): an inlier with probability 1 − ε, an outlier
+        spread σ_o about the predicted measurement with probability ε."""
+        params = self._params
+        innovation = z - self._H @ x
+        S = self._H @ P @ self._H.T + R
+        spread = np.eye(3) * params.outlier_spread**2
+        return float(
+            np.logaddexp(
+                np.log1p(-params.outlier_fraction) + _LogGaussian(innovation, S),
+                np.log(params.outlier_fraction) + _LogGaussian(innovation, S + spread),
+            )
+        )
 
     def _Transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(F, Q) over dt of the filter's state: the motion model's, and b's
@@ -357,3 +537,9 @@ class HandStateEstimator(LeafSystem):
         tracking.tracked = status.tracked
         tracking.estimate_time = status.estimate_time if status.tracked else 0.0
         output.SetFromVector(tracking[:])
+
+
+def _LogGaussian(r: np.ndarray, S: np.ndarray) -> float:
+    """log N(r; 0, S) of a 3-vector."""
+    _, log_det = np.linalg.slogdet(S)
+    return -0.5 * (r @ np.linalg.solve(S, r) + log_det + 3.0 * np.log(2.0 * np.pi))

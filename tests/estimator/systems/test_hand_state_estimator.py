@@ -146,8 +146,8 @@ def test_outputs_are_this_ticks_step_and_the_update_stores_it():
     h.Tick(PERIOD, [(PERIOD, (0.11, 0.2, 0.3))])
     system = h.system
     # One group each for the estimate (the hand's nine, then the drift's),
-    # its covariance and the bookkeeping.
-    assert system.num_discrete_state_groups() == 3
+    # its covariance, the bookkeeping and the second look's alternative.
+    assert system.num_discrete_state_groups() == 4
     # After the update the state is the step the outputs showed.
     assert_allclose(h.State(), h.context.get_discrete_state(0).get_value()[:STATE_SIZE])
     assert_allclose(h.Tracking(), [1.0, PERIOD])
@@ -275,3 +275,77 @@ def test_white_noise_only_needs_a_measurement_noise():
     ):
         white = HandStateEstimator(params, PERIOD)
         assert white.CreateDefaultContext().get_discrete_state(0).size() == STATE_SIZE
+
+
+def _RunawayAfterAnOutlier(outlier_fraction):
+    """A hand whose tracker drifts it 7 mm a frame for a few frames, then one
+    outlier within the gate along the drift, then the true, still position
+    again: the velocity errors (m/s) of the ticks after the outlier, and
+    whether the filter restarted."""
+    h = Harness(HandStateEstimatorParams(outlier_fraction=outlier_fraction))
+    rest = np.array([-0.12, -0.12, 0.03])
+    errors, restarted = [], False
+    for k in range(40):
+        t = k * PERIOD
+        p = rest.copy()
+        if 26 <= k < 30:
+            p[1] += 0.007 * (k - 25)
+        if k == 30:
+            p += [0.01, 0.08, -0.04]
+        h.Tick(t, [(t, p)])
+        if k > 30:
+            errors.append(np.linalg.norm(h.State()[3:6]))
+            restarted |= bool(np.all(h.State()[3:9] == 0.0))
+    return np.array(errors), restarted
+
+
+def test_a_second_look_undoes_an_outlier_taken_for_motion():
+    # Without the second look the outlier is accepted, the next true
+    # positions are rejected and the filter runs off until it restarts.
+    errors, restarted = _RunawayAfterAnOutlier(0.0)
+    assert restarted and errors[:3].max() > 0.8
+    # With it, the next measurements show the outlier for what it was.
+    errors, restarted = _RunawayAfterAnOutlier(0.03)
+    assert not restarted and errors[1:].max() < 0.3
+
+
+@pytest.mark.parametrize("jump", [0.03, 0.045])
+def test_a_second_look_keeps_a_real_jump(jump):
+    # A real displacement, confirmed by every later measurement: the look
+    # keeps it, so the filter is the plain one.
+    estimates = []
+    for fraction in (0.0, 0.03):
+        h = Harness(HandStateEstimatorParams(outlier_fraction=fraction))
+        for k in range(40):
+            t = k * PERIOD
+            h.Tick(t, [(t, Line(t) + (np.array([0.0, jump, 0.0]) if k >= 30 else 0))])
+        estimates.append(h.State())
+    assert_allclose(estimates[0], estimates[1])
+
+
+def test_a_second_look_never_changes_a_clean_track():
+    rng = np.random.default_rng(3)
+    noisy = [Line(k * PERIOD) + rng.normal(0.0, 0.004, 3) for k in range(60)]
+    estimates = []
+    for fraction in (0.0, 0.03):
+        h = Harness(HandStateEstimatorParams(outlier_fraction=fraction))
+        for k, p in enumerate(noisy):
+            h.Tick(k * PERIOD, [(k * PERIOD, p)])
+        estimates.append(h.State())
+    assert_allclose(estimates[0], estimates[1])
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("outlier_fraction", 1.0),
+        ("outlier_fraction", -0.1),
+        ("outlier_spread", 0.0),
+        ("outlier_spread", float("nan")),
+        ("outlier_look_frames", 0),
+        ("outlier_look_frames", 2.5),
+    ],
+)
+def test_outlier_parameters_are_checked(field, value):
+    with pytest.raises(ValueError, match=f"hand_state_estimator.{field}"):
+        HandStateEstimator(HandStateEstimatorParams(**{field: value}), PERIOD)
