@@ -422,12 +422,14 @@ class HandStateEstimator(LeafSystem):
         odds of being an outlier are above −A (x, P: the prediction at it);
         returns the alternative."""
         params = self._params
-        spread = np.eye(3) * params.outlier_spread**2
+        inlier, outlier = _InlierOutlierLogDensities(
+            innovation, S, params.outlier_spread
+        )
         odds = (
             np.log(params.outlier_fraction)
-            + _LogGaussian(innovation, S + spread)
+            + outlier
             - np.log1p(-params.outlier_fraction)
-            - _LogGaussian(innovation, S)
+            - inlier
         )
         if odds < -OUTLIER_DECISION:
             return alternative
@@ -477,11 +479,13 @@ class HandStateEstimator(LeafSystem):
         params = self._params
         innovation = z - self._H @ x
         S = self._H @ P @ self._H.T + R
-        spread = np.eye(3) * params.outlier_spread**2
+        inlier, outlier = _InlierOutlierLogDensities(
+            innovation, S, params.outlier_spread
+        )
         return float(
             np.logaddexp(
-                np.log1p(-params.outlier_fraction) + _LogGaussian(innovation, S),
-                np.log(params.outlier_fraction) + _LogGaussian(innovation, S + spread),
+                np.log1p(-params.outlier_fraction) + inlier,
+                np.log(params.outlier_fraction) + outlier,
             )
         )
 
@@ -539,7 +543,15 @@ class HandStateEstimator(LeafSystem):
         output.SetFromVector(tracking[:])
 
 
-def _LogGaussian(r: np.ndarray, S: np.ndarray) -> float:
-    """log N(r; 0, S) of a 3-vector."""
-    _, log_det = np.linalg.slogdet(S)
-    return -0.5 * (r @ np.linalg.solve(S, r) + log_det + 3.0 * np.log(2.0 * np.pi))
+def _InlierOutlierLogDensities(
+    r: np.ndarray, S: np.ndarray, spread: float
+) -> tuple[float, float]:
+    """(log N(r; 0, S), log N(r; 0, S + spread² I)) of a 3-vector r, from one
+    eigendecomposition of S (the two share its eigenvectors)."""
+    eigenvalues, vectors = np.linalg.eigh(S)
+    along = np.square(vectors.T @ r)
+    grown = eigenvalues + spread**2
+    constant = 3.0 * np.log(2.0 * np.pi)
+    inlier = along @ (1.0 / eigenvalues) + np.log(eigenvalues).sum() + constant
+    outlier = along @ (1.0 / grown) + np.log(grown).sum() + constant
+    return -0.5 * float(inlier), -0.5 * float(outlier)
