@@ -34,13 +34,15 @@ PAPER = {
 GOALS = {
     "target_success_paper": "≥ 97 %",
     "grip_success_paper": "≥ 97 %",
-    "mean_delay_target_s": "≤ 0.30 s",
-    "mean_delay_grip_s": "≤ 0.25 s",
-    "strict_success": "≥ 90 %",
+    "mean_delay_target_s": "≤ 0.40 s (stretch 0.30 s)",
+    "mean_delay_grip_s": "≤ 0.40 s (stretch 0.25 s)",
+    "strict_success": "≥ 85 % (≥ 80 % per regime and layout)",
+    "accuracy_tau_area": "≥ 0.60",
     "false_activations_per_min": "< 0.2",
     "false_activations_per_min_manipulation": "< 0.2",
 }
-"""The project's goals for i-GRIP's headline figures."""
+"""The project's goals for i-GRIP's headline figures (the early-decision
+issue's, which the README's results table repeats)."""
 
 FACTORS = ("hand", "target", "grip", "executed", "camera_side", "regime", "layout")
 """The breakdowns of every reach. "target" is the target's name among the
