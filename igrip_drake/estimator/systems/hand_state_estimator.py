@@ -207,11 +207,11 @@ class HandStateEstimator(LeafSystem):
     alternative before it processes z; below −A, or undecided after
     `outlier_look_frames` measurements, it keeps z_k (the plain filter
     unless the evidence is clear; deciding by the sign of L at the last
-    measurement instead did no better on the development cohort). This is the pruned
-    form of the Gaussian-mixture posterior of a Kalman filter with an
-    outlier model, with a decision lag of a few frames. The outputs of the
-    ticks before the decision showed the inlier branch; they are never
-    revised, only the state the filter goes on from.
+    measurement instead did no better on the development cohort). This is
+    the pruned form of the Gaussian-mixture posterior of a Kalman filter
+    with an outlier model, with a decision lag of a few frames. The outputs
+    of the ticks before the decision showed the inlier branch; they are
+    never revised, only the state the filter goes on from.
 
     The outputs are this tick's filter: the state carried from the last
     tick, stepped through the frames delivered by now (a cache entry, as in
@@ -323,8 +323,8 @@ class HandStateEstimator(LeafSystem):
         discrete_state.set_value(self._alternative, alternative)
 
     def _CalcStep(self, context: Context, value: AbstractValue) -> None:
-        """(x, P flattened, status) after the frames delivered by now, from
-        the state in `context`."""
+        """(x, P flattened, status, the alternative flattened) after the
+        frames delivered by now, from the state in `context`."""
         status = FilterStatus(
             context.get_discrete_state(self._status).get_value().copy()
         )
