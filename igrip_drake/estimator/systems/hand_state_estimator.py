@@ -394,9 +394,8 @@ class HandStateEstimator(LeafSystem):
         R = np.eye(3) * params.measurement_noise**2
         if looking:
             x, P, alternative = self._LookAgain(p_WH, x, P, R, status, alternative)
-        innovation = p_WH - H @ x
-        S = H @ P @ H.T + R
-        if innovation @ np.linalg.solve(S, innovation) > params.gate_chi2:
+        innovation, S = self._Innovation(p_WH, x, P, R)
+        if not self._WithinGate(innovation, S):
             status.rejections += 1
             if status.rejections >= params.max_consecutive_rejections:
                 x, P = self._Initial(p_WH)
@@ -447,9 +446,10 @@ class HandStateEstimator(LeafSystem):
     ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]:
         """The second look's step on a new measurement z (the class
         docstring): (x, P) to go on from, and the alternative."""
+        r_alternative, S_alternative = self._Innovation(z, *alternative, R)
         odds = status.outlier_log_odds
-        odds += self._MeasurementLogLikelihood(z, *alternative, R)
-        odds -= self._MeasurementLogLikelihood(z, x, P, R)
+        odds += self._MeasurementLogLikelihood(r_alternative, S_alternative)
+        odds -= self._MeasurementLogLikelihood(*self._Innovation(z, x, P, R))
         status.look_frames += 1
         status.outlier_log_odds = -np.inf
         if odds > OUTLIER_DECISION:
@@ -458,27 +458,26 @@ class HandStateEstimator(LeafSystem):
             status.look_frames < self._params.outlier_look_frames
         ):
             status.outlier_log_odds = odds
-            alternative = self._Corrected(z, *alternative, R)
+            if self._WithinGate(r_alternative, S_alternative):
+                alternative = update(*alternative, z, R, self._H)
         return x, P, alternative
 
-    def _Corrected(
+    def _Innovation(
         self, z: np.ndarray, x: np.ndarray, P: np.ndarray, R: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(x, P) updated with z if z is within the gate."""
-        innovation = z - self._H @ x
-        S = self._H @ P @ self._H.T + R
-        if innovation @ np.linalg.solve(S, innovation) > self._params.gate_chi2:
-            return x, P
-        return update(x, P, z, R, self._H)
+        """(z − ẑ, S): the innovation of z against the filter (x, P), and
+        its covariance."""
+        return z - self._H @ x, self._H @ P @ self._H.T + R
 
-    def _MeasurementLogLikelihood(
-        self, z: np.ndarray, x: np.ndarray, P: np.ndarray, R: np.ndarray
-    ) -> float:
-        """log p(z | x, P): an inlier with probability 1 − ε, an outlier
-        spread σ_o about the predicted measurement with probability ε."""
+    def _WithinGate(self, innovation: np.ndarray, S: np.ndarray) -> bool:
+        """The Mahalanobis gate: is the measurement an inlier?"""
+        return innovation @ np.linalg.solve(S, innovation) <= self._params.gate_chi2
+
+    def _MeasurementLogLikelihood(self, innovation: np.ndarray, S: np.ndarray) -> float:
+        """log p(z) from z's innovation and its covariance S: z an inlier
+        with probability 1 − ε, an outlier spread σ_o about the predicted
+        measurement with probability ε."""
         params = self._params
-        innovation = z - self._H @ x
-        S = self._H @ P @ self._H.T + R
         inlier, outlier = _InlierOutlierLogDensities(
             innovation, S, params.outlier_spread
         )
@@ -547,7 +546,9 @@ def _InlierOutlierLogDensities(
     r: np.ndarray, S: np.ndarray, spread: float
 ) -> tuple[float, float]:
     """(log N(r; 0, S), log N(r; 0, S + spread² I)) of a 3-vector r, from one
-    eigendecomposition of S (the two share its eigenvectors)."""
+    eigendecomposition of S (the two share its eigenvectors; filterpy's
+    stats.logpdf would go through scipy once per density, on a path the
+    filter takes every frame)."""
     eigenvalues, vectors = np.linalg.eigh(S)
     along = np.square(vectors.T @ r)
     grown = eigenvalues + spread**2
