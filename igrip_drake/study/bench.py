@@ -47,7 +47,10 @@ from pathlib import Path
 import numpy as np
 
 STAGES = {
-    "filter": [("hand_state_estimator", "HandStateEstimator", "DoUpdate")],
+    "filter": [
+        ("hand_state_estimator", "HandStateEstimator", "DoUpdate"),
+        ("hand_state_estimator", "HandStateEstimator", "_CalcStep"),
+    ],
     "prediction": [
         ("trajectory_predictor", "TrajectoryPredictor", "CalcFutureTrajectory")
     ],
@@ -57,8 +60,14 @@ STAGES = {
         ("intent_metrics", "IntentMetrics", "_AxisDistanceDerivatives"),
     ],
     "metrics_other": [("intent_metrics", "IntentMetrics", "_CalcResult")],
-    "selector": [("target_selector", "TargetSelector", "DoUpdate")],
-    "grip": [("grip_selector", "GripSelector", "DoUpdate")],
+    "selector": [
+        ("target_selector", "TargetSelector", "DoUpdate"),
+        ("target_selector", "TargetSelector", "_CalcStep"),
+    ],
+    "grip": [
+        ("grip_selector", "GripSelector", "DoUpdate"),
+        ("grip_selector", "GripSelector", "_CalcStep"),
+    ],
     "poses": [
         ("object_pose_source", "ObjectPoseSource", "DoUpdate"),
         ("object_pose_source", "ObjectPoseSource", "CalcGeometryPose"),

@@ -55,3 +55,33 @@ def test_bench_imports_a_checkout_of_the_flat_layout(monkeypatch):
 def test_bench_rejects_a_scene_it_cannot_build(capsys):
     assert main(["bench", "--objects", "2", "--quiet"]) == 2
     assert "--objects" in capsys.readouterr().err
+
+
+def test_bench_charges_each_stage_the_method_that_does_its_work():
+    # A system whose update only stores a step computed in a cache entry
+    # (_CalcStep) does its work there, wherever the step is first evaluated
+    # (another system's calc may pull it earlier): the stage must time it.
+    for stage, methods in STAGES.items():
+        for module_name, class_name, _ in methods:
+            module = bench._Module(f"igrip_drake.estimator.systems.{module_name}")
+            cls = getattr(module, class_name)
+            if "_CalcStep" in cls.__dict__:
+                assert (module_name, class_name, "_CalcStep") in methods, stage
+
+
+def test_stage_timer_charges_nested_calls_to_their_own_stage():
+    now = [0.0]
+    timer = bench.StageTimer(clock=lambda: now[0])
+
+    def inner():
+        now[0] += 2.0
+
+    def outer(call):
+        now[0] += 1.0
+        call()
+        now[0] += 0.5
+
+    timed_inner = timer.Wrap("inner", inner)
+    timer.Wrap("outer", outer)(timed_inner)
+    assert timer.Take() == {"inner": 2.0, "outer": 1.5}
+    assert timer.Take() == {}
