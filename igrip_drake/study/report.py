@@ -614,6 +614,7 @@ _BREAKDOWN_KEYS = (
     "mean_delay_target_s",
     "mean_delay_grip_s",
     "strict_success",
+    "first_commitment_accuracy",
 )
 """The figures of each row of the breakdown table."""
 
@@ -624,7 +625,7 @@ def _BreakdownTable(summary: dict) -> list[str]:
         "",
         *_Header(
             ["factor", "value", "trials", "target (paper)", "grip (paper)"]
-            + ["delay T", "delay G", "strict"]
+            + ["delay T", "delay G", "strict", "first commit right"]
         ),
     ]
     for factor, values in summary["breakdown"].items():
@@ -639,7 +640,9 @@ def _BreakdownTable(summary: dict) -> list[str]:
         "",
         "`target` is the target's name among the participant's layout: the four"
         " YCB objects in every layout but the line of small objects"
-        " (`small_1` … `small_4`, generated cylinders).",
+        " (`small_1` … `small_4`, generated cylinders). *First commit right*:"
+        " the share of the reaches that commit whose first commitment is the"
+        " target.",
         "",
     ]
     return lines

@@ -185,3 +185,25 @@ def test_recordings_have_no_groups():
     assert "by speed regime" not in text
     assert "oracle" not in text  # recordings have no hidden truth
     assert report.HeadlineJson(summary)["by_regime"] == {}
+
+
+def test_breakdown_gives_the_first_commitments_right():
+    study = _Study()
+    # In the row layout, the two reaches that fail the strict rule first
+    # commit to another object.
+    reaches = [
+        dataclasses.replace(r, first_commitment_right=r.layout != "row" or r.strict)
+        for r in study.reaches
+    ]
+    text = report.Markdown(
+        report.StudySummary(dataclasses.replace(study, reaches=reaches))
+    )
+    assert "| strict | first commit right |" in text
+    assert (
+        "| layout | row | 4 | 100.0 % | 100.0 % | 0.30 s | 0.35 s | 50.0 % | 50.0 % |"
+        in text
+    )
+    assert (
+        "| layout | small_line | 4 | 100.0 % | 100.0 % | 0.30 s | 0.35 s | 100.0 % |"
+        " 100.0 % |" in text
+    )
