@@ -69,7 +69,7 @@ class RunResult:
     Attributes:
       hands: each hand's logs, their times on the recording's clock (as
         its trials' times); time values inside the outputs (hand_tracking's
-        estimate time) are play times.
+        estimate and measurement times) are play times.
       simulated_time: the play time simulated (s): from the first frame,
         long gaps shortened (`clock`).
       wall_time: the simulation's wall time (s).

@@ -351,6 +351,7 @@ def ReplaySelector(
     tracked: np.ndarray,
     covariances: np.ndarray,
     half_widths: np.ndarray | None = None,
+    coasting: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Runs the selector of `params.method` over a logged sequence, e.g. to
     tune or ablate it without casting the rays again. Given what
@@ -362,6 +363,8 @@ def ReplaySelector(
       tracked: (T,) bool; covariances: (T, 81) of the states.
       half_widths: (N,) the objects' mean half-widths (m), the evidence
         selector's goal spans; None: axes.
+      coasting: (T,) bool, whether each estimate coasted (wires.Coasting),
+        which the evidence selector reads; None: never.
 
     Returns:
       (targets (T,) int, target probabilities (T, N + 1), the last column
@@ -369,7 +372,14 @@ def ReplaySelector(
     """
     if params.method == "evidence":
         return evidence.ReplayEvidence(
-            params.evidence, period, metrics, states, covariances, tracked, half_widths
+            params.evidence,
+            period,
+            metrics,
+            states,
+            covariances,
+            tracked,
+            half_widths,
+            coasting,
         )
     steps, n = len(states), metrics.shape[-1]
     targets = np.empty(steps, dtype=int)

@@ -110,6 +110,16 @@ near its end (a wrist point that stops short, a close neighbour), keeps
 its target until it stops or turns away, which empties B_j within about
 τ_a; another object that passes the commit test still replaces it.
 While the hand is not tracked every Λ_j leaks and no evidence comes.
+While its estimate coasts (the filter carries it through frames without a
+measurement it accepts: an occlusion, often by the object at the grasp, a
+dropout, a rejected outlier; wires.Coasting), the estimate's motion is the
+filter's own extrapolation, with the velocity it had: at the end of a fast
+reach, a constant-acceleration model flies on past the object at over
+1 m/s. That is no evidence that the hand left its target, so a committed
+target is not released while the estimate coasts (another object that
+passes the commit test still replaces it); it is released as before once a
+measurement says so, and dropped at once when the filter loses the track
+(`reset_after` without a measurement).
 
 The posterior, with prior P(∅) = π_∅ and P(j) = (1 − π_∅) / N:
 
@@ -402,6 +412,7 @@ def EvidenceStep(
     covariance: np.ndarray,
     tracked: bool,
     half_widths: np.ndarray | None = None,
+    coasting: bool = False,
 ) -> tuple[EvidenceState, np.ndarray]:
     """One tick: (the next state, the (N + 1) posterior).
 
@@ -412,6 +423,8 @@ def EvidenceStep(
       tracked: False while the hand is lost: evidence leaks, no target.
       half_widths: (N,) the objects' mean half-widths w_j (m,
         ObjectModel.half_width); None: points.
+      coasting: the estimate is later than its newest measurement
+        (wires.Coasting): the committed target is held.
     """
     p = params
     leak = np.exp(-period / p.leak_time_constant)
@@ -440,10 +453,10 @@ def EvidenceStep(
     free = state.evidence * leak + increments
     evidence = Bounded(np.where(arriving, gained, free), p)
     posterior = Posterior(p, evidence)
-    # A target is kept while the hand is at it or still moving toward it.
-    target, candidate, dwell = NextCommitment(
-        p, period, state, posterior, in_zone | approached
-    )
+    # A target is kept while the hand is at it or still moving toward it,
+    # and while the estimate coasts (its motion is the filter's own).
+    held = in_zone | approached | coasting
+    target, candidate, dwell = NextCommitment(p, period, state, posterior, held)
     next_state = EvidenceState(
         evidence, displacement, progress, target, candidate, dwell, approach
     )
@@ -458,12 +471,15 @@ def ReplayEvidence(
     covariances: np.ndarray,
     tracked: np.ndarray,
     half_widths: np.ndarray | None = None,
+    coasting: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """EvidenceStep over a logged sequence.
 
     Args:
       metrics: (T, 4, N); states: (T, 9); covariances: (T, 81); tracked: (T,).
       half_widths: (N,) the objects' mean half-widths (m); None: points.
+      coasting: (T,) bool, whether each estimate coasts (wires.Coasting);
+        None: never (logs from before the wire had it).
 
     Returns:
       (targets (T,) int, posteriors (T, N + 1)).
@@ -482,6 +498,7 @@ def ReplayEvidence(
             covariances[k],
             bool(tracked[k]),
             half_widths,
+            coasting is not None and bool(coasting[k]),
         )
         targets[k] = state.target
     return targets, posteriors

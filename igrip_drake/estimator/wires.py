@@ -73,9 +73,14 @@ class ObjectObservation(namedview("ObjectObservation", _OBSERVATION_FIELDS)):
 
 OBSERVATION_SIZE = len(_OBSERVATION_FIELDS)
 
-HandTracking = namedview("HandTracking", ["tracked", "estimate_time"])
-"""Whether the hand estimate is usable (1/0) and the time of its
-estimate (s)."""
+HandTracking = namedview(
+    "HandTracking", ["tracked", "estimate_time", "measurement_time"]
+)
+"""Whether the hand estimate is usable (1/0), the time of its estimate
+and that of the newest measurement it took in (s; both 0 when untracked).
+An estimate later than its newest measurement is coasting: the filter
+carried it through frames without a measurement it accepted (a dropout,
+a rejected outlier), so its motion since is its own extrapolation."""
 
 TRACKING_SIZE = len(HandTracking.get_fields())
 
@@ -123,6 +128,17 @@ index in GRIPS + 1 (1 palmar, 2 pinch)."""
 def Tracked(tracking: np.ndarray) -> bool:
     """Whether a `hand_tracking` vector says the hand is tracked."""
     return bool(HandTracking(tracking).tracked > 0.5)
+
+
+def Coasting(tracking: np.ndarray) -> np.ndarray:
+    """Whether `hand_tracking` vectors (the last axis, TRACKING_SIZE) say
+    the hand is tracked but its estimate coasts (later than its newest
+    measurement): a bool, or an array of them for a logged sequence."""
+    t = np.asarray(tracking, dtype=float)
+    fields = HandTracking.get_fields()
+    tracked = t[..., fields.index("tracked")] > 0.5
+    estimate = t[..., fields.index("estimate_time")]
+    return tracked & (estimate > t[..., fields.index("measurement_time")])
 
 
 def PoseVector(X: np.ndarray) -> np.ndarray:

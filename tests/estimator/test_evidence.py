@@ -28,7 +28,7 @@ def Metrics(p, v):
     return np.array([np.zeros(len(d)), ddot, d - RADIUS, future])
 
 
-def Run(path, velocity, params=None, tracked=None, covariance=None):
+def Run(path, velocity, params=None, tracked=None, covariance=None, coasting=None):
     """Steps the kernel along a sampled path; returns (targets, posteriors)."""
     params = params or EvidenceParams()
     covariance = Covariance() if covariance is None else covariance
@@ -37,8 +37,9 @@ def Run(path, velocity, params=None, tracked=None, covariance=None):
     for k, (p, v) in enumerate(zip(path, velocity, strict=True)):
         x = np.concatenate([p, [0.05], v, [0.0], np.zeros(3)])
         ok = True if tracked is None else bool(tracked[k])
+        coasts = coasting is not None and bool(coasting[k])
         state, posterior = evidence.EvidenceStep(
-            params, PERIOD, state, Metrics(p, v), x, covariance, ok
+            params, PERIOD, state, Metrics(p, v), x, covariance, ok, None, coasts
         )
         targets.append(state.target)
         posteriors.append(posterior)
@@ -136,6 +137,33 @@ def test_release_when_the_hand_leaves_or_is_lost_and_hold_at_the_object():
     targets, _ = Run(path, velocity, tracked=tracked)
     assert targets[int(1.5 / PERIOD) - 1] == 1
     assert targets[int(1.5 / PERIOD)] == NO_TARGET
+
+
+def test_a_coasting_estimate_does_not_release_the_target():
+    # The estimate flies away from the object it reached (a filter coasting
+    # through an occlusion at the grasp): no measurement says the hand left.
+    goal = OBJECTS[1] * (1 - RADIUS / 0.3)
+    path, velocity, _ = Reach(goal, duration=0.9, hold=0.2)
+    away, away_v, _ = Reach(np.zeros(2), duration=0.6, start=goal)
+    path, velocity = np.vstack([path, away]), np.vstack([velocity, away_v])
+    leaving = len(path) - len(away)
+    coasting = np.zeros(len(path), dtype=bool)
+    coasting[leaving:] = True
+    plain, _ = Run(path, velocity)
+    held, _ = Run(path, velocity, coasting=coasting)
+    assert plain[leaving - 1] == held[leaving - 1] == 1
+    assert plain[-1] == NO_TARGET
+    assert np.all(held[leaving:] == 1)
+    # Once measurements say the hand has left, the release comes as before.
+    coasting[leaving + int(0.3 / PERIOD) :] = False
+    resumed, _ = Run(path, velocity, coasting=coasting)
+    assert np.all(resumed[leaving : leaving + int(0.3 / PERIOD)] == 1)
+    assert resumed[-1] == NO_TARGET
+    # A lost hand drops it at once, coasting or not.
+    tracked = np.ones(len(path), dtype=bool)
+    tracked[leaving + 3 :] = False
+    lost, _ = Run(path, velocity, tracked=tracked, coasting=coasting)
+    assert np.all(lost[leaving + 3 :] == NO_TARGET)
 
 
 def test_a_hand_that_stops_away_from_the_objects_drops_the_decision():

@@ -223,13 +223,16 @@ def Sequences(draw):
 
 
 @SYSTEM
-@given(Sequences(), st.sampled_from(["evidence", "weighted_sum"]))
-def test_selectors_keep_probabilities_and_drop_the_target_when_lost(inputs, method):
+@given(Sequences(), st.sampled_from(["evidence", "weighted_sum"]), st.booleans())
+def test_selectors_keep_probabilities_and_drop_the_target_when_lost(
+    inputs, method, coast
+):
     metrics, states, covariances, tracked = inputs
     n = metrics.shape[-1]
     params = TargetSelectorParams(method=method)
+    # Coasting (every tracked tick, when drawn) holds a target, never a lost one.
     targets, probabilities = confidence.ReplaySelector(
-        params, PERIOD, metrics, states, tracked, covariances
+        params, PERIOD, metrics, states, tracked, covariances, None, tracked & coast
     )
     assert probabilities.shape == (len(states), n + 1)
     for p in probabilities:

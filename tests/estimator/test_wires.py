@@ -11,6 +11,7 @@ from igrip_drake.estimator.wires import (
     POSE_SIZE,
     STATE_SIZE,
     TRACKING_SIZE,
+    Coasting,
     DeclareHandEstimateInputPorts,
     FuturePositions,
     FutureVelocities,
@@ -35,7 +36,7 @@ def test_hand_state_reads_and_writes_its_three_vectors_in_place():
 
 
 def test_sizes_follow_the_fields():
-    assert (MEASUREMENT_SIZE, TRACKING_SIZE, STATE_SIZE) == (5, 2, 9)
+    assert (MEASUREMENT_SIZE, TRACKING_SIZE, STATE_SIZE) == (5, 3, 9)
     assert OBSERVATION_SIZE == POSE_SIZE + 2
     row = np.arange(OBSERVATION_SIZE, dtype=float)
     observation = ObjectObservation(row)
@@ -49,9 +50,15 @@ def test_sizes_follow_the_fields():
         HandState(np.zeros(STATE_SIZE + 1))
 
 
-def test_tracked():
-    assert Tracked(np.array([1.0, 2.5]))
-    assert not Tracked(np.array([0.0, 0.0]))
+def test_tracked_and_coasting():
+    assert Tracked(np.array([1.0, 2.5, 2.5]))
+    assert not Tracked(np.array([0.0, 0.0, 0.0]))
+    # Coasting: tracked, and the estimate later than its newest measurement.
+    assert not Coasting(np.array([1.0, 2.5, 2.5]))
+    assert Coasting(np.array([1.0, 2.6, 2.5]))
+    assert not Coasting(np.array([0.0, 2.6, 2.5]))
+    rows = np.array([[1.0, 2.5, 2.5], [1.0, 2.6, 2.5], [0.0, 0.0, 0.0]])
+    assert Coasting(rows).tolist() == [False, True, False]
 
 
 def test_future_points():

@@ -11,6 +11,7 @@ from igrip_drake.app.scenario import PrepareObject, Scenario
 from igrip_drake.cli import main
 from igrip_drake.estimator.confidence import SELECTOR_METHODS, ReplaySelector
 from igrip_drake.estimator.systems.grasp_point import WRIST_OFFSET
+from igrip_drake.estimator.wires import Coasting
 from igrip_drake.inputs.recording import Trial
 from igrip_drake.simulation.layouts import LAYOUT_KINDS
 from igrip_drake.study import cohort
@@ -167,6 +168,7 @@ def test_replay_reproduces_the_online_selector(small_task_log):
             o["hand_tracking"][:, 0] > 0.5,
             o["hand_state_covariance"],
             widths,
+            Coasting(o["hand_tracking"]),
         )
         np.testing.assert_allclose(probabilities, o["target_probabilities"])
     assert committed > 0
@@ -278,7 +280,7 @@ def test_estimate_accuracy_reads_the_log():
     state = np.zeros((len(log_times), 9))
     for k in range(3):
         state[:, k] = np.interp(log_times, times, path[:, k])
-    tracking = np.column_stack([np.ones(len(log_times)), log_times])
+    tracking = np.column_stack([np.ones(len(log_times)), log_times, log_times])
     probabilities = np.zeros((len(log_times), 4))
     probabilities[:, 3] = 1.0  # no target ...
     late = log_times >= 1.2

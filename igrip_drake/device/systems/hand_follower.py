@@ -34,7 +34,7 @@ class HandFollower(LeafSystem):
 
     Ports:
       estimated_hand_state: [p_WH, v_WH, a_WH] (9), from HandStateEstimator.
-      hand_tracking: [tracked, estimate time] (2).
+      hand_tracking: wires.HandTracking (3).
       desired_state: [p (3, m), v (3, m/s)] in W, e.g. for three PD-driven
         prismatic joints along W's axes.
 

@@ -328,7 +328,7 @@ class GripSelector(LeafSystem):
       target_object_index: from TargetSelector (-1 = none).
       future_trajectory: K × [p_WF, v_WF] from TrajectoryPredictor.
       estimated_hand_state: [p_WH, v_WH, a_WH] (9).
-      hand_tracking: [tracked, estimate time] (2).
+      hand_tracking: wires.HandTracking (3).
       query_object: SceneGraph's QueryObject.
       grip: the target's grip: 0 none, 1 palmar, 2 pinch.
       object_grips: grip(h|o^j) per object (N), same codes.

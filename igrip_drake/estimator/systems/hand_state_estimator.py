@@ -227,7 +227,9 @@ class HandStateEstimator(LeafSystem):
       estimated_hand_state: [p_WH (m), v_WH (m/s), a_WH (m/s²)] in W, at the
         time of the newest frame delivered by now.
       hand_state_covariance: the 9×9 covariance, row-major (81).
-      hand_tracking: [tracked (0/1), estimate time (s)].
+      hand_tracking: [tracked (0/1), estimate time (s), time of the newest
+        accepted measurement (s)] (wires.HandTracking; the estimate coasts
+        while it is later than that measurement).
 
     State (discrete groups), as of the last tick:
       estimate: the HandState, then b (NOISE_SIZE) when the correlated
@@ -539,6 +541,9 @@ class HandStateEstimator(LeafSystem):
         tracking = HandTracking(np.zeros(TRACKING_SIZE))
         tracking.tracked = status.tracked
         tracking.estimate_time = status.estimate_time if status.tracked else 0.0
+        tracking.measurement_time = (
+            status.newest_measurement_time if status.tracked else 0.0
+        )
         output.SetFromVector(tracking[:])
 
 

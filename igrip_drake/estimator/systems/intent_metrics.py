@@ -169,7 +169,7 @@ class IntentMetrics(LeafSystem):
     Ports:
       future_trajectory: K × [p_WF (3), v_WF (3)] from TrajectoryPredictor.
       estimated_hand_state: [p_WH, v_WH, a_WH] (9).
-      hand_tracking: [tracked, estimate time] (2); untracked gives no rays
+      hand_tracking: wires.HandTracking (3); untracked gives no rays
         and infinite distances.
       query_object: SceneGraph's QueryObject.
       intent_metrics: the (NUM_METRICS, N) metrics, row-major (4N).

@@ -22,6 +22,7 @@ from igrip_drake.estimator.wires import (
     NUM_METRICS,
     STATE_SIZE,
     TRACKING_SIZE,
+    Coasting,
     Tracked,
 )
 
@@ -81,7 +82,8 @@ class TargetSelector(LeafSystem):
     Ports:
       intent_metrics: (4, N) metrics row-major, from IntentMetrics.
       estimated_hand_state: [p_WH, v_WH, a_WH] (9).
-      hand_tracking: [tracked, estimate time] (2).
+      hand_tracking: wires.HandTracking (3); a coasting estimate (wires.
+        Coasting) does not release the evidence selector's target.
       hand_state_covariance: the estimate's 9×9 covariance, row-major (81).
       target_object_index: the target's index in the object list, -1 none.
       target_confidence: the target's entry of object_confidences (0 when
@@ -236,12 +238,15 @@ class TargetSelector(LeafSystem):
     def _CalcStep(self, context: Context, value: AbstractValue) -> None:
         """The next value of every state group, from the state and the
         inputs in `context` (the outputs read it, the update stores it)."""
-        tracked = Tracked(self._tracking.Eval(context))
+        tracking = self._tracking.Eval(context)
+        tracked = Tracked(tracking)
         metrics = self._metrics.Eval(context).reshape(NUM_METRICS, self._n)
         x_WH = self._state_input.Eval(context)
         covariance = self._covariance.Eval(context)
         if self._params.method == "evidence":
-            values = self._EvidenceUpdate(context, metrics, x_WH, covariance, tracked)
+            values = self._EvidenceUpdate(
+                context, metrics, x_WH, covariance, tracked, bool(Coasting(tracking))
+            )
         else:
             values = self._WeightedSumUpdate(
                 context, metrics, x_WH, covariance, tracked
@@ -256,7 +261,9 @@ class TargetSelector(LeafSystem):
             values["last_intent_metrics"] = self._no_metrics
         value.set_value({k: np.asarray(v, dtype=float) for k, v in values.items()})
 
-    def _EvidenceUpdate(self, context, metrics, x_WH, covariance, tracked) -> dict:
+    def _EvidenceUpdate(
+        self, context, metrics, x_WH, covariance, tracked, coasting
+    ) -> dict:
         commitment = Commitment(self._Group(context, "commitment"))
         state, posterior = evidence.EvidenceStep(
             self._params.evidence,
@@ -275,6 +282,7 @@ class TargetSelector(LeafSystem):
             covariance,
             tracked,
             self._half_widths,
+            coasting,
         )
         return {
             "evidence": state.evidence,

@@ -73,7 +73,7 @@ class TrajectoryPredictor(LeafSystem):
 
     Ports:
       estimated_hand_state: [p_WH, v_WH, a_WH] in W (9).
-      hand_tracking: [tracked, estimate time] (2).
+      hand_tracking: wires.HandTracking (3).
       future_trajectory: num_points × [p_WF (3, m), v_WF (3, m/s)] in W; all
         zeros when the hand is not tracked.
       prediction_horizon: h (s), 0 when the hand is not tracked.

@@ -109,7 +109,7 @@ class IntentVisualizer(LeafSystem):
 
     Ports:
       estimated_hand_state: [p_WH, v_WH, a_WH] in W (9).
-      hand_tracking: [tracked, estimate time] (2); an untracked hand is hidden.
+      hand_tracking: wires.HandTracking (3); an untracked hand is hidden.
       future_trajectory: K × [p_WF (3), v_WF (3)] in W.
       ray_casts: the IntentMetricsResult of IntentMetrics (abstract).
       target_object_index: the target's index, -1 for none.

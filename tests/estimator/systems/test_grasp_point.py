@@ -87,7 +87,7 @@ def test_system_outputs_this_ticks_step_and_the_update_stores_it():
     x = State([0.0, 0.0, 0.0], [0.5, 0.0, 0.0])
     system.get_estimated_hand_state_input_port().FixValue(context, x)
     system.get_hand_state_covariance_input_port().FixValue(context, COVARIANCE)
-    system.get_hand_tracking_input_port().FixValue(context, [1.0, 0.0])
+    system.get_hand_tracking_input_port().FixValue(context, [1.0, 0.0, 0.0])
     expected = Steps(params, [x] * 6)
     assert system.num_discrete_state_groups() == 2
     for k in range(6):

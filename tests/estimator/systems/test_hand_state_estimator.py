@@ -6,7 +6,12 @@ from igrip_drake.estimator.systems.hand_state_estimator import (
     HandStateEstimator,
     HandStateEstimatorParams,
 )
-from igrip_drake.estimator.wires import MEASUREMENT_BUFFER, MEASUREMENT_SIZE, STATE_SIZE
+from igrip_drake.estimator.wires import (
+    MEASUREMENT_BUFFER,
+    MEASUREMENT_SIZE,
+    STATE_SIZE,
+    Coasting,
+)
 
 PERIOD = 1 / 30
 
@@ -49,7 +54,7 @@ def test_ports():
     assert system.get_hand_measurements_input_port().size() == 20
     assert system.GetOutputPort("estimated_hand_state").size() == 9
     assert system.GetOutputPort("hand_state_covariance").size() == 81
-    assert system.GetOutputPort("hand_tracking").size() == 2
+    assert system.GetOutputPort("hand_tracking").size() == 3
 
 
 def test_untracked_until_first_measurement():
@@ -57,7 +62,7 @@ def test_untracked_until_first_measurement():
     h.Tick(0.0, [])
     assert h.Tracking()[0] == 0
     h.Tick(PERIOD, [(0.02, (0.1, 0.2, 0.3))])
-    assert_allclose(h.Tracking(), [1, 0.02])
+    assert_allclose(h.Tracking(), [1, 0.02, 0.02])
     assert_allclose(h.State()[:3], [0.1, 0.2, 0.3])
 
 
@@ -93,6 +98,25 @@ def test_predicts_through_dropouts():
     assert h.Tracking()[0] == 1
     assert_allclose(h.Tracking()[1], 35 * PERIOD)
     assert_allclose(h.State()[:3], Line(35 * PERIOD), atol=0.01)
+    # The estimate coasts: it is later than its newest measurement (29).
+    assert_allclose(h.Tracking()[2], 29 * PERIOD)
+    assert Coasting(h.Tracking())
+    h.Tick(36 * PERIOD, [(36 * PERIOD, Line(36 * PERIOD))])
+    assert_allclose(h.Tracking()[1:], [36 * PERIOD, 36 * PERIOD])
+    assert not Coasting(h.Tracking())
+
+
+def test_a_rejected_outlier_leaves_the_estimate_coasting_and_a_lost_hand_not():
+    h = Harness()
+    for k in range(30):
+        h.Tick(k * PERIOD, [(k * PERIOD, Line(k * PERIOD))])
+    assert not Coasting(h.Tracking())
+    t = 30 * PERIOD
+    h.Tick(t, [(t, Line(t) + [0.0, 0.3, 0.0])])  # outside the gate
+    assert Coasting(h.Tracking())
+    for k in range(31, 60):  # no hand for longer than reset_after
+        h.Tick(k * PERIOD, [(k * PERIOD, None)])
+    assert h.Tracking()[0] == 0 and not Coasting(h.Tracking())
 
 
 def test_rejects_an_outlier():
@@ -150,7 +174,7 @@ def test_outputs_are_this_ticks_step_and_the_update_stores_it():
     assert system.num_discrete_state_groups() == 4
     # After the update the state is the step the outputs showed.
     assert_allclose(h.State(), h.context.get_discrete_state(0).get_value()[:STATE_SIZE])
-    assert_allclose(h.Tracking(), [1.0, PERIOD])
+    assert_allclose(h.Tracking(), [1.0, PERIOD, PERIOD])
     # A frame delivered at a tick is in that tick's outputs, before the
     # tick's update (Drake computes the outputs first): no tick of latency.
     rows = h.system.get_hand_measurements_input_port().Eval(h.context).copy()
@@ -159,7 +183,7 @@ def test_outputs_are_this_ticks_step_and_the_update_stores_it():
     rows[-1] = [0.12, 0.2, 0.3, 2 * PERIOD, 1.0]
     h.context.SetTime(2 * PERIOD)
     system.get_hand_measurements_input_port().FixValue(h.context, rows.ravel())
-    assert_allclose(h.Tracking(), [1.0, 2 * PERIOD])
+    assert_allclose(h.Tracking(), [1.0, 2 * PERIOD, 2 * PERIOD])
     assert h.State()[0] > h.context.get_discrete_state(0).get_value()[0]
     for o in range(system.num_output_ports()):
         assert system.HasDirectFeedthrough(0, o)
@@ -181,11 +205,11 @@ def test_a_camera_stall_ends_tracking_at_reset_after_without_a_frame():
     waited = np.array([w for w, on in tracked if on])
     assert waited.max() <= params.reset_after + 1e-9
     assert all(not on for w, on in tracked if w > params.reset_after + 1e-9)
-    assert_allclose(h.Tracking(), [0, 0])
+    assert_allclose(h.Tracking(), [0, 0, 0])
     # It restarts at the next measurement.
     t = (30 + 20 * 30) * PERIOD
     h.Tick(t, [(t, (0.4, 0.4, 0.4))])
-    assert_allclose(h.Tracking(), [1, t])
+    assert_allclose(h.Tracking(), [1, t, t])
     assert_allclose(h.State(), [0.4, 0.4, 0.4, 0, 0, 0, 0, 0, 0])
 
 
@@ -198,7 +222,7 @@ def test_a_stall_shorter_than_reset_after_keeps_the_filter():
         assert h.Tracking()[0] == 1
     stamps = [s * PERIOD for s in range(38, 42)]  # the buffer's four newest
     h.Tick(42 * PERIOD, [(s, Line(s)) for s in stamps])
-    assert_allclose(h.Tracking(), [1, 41 * PERIOD])
+    assert_allclose(h.Tracking(), [1, 41 * PERIOD, 41 * PERIOD])
     assert_allclose(h.State()[:3], Line(41 * PERIOD), atol=0.01)
     assert_allclose(h.State()[3:6], [0.5, 0.2, 0.0], atol=0.1)
 
@@ -208,9 +232,9 @@ def test_frames_with_a_non_finite_timestamp_are_ignored():
     for k in range(10):
         h.Tick(k * PERIOD, [(k * PERIOD, Line(k * PERIOD))])
     h.Tick(10 * PERIOD, [(np.inf, (1.0, 1.0, 1.0)), (np.nan, (1.0, 1.0, 1.0))])
-    assert_allclose(h.Tracking(), [1, 9 * PERIOD])
+    assert_allclose(h.Tracking(), [1, 9 * PERIOD, 9 * PERIOD])
     h.Tick(11 * PERIOD, [(11 * PERIOD, Line(11 * PERIOD))])
-    assert_allclose(h.Tracking(), [1, 11 * PERIOD])
+    assert_allclose(h.Tracking(), [1, 11 * PERIOD, 11 * PERIOD])
     assert_allclose(h.State()[:3], Line(11 * PERIOD), atol=0.005)
 
 

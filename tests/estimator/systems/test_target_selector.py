@@ -26,7 +26,7 @@ class Harness:
         s.get_estimated_hand_state_input_port().FixValue(
             self.context, [0, 0, 0, *v, 0, 0, 0]
         )
-        s.get_hand_tracking_input_port().FixValue(self.context, [tracked, 0])
+        s.get_hand_tracking_input_port().FixValue(self.context, [tracked, 0.0, 0.0])
         s.get_hand_state_covariance_input_port().FixValue(
             self.context, np.diag(np.repeat([1e-4, velocity_std**2, 1.0], 3)).ravel()
         )
