@@ -479,7 +479,7 @@ def ReplayEvidence(
       metrics: (T, 4, N); states: (T, 9); covariances: (T, 81); tracked: (T,).
       half_widths: (N,) the objects' mean half-widths (m); None: points.
       coasting: (T,) bool, whether each estimate coasts (wires.Coasting);
-        None: never (logs from before the wire had it).
+        None: never.
 
     Returns:
       (targets (T,) int, posteriors (T, N + 1)).

@@ -42,7 +42,7 @@ from igrip_drake.app.scenario import (
 from igrip_drake.estimator.confidence import ReplaySelector, TargetSelectorParams
 from igrip_drake.estimator.objects import GRIPS, PlacedObject
 from igrip_drake.estimator.systems.grasp_point import WRIST_OFFSET
-from igrip_drake.estimator.wires import NUM_METRICS, TRACKING_SIZE, Coasting
+from igrip_drake.estimator.wires import NUM_METRICS, Coasting
 from igrip_drake.inputs.models import DefaultCacheDir, LoadCatalogue
 from igrip_drake.inputs.recording import (
     CAMERA_SIDES,
@@ -420,9 +420,6 @@ def MethodTargets(
         moving = tracked & (speeds >= 0.05)
         return np.where(moving, np.argmax(cosine, axis=1), -1)
     covariance = o["hand_state_covariance"]
-    # Logs from before the tracking wire had the measurement time: never.
-    logged = o["hand_tracking"]
-    coasting = Coasting(logged) if logged.shape[1] == TRACKING_SIZE else None
     targets, _ = ReplaySelector(
         _ReplayParams(params, method),
         period,
@@ -431,7 +428,7 @@ def MethodTargets(
         tracked,
         covariance,
         half_widths,
-        coasting,
+        Coasting(o["hand_tracking"]),
     )
     return targets
 
