@@ -4,6 +4,7 @@ diagram (MakeIgripDiagram)."""
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 from pydrake.geometry import (
@@ -132,6 +133,7 @@ def AddScenarioEstimator(
                 params.intent_metrics, compute_impacts=True
             ),
         )
+    UseNoRasteriserThreads()
     try:
         estimator = AddIgripEstimator(
             builder,
@@ -159,6 +161,24 @@ def AddScenarioEstimator(
             meshcat,
         )
     return ScenarioEstimator(source, poses, estimator)
+
+
+RASTERISER_THREADS = "LP_NUM_THREADS"
+"""The environment variable that sets the threads of Mesa's llvmpipe."""
+
+
+def UseNoRasteriserThreads() -> None:
+    """Asks Mesa's software rasteriser (llvmpipe: the OpenGL that VTK, and so
+    the render ray backend, draws with on a machine without a GPU) to draw
+    in the calling thread, unless the environment already sets its threads.
+
+    The label images are 16 × 16 pixels, one of llvmpipe's 64-pixel tiles:
+    its threads (one per core by default) cannot share the work, and handing
+    it over and back costs a third of each image (README, Measured) and the
+    other cores' time. It must hold before the process's first OpenGL
+    context; once one exists it changes nothing. A GPU's driver ignores it.
+    """
+    os.environ.setdefault(RASTERISER_THREADS, "0")
 
 
 def RayCasterFactory(params: IntentMetricsParams):

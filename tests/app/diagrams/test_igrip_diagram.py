@@ -1,9 +1,16 @@
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from pydrake.geometry import SceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from igrip_drake.app.diagrams.igrip_diagram import MakeIgripDiagram
+from igrip_drake.app.diagrams.igrip_diagram import (
+    RASTERISER_THREADS,
+    MakeIgripDiagram,
+)
 from igrip_drake.app.runner import RunScenario
 from igrip_drake.app.scenario import (
     DEFAULT_SCENARIO_FILE,
@@ -118,3 +125,73 @@ def test_params_a_constructor_rejects_are_one_line_scenario_errors(mustard_pinch
     MakeIgripDiagram(bad, inputs=inputs)  # drawn only with a Meshcat
     with pytest.raises(ScenarioError, match="visualization.overlay: trail_length"):
         MakeIgripDiagram(bad, Meshcat(), inputs=inputs)
+
+
+def test_the_app_asks_the_software_rasteriser_for_no_threads(
+    mustard_pinch, monkeypatch
+):
+    scenario, inputs = mustard_pinch
+    monkeypatch.delenv(RASTERISER_THREADS, raising=False)
+    MakeIgripDiagram(scenario, inputs=inputs)
+    assert os.environ[RASTERISER_THREADS] == "0"
+    monkeypatch.setenv(RASTERISER_THREADS, "3")  # the user's choice stands
+    MakeIgripDiagram(scenario, inputs=inputs)
+    assert os.environ[RASTERISER_THREADS] == "3"
+
+
+_LABELS_SCRIPT = """
+import hashlib, sys
+import numpy as np
+from pydrake.geometry import (ClippingRange, ColorRenderCamera, GeometryInstance,
+    MakeRenderEngineVtk, Mesh, PerceptionProperties, RenderCameraCore, RenderLabel,
+    RenderEngineVtkParams, SceneGraph)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.sensors import CameraInfo
+builder = DiagramBuilder()
+scene_graph = builder.AddSystem(SceneGraph())
+scene_graph.AddRenderer("r", MakeRenderEngineVtk(RenderEngineVtkParams()))
+source = scene_graph.RegisterSource("s")
+for i, mesh in enumerate(sys.argv[1:]):
+    g = scene_graph.RegisterAnchoredGeometry(
+        source, GeometryInstance(RigidTransform([0.12 * i, 0, 0]), Mesh(mesh), str(i)))
+    properties = PerceptionProperties()
+    properties.AddProperty("label", "id", RenderLabel(i + 1))
+    scene_graph.AssignRole(source, g, properties)
+diagram = builder.Build()
+context = scene_graph.GetMyContextFromRoot(diagram.CreateDefaultContext())
+query = scene_graph.get_query_output_port().Eval(context)
+camera = ColorRenderCamera(RenderCameraCore("r", CameraInfo(16, 16, np.radians(40)),
+    ClippingRange(0.005, 0.5), RigidTransform()), False)
+world = query.inspector().world_frame_id()
+digest, seen = hashlib.sha256(), 0
+for x in np.linspace(-0.1, 0.5, 25):
+    for yaw in np.linspace(-0.6, 0.6, 9):
+        R = RotationMatrix.MakeZRotation(yaw) @ RotationMatrix.MakeXRotation(-np.pi / 2)
+        X_WC = RigidTransform(R, [x, -0.3, 0.06])
+        labels = np.asarray(query.RenderLabelImage(camera, world, X_WC).data)
+        digest.update(labels.tobytes())
+        seen += int(np.count_nonzero((labels >= 1) & (labels < len(sys.argv))))
+print(digest.hexdigest(), seen)
+"""
+
+
+def test_the_rasteriser_threads_change_no_label(mustard_pinch):
+    """The labels the render backend reads are the same whatever llvmpipe's
+    threads (UseNoRasteriserThreads): each setting in its own process, before
+    its first OpenGL context."""
+    _, inputs = mustard_pinch
+    meshes = [str(o.model.visual_mesh) for o in inputs.objects]
+    results = set()
+    for threads in ("0", "2"):
+        done = subprocess.run(
+            [sys.executable, "-c", _LABELS_SCRIPT, *meshes],
+            env=dict(os.environ, **{RASTERISER_THREADS: threads}),
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        digest, seen = done.stdout.split()
+        results.add(digest)
+        assert int(seen) > 1000  # the objects are in view: the labels say something
+    assert len(results) == 1
