@@ -119,7 +119,8 @@ def MetricConfidences(
     distance_scale: float,
     future_distance_scale: float,
 ) -> np.ndarray:
-    """Maps the (4, N) metrics to (4, N) confidences in [0, 1].
+    """Maps the (4, N) metrics to (4, N) confidences in [0, 1] (or, for
+    ReplaySelector, (T, 4, N) metrics with (T,) speeds, tick by tick).
 
     - rays: the hit fraction, saturating at `rays_saturation` (a cone that
       puts that share of its rays on an object is as sure as it gets);
@@ -130,17 +131,17 @@ def MetricConfidences(
       hand at rest from pointing anywhere;
     - distance and future distance: exp(−d / scale), 1 at contact.
     """
-    rays, ddot, distance, future = metrics
     out = np.empty_like(metrics, dtype=float)
-    out[0] = np.clip(rays / rays_saturation, 0.0, 1.0)
-    out[1] = np.clip(-ddot / max(speed, approach_speed_floor), 0.0, 1.0)
-    out[1] **= approach_sharpness
-    out[2] = np.exp(-np.maximum(distance, 0.0) / distance_scale)
-    out[3] = np.exp(-np.maximum(future, 0.0) / future_distance_scale)
+    rays, ddot, distance, future = (metrics[..., m, :] for m in range(4))
+    out[..., 0, :] = np.clip(rays / rays_saturation, 0.0, 1.0)
+    scale = np.maximum(speed, approach_speed_floor)[..., None]
+    out[..., 1, :] = np.clip(-ddot / scale, 0.0, 1.0) ** approach_sharpness
+    out[..., 2, :] = np.exp(-np.maximum(distance, 0.0) / distance_scale)
+    out[..., 3, :] = np.exp(-np.maximum(future, 0.0) / future_distance_scale)
     return out
 
 
-def _Logistic(x: float) -> float:
+def _Logistic(x):
     return 0.5 * (1.0 + np.tanh(0.5 * x))
 
 
@@ -162,13 +163,15 @@ def SpeedWeights(
     hard switch that would make the confidences jump: the transport share is
     logistic in speed (centre `transport_speed`, width `speed_width`) times
     logistic in the distance to the nearest object (centre
-    `close_distance`, width `close_width`).
+    `close_distance`, width `close_width`). Speeds and distances of shape
+    (T,) give the (T, 4) weights of T ticks.
     """
-    fast = _Logistic((speed - transport_speed) / speed_width)
-    if np.isfinite(nearest_distance):
-        fast *= _Logistic((nearest_distance - close_distance) / close_width)
+    fast = _Logistic((np.asarray(speed) - transport_speed) / speed_width)
+    near = np.isfinite(nearest_distance)
+    closeness = (np.where(near, nearest_distance, 0.0) - close_distance) / close_width
+    fast = np.where(near, fast * _Logistic(closeness), fast)[..., None]
     weights = fast * np.asarray(fast_weights) + (1.0 - fast) * np.asarray(slow_weights)
-    return weights / weights.sum()
+    return weights / weights.sum(axis=-1, keepdims=True)
 
 
 def TargetProbabilities(confidences: np.ndarray, none_confidence: float) -> np.ndarray:
@@ -381,24 +384,91 @@ def ReplaySelector(
             half_widths,
             coasting,
         )
+    return _ReplayWeightedSum(params, period, metrics, states, tracked, covariances)
+
+
+def _ReplayWeightedSum(
+    params: TargetSelectorParams,
+    period: float,
+    metrics: np.ndarray,
+    states: np.ndarray,
+    tracked: np.ndarray,
+    covariances: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """ReplaySelector for the weighted sum: SelectorStep's arithmetic, tick by
+    tick as the online selector does it, with what does not depend on the
+    previous tick (the per-metric confidences, the weights once the speeds
+    are known, the weighted sums) computed for all ticks at once."""
+    p = params
     steps, n = len(states), metrics.shape[-1]
-    targets = np.empty(steps, dtype=int)
-    probabilities = np.empty((steps, n + 1))
+    tracked = np.asarray(tracked, dtype=bool)
     velocity_std = VelocityStd(covariances)
-    state = SelectorState.Initial(n)
+    P = np.asarray(covariances).reshape(steps, STATE_SIZE, STATE_SIZE)
+    position_std = np.sqrt(np.maximum(0.0, 0.5 * (P[:, 0, 0] + P[:, 1, 1])))
+    # The averaged velocity's norm, the transport weights' speed: sequential
+    # (a lost hand restarts it from rest).
+    speeds = np.zeros(steps)
+    velocity = np.zeros(3)
+    if p.speed_time_constant > 0:
+        beta = 1.0 - np.exp(-period / p.speed_time_constant)
+    for k in np.flatnonzero(tracked):
+        if k == 0 or not tracked[k - 1]:
+            velocity = np.zeros(3)
+        v = states[k, 3:6]
+        velocity = velocity + beta * (v - velocity) if p.speed_time_constant > 0 else v
+        speeds[k] = max(
+            0.0,
+            float(np.linalg.norm(velocity))
+            - p.speed_uncertainty_gain * float(velocity_std[k]),
+        )
+    per_metric = MetricConfidences(
+        metrics,
+        np.hypot(states[:, 3], states[:, 4]),
+        rays_saturation=p.rays_saturation,
+        approach_speed_floor=p.approach_speed_floor,
+        approach_sharpness=p.approach_sharpness,
+        distance_scale=p.distance_scale,
+        future_distance_scale=p.future_distance_scale,
+    )
+    weights = SpeedWeights(
+        speeds,
+        np.min(metrics[:, 2], axis=1, initial=np.inf),
+        transport_speed=p.transport_speed,
+        speed_width=p.speed_width,
+        close_distance=p.close_distance,
+        close_width=p.close_width,
+        fast_weights=np.array(p.fast_weights),
+        slow_weights=np.array(p.slow_weights),
+    )
+    sums = np.matmul(weights[:, None, :], per_metric)[:, 0]
+    alpha = 1.0 - np.exp(-period / p.time_constant)
+    forget = np.exp(-period / p.approach_window)
+    targets = np.full(steps, NO_TARGET, dtype=int)
+    smoothed = np.empty((steps, n))
+    confidences, progress, target = np.zeros(n), np.zeros(n), NO_TARGET
     for k in range(steps):
-        state, _ = SelectorStep(
-            params,
-            period,
-            state,
-            metrics[k],
-            states[k, 3:6],
-            bool(tracked[k]),
-            float(velocity_std[k]),
-            evidence.HorizontalPositionStd(covariances[k]),
-        )
-        targets[k] = state.target
-        probabilities[k] = TargetProbabilities(
-            state.confidences, params.none_confidence
-        )
-    return targets, probabilities
+        if not tracked[k]:
+            confidences = confidences * (1.0 - alpha)
+            progress, target = np.zeros(n), NO_TARGET
+        else:
+            confidences = confidences + alpha * (sums[k] - confidences)
+            progress = forget * progress - metrics[k, 1] * period
+            target = NextTarget(
+                target,
+                confidences,
+                commit_threshold=p.commit_threshold,
+                release_threshold=p.release_threshold,
+                commit_margin=p.commit_margin,
+                switch_margin=p.switch_margin,
+                commit_share=p.commit_share,
+                approached=(
+                    evidence.Approached(progress, position_std[k], p.approach_sigmas)
+                    if p.require_approach
+                    else None
+                ),
+            )
+        targets[k], smoothed[k] = target, confidences
+    scores = np.concatenate(
+        [np.maximum(smoothed, 0.0), np.full((steps, 1), p.none_confidence)], axis=1
+    )
+    return targets, scores / scores.sum(axis=1, keepdims=True)

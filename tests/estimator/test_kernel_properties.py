@@ -243,6 +243,45 @@ def test_selectors_keep_probabilities_and_drop_the_target_when_lost(
 
 
 @SYSTEM
+@given(
+    Sequences(),
+    st.builds(
+        TargetSelectorParams,
+        method=st.just("weighted_sum"),
+        speed_time_constant=st.sampled_from([0.0, 0.2]),
+        require_approach=st.booleans(),
+        commit_share=st.sampled_from([0.0, 0.4]),
+        approach_sharpness=Reals(0.0, 4.0),
+    ),
+)
+def test_the_weighted_sums_replay_is_its_step_tick_by_tick(inputs, params):
+    """ReplaySelector computes what does not depend on the previous tick for
+    all ticks at once: the same numbers, bit for bit, as SelectorStep's."""
+    metrics, states, covariances, tracked = inputs
+    targets, probabilities = confidence.ReplaySelector(
+        params, PERIOD, metrics, states, tracked, covariances
+    )
+    state = confidence.SelectorState.Initial(metrics.shape[-1])
+    std = confidence.VelocityStd(covariances)
+    for k in range(len(states)):
+        state, _ = confidence.SelectorStep(
+            params,
+            PERIOD,
+            state,
+            metrics[k],
+            states[k, 3:6],
+            bool(tracked[k]),
+            float(std[k]),
+            evidence.HorizontalPositionStd(covariances[k]),
+        )
+        assert targets[k] == state.target
+        np.testing.assert_array_equal(
+            probabilities[k],
+            confidence.TargetProbabilities(state.confidences, params.none_confidence),
+        )
+
+
+@SYSTEM
 @given(Sequences())
 def test_weighted_sum_confidences_stay_in_the_unit_interval(inputs):
     metrics, states, covariances, tracked = inputs
