@@ -48,7 +48,9 @@ from igrip_drake.estimator.objects import TrackedObject, WorldPoses
 NEAR_CLIP = 0.005
 """Rays start this far (m, along z_C) from their origin."""
 
-RAY_BACKENDS = ("render", "exact")
+RAY_BACKENDS = ("render", "exact", "none")
+"""IntentMetricsParams.ray_backend: SceneGraph's renderer, an injected exact
+caster, or no rays at all (the evidence selector does not read them)."""
 
 CULL_MARGIN = 1e-3
 """(m) How much the broad phase grows the bounding cylinders: the render

@@ -366,7 +366,9 @@ class BenchParams:
     Attributes:
       hands: hand counts (1: the right hand, 2: both).
       objects: object counts (at least the default scene's 4).
-      backends: ray backends of this checkout ("render", "exact").
+      backends: ray backends of this checkout ("render", "exact", "none":
+        no rays, what the evidence selector needs; not run on the compared
+        checkout).
       duration: seconds of the default session per configuration.
       compare_root: another checkout whose package is benched beside this
         one (with the same backends, so it must have them), or None.
@@ -399,7 +401,8 @@ def _Plan(params: BenchParams, here: Path) -> list[tuple[str, Path, dict]]:
                     "duration": params.duration,
                 }
                 for backend in params.backends:
-                    if params.compare_root is not None:
+                    # "none" is newer than most compared checkouts.
+                    if params.compare_root is not None and backend != "none":
                         base = dict(config, backend=backend)
                         plan.append(("base", params.compare_root, base))
                     child = dict(config, backend=backend)
@@ -481,7 +484,8 @@ def _Jsonable(params: BenchParams) -> dict:
 def _Ratios(rows: list[dict]) -> dict:
     """This checkout against the compared one (ticks/s, from the median
     tick), the render's rays stage against the exact one's (mean ms per
-    tick, each in its own run), and each code's largest scene against its
+    tick, each in its own run), each backend's tick against the tick
+    without rays ("none"), and each code's largest scene against its
     smallest (median tick)."""
     by = {(r["code"], r["hands"], r["objects"], r["backend"]): r for r in rows}
     ratios = {}
@@ -500,6 +504,12 @@ def _Ratios(rows: list[dict]) -> dict:
                 ratios[f"{code} rays stage, render vs exact {hands}h×{objects}"] = (
                     render_rays / exact_rays
                 )
+    for (code, hands, objects, backend), row in by.items():
+        bare = by.get((code, hands, objects, "none"))
+        if backend != "none" and bare is not None:
+            ratios[f"{code} tick, {backend} vs none {hands}h×{objects}"] = (
+                row["tick_median_ms"] / bare["tick_median_ms"]
+            )
     for code, hands, backend in {(c, h, b) for c, h, _, b in by}:
         counts = sorted(n for c, h, n, b in by if (c, h, b) == (code, hands, backend))
         if len(counts) > 1:
@@ -573,8 +583,10 @@ def _Counts(text: str) -> tuple[int, ...]:
 def _Backends(text: str) -> tuple[str, ...]:
     names = tuple(text.split(","))
     for name in names:
-        if name not in ("render", "exact"):
-            raise argparse.ArgumentTypeError(f"expected render and/or exact: {text!r}")
+        if name not in ("render", "exact", "none"):
+            raise argparse.ArgumentTypeError(
+                f"expected some of render, exact and none: {text!r}"
+            )
     return names
 
 
@@ -639,7 +651,12 @@ def AddBenchParser(commands) -> argparse.ArgumentParser:
         "--objects", type=_Counts, default=(4, 8, 16, 32), metavar="4,8,16,32"
     )
     bench.add_argument(
-        "--backends", type=_Backends, default=("render", "exact"), metavar="B,B"
+        "--backends",
+        type=_Backends,
+        default=("render", "exact"),
+        metavar="B,B",
+        help="ray backends: render, exact, none (no rays: the evidence"
+        " selector's tick) (default render,exact)",
     )
     bench.add_argument(
         "--duration", type=float, default=10.0, metavar="S", help="s of data (10)"

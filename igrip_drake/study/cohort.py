@@ -256,10 +256,23 @@ def ParticipantConditions(params: CohortParams) -> list[tuple[str, str]]:
     ]
 
 
+def CheckStudied(base: Scenario) -> None:
+    """Raises ScenarioError if a study cannot score every method of METHODS
+    on `base`'s frames: the weighted sum and its ablations, replayed on the
+    logs, read the rays, which ray_backend "none" does not cast."""
+    if base.estimator.intent_metrics.ray_backend == "none":
+        raise ScenarioError(
+            "estimator.intent_metrics.ray_backend: 'none' casts no rays, and"
+            " a study replays the weighted sum and its ablations, which read"
+            " them: use 'render' or 'exact'"
+        )
+
+
 def CohortTasks(base: Scenario, params: CohortParams) -> list[_Task]:
     """The simulated study split into chunks (deterministic for the seed)."""
     if not isinstance(base.source, Simulated):
         raise ValueError("the cohort simulates: the base scenario's source is unused")
+    CheckStudied(base)
     seeds = np.random.SeedSequence(params.seed).spawn(params.participants)
     conditions = ParticipantConditions(params)
     tasks = []
@@ -302,8 +315,10 @@ def RecordingTasks(base: Scenario, folder: Path) -> list[_Task]:
       ScenarioError, RecordingError: one line naming the file, before any
         run: a recording that cannot be read, a hand it lacks, objects
         other than the scenario's (so a trial's target that is not one of
-        them), or, without the scenario's, not in the catalogue.
+        them), or, without the scenario's, not in the catalogue; a
+        scenario a study cannot score (CheckStudied).
     """
+    CheckStudied(base)
     files = sorted(folder.glob("*.jsonl"))
     if not files:
         raise FileNotFoundError(f"{folder}: no recordings (*.jsonl) there")

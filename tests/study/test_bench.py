@@ -22,6 +22,8 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
                 "5",
                 "--duration",
                 "1.5",
+                "--backends",
+                "render,exact,none",
                 "--json",
                 str(path),
                 "--quiet",
@@ -33,7 +35,7 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
     assert "ray backends on the same cones" in out
     result = json.loads(path.read_text())
     rows = {r["backend"]: r for r in result["rows"]}
-    assert set(rows) == {"render", "exact"}
+    assert set(rows) == {"render", "exact", "none"}
     for row in rows.values():
         assert row["objects"] == 5 and row["ticks"] == 40  # 45 ticks − 5 warm-up
         assert 0 < row["tick_median_ms"] <= row["tick_p95_ms"]
@@ -42,6 +44,17 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
     backends = rows["render"]["backends"]
     assert backends["rays"] > 0 and backends["agreement"] >= 0.99
     assert result["ratios"]["this rays stage, render vs exact 1h×5"] > 0
+    rays = {b: row["stages_ms_per_tick"]["rays"] for b, row in rows.items()}
+    assert rays["none"] < 0.1 * rays["render"]  # nothing cast, nothing rendered
+    assert result["ratios"]["this tick, render vs none 1h×5"] > 0
+
+
+def test_bench_runs_no_rays_on_this_checkout_only(tmp_path):
+    params = bench.BenchParams(
+        hands=(1,), objects=(4,), backends=("render", "none"), compare_root=tmp_path
+    )
+    plan = [(code, config["backend"]) for code, _, config in bench._Plan(params, "")]
+    assert plan == [("base", "render"), ("this", "render"), ("this", "none")]
 
 
 def test_bench_imports_a_checkout_of_the_flat_layout(monkeypatch):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from igrip_drake.app.runner import HandLog, RunScenario
-from igrip_drake.app.scenario import PrepareObject, Scenario
+from igrip_drake.app.scenario import LoadScenario, PrepareObject, Scenario
 from igrip_drake.cli import main
 from igrip_drake.estimator.confidence import SELECTOR_METHODS, ReplaySelector
 from igrip_drake.estimator.systems.grasp_point import WRIST_OFFSET
@@ -319,3 +319,18 @@ def test_evaluate_recordings(tmp_path, capsys):
     summary = _Evaluate(tmp_path, "--recordings", str(folder))
     assert summary["trials"] == 1
     assert "1 recording(s)" in capsys.readouterr().out
+
+
+def test_a_study_refuses_a_scenario_without_rays(tmp_path, capsys):
+    """The weighted sum and its ablations, replayed on the logs, read the
+    rays: a study of ray_backend "none" would score them on zeros."""
+    bare = ["--scenario_text", "{estimator: {intent_metrics: {ray_backend: none}}}"]
+    out = ["--out", str(tmp_path / "out"), "--quiet"]
+    assert main(["evaluate", "--participants", "1", "--trials", "1", *bare, *out]) == 2
+    assert "'none' casts no rays" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(cohort.ScenarioError, match="ray_backend"):
+        cohort.RecordingTasks(
+            LoadScenario(data="{estimator: {intent_metrics: {ray_backend: none}}}"),
+            tmp_path,
+        )

@@ -103,11 +103,12 @@ def AddIgripEstimator(
     ObjectPoseSource, or by a MultibodyPlant, with a perception role carrying
     their RenderLabel and a watertight proximity geometry). A VTK renderer
     named ``params.intent_metrics.renderer_name`` is added to `scene_graph`
-    if it has none of that name. The hands' ``hand_measurements`` inputs are
-    left for the caller to connect. `ray_caster`, called with the objects,
-    makes each hand's ray backend (ray_casting.RayCaster) for a
-    ``ray_backend`` other than "render", e.g. the exact one of
-    igrip_drake.inputs.exact_rays.
+    if it has none of that name, unless no rays are cast (``ray_backend``
+    "none", which only the evidence selector allows). The hands'
+    ``hand_measurements`` inputs are left for the caller to connect.
+    `ray_caster`, called with the objects, makes each hand's ray backend
+    (ray_casting.RayCaster) for a ``ray_backend`` other than "render" and
+    "none", e.g. the exact one of igrip_drake.inputs.exact_rays.
 
     Returns:
       The per-hand ports; systems are named "<hand>/hand_state_estimator",
@@ -116,8 +117,15 @@ def AddIgripEstimator(
       "<hand>/target_distance" (the hand-to-object distances a device
       needs, as their own outputs).
     """
+    backend = params.intent_metrics.ray_backend
+    if backend == "none" and params.target_selector.method != "evidence":
+        raise ValueError(
+            "intent_metrics.ray_backend: 'none' casts no rays, and"
+            f" target_selector.method {params.target_selector.method!r} reads"
+            " them (only 'evidence' does not)"
+        )
     renderer = params.intent_metrics.renderer_name
-    if not scene_graph.HasRenderer(renderer):
+    if backend != "none" and not scene_graph.HasRenderer(renderer):
         scene_graph.AddRenderer(renderer, MakeRenderEngineVtk(RenderEngineVtkParams()))
     period = params.update_period
     num_points = params.trajectory_predictor.num_points

@@ -56,9 +56,13 @@ class IntentMetricsParams:
     renderer_name: str = "igrip_renderer"
     """The SceneGraph renderer that casts the rays."""
     ray_backend: str = "render"
-    """Either "render" (label images rendered by SceneGraph, the default) or "exact"
+    """"render" (label images rendered by SceneGraph, the default), "exact"
     (the same rays cast against the objects' meshes by an injected caster, see
-    ray_casting.RayCaster)."""
+    ray_casting.RayCaster) or "none": no cones are cast and the rays metric is
+    0. The evidence selector (the default TargetSelector method) does not
+    read the rays, so "none" leaves its decisions as they are at about half
+    the cost of a tick; the weighted sum reads them (AddIgripEstimator
+    refuses that pair)."""
     merge_distance: float = 0.0
     """A future point within merge_distance (m) of the last point whose cone
     was cast, its axis within `merge_angle_deg` of that cone's, reuses that
@@ -151,8 +155,8 @@ class IntentMetrics(LeafSystem):
        With compute_impacts, a depth image (``RenderDepthImage``) gives each
        ray's range and impact point. That is the "render" ray_backend; the
        "exact" one casts the same rays against the meshes (an injected
-       ray_casting.RayCaster). Future points close together share a cone
-       (merge_distance).
+       ray_casting.RayCaster); "none" casts nothing (the rays row is 0).
+       Future points close together share a cone (merge_distance).
     2. distance derivative: the rate of change of the hand's distance to
        the line through the centre of the object's mesh (R's origin) along
        its long axis z_R, (r·v)/|r| with r and v the components of
@@ -192,7 +196,9 @@ class IntentMetrics(LeafSystem):
     ):
         super().__init__()
         params.Check()
-        if ray_caster is None:
+        if params.ray_backend == "none":
+            ray_caster = None
+        elif ray_caster is None:
             if params.ray_backend != "render":
                 raise ValueError(
                     f"intent_metrics.ray_backend: {params.ray_backend!r} needs its"
@@ -200,7 +206,7 @@ class IntentMetrics(LeafSystem):
                     "ExactRayCaster)"
                 )
             ray_caster = RenderRayCaster(objects, params)
-        self._caster = ray_caster
+        self._caster: RayCaster | None = ray_caster
         self._params = params
         self._num_points = num_future_points
         self._num_objects = len(objects)
@@ -273,8 +279,8 @@ class IntentMetrics(LeafSystem):
     def ConePoses(self, context: Context) -> np.ndarray:
         """The cone camera poses X_WC this tick casts (after merging), (M,
         3, 4) [R_WC | p_WC], e.g. to cast them with another backend (a
-        RayCaster's Cast); none when untracked."""
-        if not Tracked(self._tracking.Eval(context)):
+        RayCaster's Cast); none when untracked or with ray_backend "none"."""
+        if self._caster is None or not Tracked(self._tracking.Eval(context)):
             return np.zeros((0, 3, 4))
         future = self._trajectory.Eval(context).reshape(
             self._num_points, FUTURE_POINT_SIZE
@@ -342,9 +348,12 @@ class IntentMetrics(LeafSystem):
 
     def _CastRays(self, query: QueryObject, future: np.ndarray, X_WR: np.ndarray):
         """Casts the cones (the objects at X_WR, (N, 3, 4), as `query` has
-        them); returns (hit fractions, origins, directions, impacts, ids)."""
-        origins, directions, poses, cast_index = self._Cones(future)
+        them); returns (hit fractions, origins, directions, impacts, ids).
+        Without a caster (ray_backend "none"): no cones, no hits."""
         hits = np.zeros(self._num_objects)
+        if self._caster is None:
+            return hits, np.zeros((0, 3)), np.zeros((0, 3)), [], []
+        origins, directions, poses, cast_index = self._Cones(future)
         impacts, impact_objects = [], []
         if len(poses):
             ranges = self._params.compute_impacts

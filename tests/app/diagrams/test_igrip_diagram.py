@@ -195,3 +195,40 @@ def test_the_rasteriser_threads_change_no_label(mustard_pinch):
         results.add(digest)
         assert int(seen) > 1000  # the objects are in view: the labels say something
     assert len(results) == 1
+
+
+def test_without_rays_the_evidence_selector_decides_the_same(mustard_pinch):
+    """The evidence selector reads no rays: with ray_backend "none" (no
+    cones, no renderer) every decision is the render's, tick for tick."""
+    scenario, inputs = mustard_pinch
+    bare = LoadScenario(
+        data="{estimator: {intent_metrics: {ray_backend: none}}}", defaults=scenario
+    )
+    diagram = MakeIgripDiagram(bare, inputs=inputs)
+    scene_graph = diagram.GetSubsystemByName("scene_graph")
+    assert scene_graph.RendererCount() == 0
+    rendered = RunScenario(scenario, inputs=inputs)
+    result = RunScenario(bare, inputs=inputs)
+    committed = 0
+    for hand, log in rendered.hands.items():
+        o, bare_o = log.outputs, result.hands[hand].outputs
+        n = o["object_confidences"].shape[1]
+        rays = o["last_intent_metrics"].reshape(-1, 4, n)[:, 0]
+        assert np.any(rays > 0)  # the render's cones saw objects
+        bare_rays = bare_o["last_intent_metrics"].reshape(-1, 4, n)[:, 0]
+        np.testing.assert_array_equal(bare_rays, 0.0)
+        for name in ("target_object_index", "grip", "target_probabilities"):
+            np.testing.assert_array_equal(bare_o[name], o[name])
+        committed += np.count_nonzero(o["target_object_index"] >= 0)
+    assert committed > 0
+
+
+def test_the_weighted_sum_needs_rays(mustard_pinch):
+    scenario, inputs = mustard_pinch
+    bad = LoadScenario(
+        data="{estimator: {intent_metrics: {ray_backend: none},"
+        " target_selector: {method: weighted_sum}}}",
+        defaults=scenario,
+    )
+    with pytest.raises(ScenarioError, match="'none' casts no rays"):
+        MakeIgripDiagram(bad, inputs=inputs)

@@ -180,3 +180,18 @@ def test_exact_backend_needs_its_caster(scene_objects):
         IntentMetrics([], K, IntentMetricsParams(ray_backend="exact"))
     with pytest.raises(ValueError, match="expected one of"):
         IntentMetrics([], K, IntentMetricsParams(ray_backend="raytrace"))
+
+
+def test_no_ray_backend_casts_nothing_and_measures_the_rest(
+    metrics_scene, scene_objects
+):
+    rendered, bare = metrics_scene(), metrics_scene(ray_backend="none")
+    mustard = scene_objects[0].X_WR[:3, 3]
+    p_WH, v_WH = mustard + [0.0, -0.3, 0.0], [0.0, 0.5, 0.0]
+    seen, _ = Evaluate(rendered, p_WH, v_WH)
+    metrics, result = Evaluate(bare, p_WH, v_WH)
+    assert seen[0, 0] > 0.3  # the render's cones see the bottle ahead ...
+    np.testing.assert_array_equal(metrics[0], 0.0)  # ... "none" casts none
+    np.testing.assert_array_equal(metrics[1:], seen[1:])
+    assert len(bare.system.ConePoses(bare.system_context)) == 0
+    assert len(result.ray_origins) == 0 and len(result.impacts) == 0
