@@ -297,18 +297,41 @@ def SelectorStep(
     if not tracked:
         decayed = SelectorState(state.confidences * (1.0 - alpha))
         return decayed, np.zeros_like(metrics)
+    velocity = _AveragedVelocity(p, period, state.velocity, v_WH)
+    speed = _TransportSpeed(p, velocity, velocity_std)
+    per_metric = PerMetricConfidences(p, metrics, v_WH)
+    weights = _Weights(p, speed, np.min(metrics[2], initial=np.inf))
+    smoothed, progress, target = _Integrated(
+        p, period, state, weights @ per_metric, metrics[1], position_std
+    )
+    return SelectorState(smoothed, target, velocity, progress), per_metric
+
+
+def _AveragedVelocity(
+    p: TargetSelectorParams, period: float, previous: np.ndarray, v_WH: np.ndarray
+) -> np.ndarray:
+    """The velocity averaged over speed_time_constant, a tick on."""
     if p.speed_time_constant > 0:
         beta = 1.0 - np.exp(-period / p.speed_time_constant)
-        velocity = state.velocity + beta * (np.asarray(v_WH) - state.velocity)
-    else:
-        velocity = np.asarray(v_WH, dtype=float)
-    speed = max(
+        return previous + beta * (np.asarray(v_WH) - previous)
+    return np.asarray(v_WH, dtype=float)
+
+
+def _TransportSpeed(
+    p: TargetSelectorParams, velocity: np.ndarray, velocity_std: float
+) -> float:
+    """The transport weights' speed: the averaged velocity's norm less
+    speed_uncertainty_gain standard deviations, at least 0."""
+    return max(
         0.0, float(np.linalg.norm(velocity)) - p.speed_uncertainty_gain * velocity_std
     )
-    per_metric = PerMetricConfidences(p, metrics, v_WH)
-    weights = SpeedWeights(
+
+
+def _Weights(p: TargetSelectorParams, speed, nearest_distance) -> np.ndarray:
+    """SpeedWeights with the params' blend (for one tick, or (T,) ticks)."""
+    return SpeedWeights(
         speed,
-        float(np.min(metrics[2], initial=np.inf)),
+        nearest_distance,
         transport_speed=p.transport_speed,
         speed_width=p.speed_width,
         close_distance=p.close_distance,
@@ -316,9 +339,22 @@ def SelectorStep(
         fast_weights=np.array(p.fast_weights),
         slow_weights=np.array(p.slow_weights),
     )
-    smoothed = state.confidences + alpha * (weights @ per_metric - state.confidences)
+
+
+def _Integrated(
+    p: TargetSelectorParams,
+    period: float,
+    state: SelectorState,
+    weighted: np.ndarray,
+    ddot: np.ndarray,
+    position_std: float,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """(confidences, progress, target) a tracked tick on from `state`, given
+    the tick's weighted sum of confidences and distance derivatives."""
+    alpha = 1.0 - np.exp(-period / p.time_constant)
+    smoothed = state.confidences + alpha * (weighted - state.confidences)
     forget = np.exp(-period / p.approach_window)
-    progress = forget * state.progress - np.asarray(metrics[1]) * period
+    progress = forget * state.progress - np.asarray(ddot) * period
     target = NextTarget(
         state.target,
         smoothed,
@@ -333,7 +369,7 @@ def SelectorStep(
             else None
         ),
     )
-    return SelectorState(smoothed, target, velocity, progress), per_metric
+    return smoothed, progress, target
 
 
 def VelocityStd(covariance: np.ndarray) -> np.ndarray:
@@ -403,24 +439,16 @@ def _ReplayWeightedSum(
     steps, n = len(states), metrics.shape[-1]
     tracked = np.asarray(tracked, dtype=bool)
     velocity_std = VelocityStd(covariances)
-    P = np.asarray(covariances).reshape(steps, STATE_SIZE, STATE_SIZE)
-    position_std = np.sqrt(np.maximum(0.0, 0.5 * (P[:, 0, 0] + P[:, 1, 1])))
-    # The averaged velocity's norm, the transport weights' speed: sequential
-    # (a lost hand restarts it from rest).
+    position_std = evidence.HorizontalPositionStd(covariances)
+    # The transport weights' speed: sequential (a lost hand restarts the
+    # averaged velocity from rest).
     speeds = np.zeros(steps)
     velocity = np.zeros(3)
-    if p.speed_time_constant > 0:
-        beta = 1.0 - np.exp(-period / p.speed_time_constant)
     for k in np.flatnonzero(tracked):
         if k == 0 or not tracked[k - 1]:
             velocity = np.zeros(3)
-        v = states[k, 3:6]
-        velocity = velocity + beta * (v - velocity) if p.speed_time_constant > 0 else v
-        speeds[k] = max(
-            0.0,
-            float(np.linalg.norm(velocity))
-            - p.speed_uncertainty_gain * float(velocity_std[k]),
-        )
+        velocity = _AveragedVelocity(p, period, velocity, states[k, 3:6])
+        speeds[k] = _TransportSpeed(p, velocity, float(velocity_std[k]))
     per_metric = MetricConfidences(
         metrics,
         np.hypot(states[:, 3], states[:, 4]),
@@ -430,44 +458,21 @@ def _ReplayWeightedSum(
         distance_scale=p.distance_scale,
         future_distance_scale=p.future_distance_scale,
     )
-    weights = SpeedWeights(
-        speeds,
-        np.min(metrics[:, 2], axis=1, initial=np.inf),
-        transport_speed=p.transport_speed,
-        speed_width=p.speed_width,
-        close_distance=p.close_distance,
-        close_width=p.close_width,
-        fast_weights=np.array(p.fast_weights),
-        slow_weights=np.array(p.slow_weights),
-    )
+    weights = _Weights(p, speeds, np.min(metrics[:, 2], axis=1, initial=np.inf))
     sums = np.matmul(weights[:, None, :], per_metric)[:, 0]
     alpha = 1.0 - np.exp(-period / p.time_constant)
-    forget = np.exp(-period / p.approach_window)
     targets = np.full(steps, NO_TARGET, dtype=int)
     smoothed = np.empty((steps, n))
-    confidences, progress, target = np.zeros(n), np.zeros(n), NO_TARGET
+    state = SelectorState.Initial(n)
     for k in range(steps):
         if not tracked[k]:
-            confidences = confidences * (1.0 - alpha)
-            progress, target = np.zeros(n), NO_TARGET
+            state = SelectorState(state.confidences * (1.0 - alpha))
         else:
-            confidences = confidences + alpha * (sums[k] - confidences)
-            progress = forget * progress - metrics[k, 1] * period
-            target = NextTarget(
-                target,
-                confidences,
-                commit_threshold=p.commit_threshold,
-                release_threshold=p.release_threshold,
-                commit_margin=p.commit_margin,
-                switch_margin=p.switch_margin,
-                commit_share=p.commit_share,
-                approached=(
-                    evidence.Approached(progress, position_std[k], p.approach_sigmas)
-                    if p.require_approach
-                    else None
-                ),
+            confidences, progress, target = _Integrated(
+                p, period, state, sums[k], metrics[k, 1], position_std[k]
             )
-        targets[k], smoothed[k] = target, confidences
+            state = SelectorState(confidences, target, progress=progress)
+        targets[k], smoothed[k] = state.target, state.confidences
     scores = np.concatenate(
         [np.maximum(smoothed, 0.0), np.full((steps, 1), p.none_confidence)], axis=1
     )

@@ -271,11 +271,12 @@ class EvidenceState:
         return EvidenceState(np.zeros(num_objects), np.zeros(2), np.zeros(num_objects))
 
 
-def HorizontalPositionStd(covariance: np.ndarray) -> float:
+def HorizontalPositionStd(covariance: np.ndarray):
     """σ_p (m per axis) of the horizontal position, from the flattened 9×9
-    covariance of [p, v, a]."""
-    P = np.asarray(covariance).reshape(STATE_SIZE, STATE_SIZE)
-    return float(np.sqrt(max(0.0, 0.5 * (P[0, 0] + P[1, 1]))))
+    covariance of [p, v, a] (81,): a float; or from (T, 81) of T ticks: (T,)."""
+    P = np.asarray(covariance).reshape(-1, STATE_SIZE, STATE_SIZE)
+    std = np.sqrt(np.maximum(0.0, 0.5 * (P[:, 0, 0] + P[:, 1, 1])))
+    return float(std[0]) if np.ndim(covariance) == 1 else std
 
 
 def GoalHalfAngles(half_widths: np.ndarray, distances: np.ndarray) -> np.ndarray:
