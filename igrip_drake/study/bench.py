@@ -14,7 +14,12 @@ selector's update evaluating the metrics, the metrics evaluating the
 prediction — are charged to their own stage). Wrapping by name works on any
 checkout that has those methods, so ``--compare ROOT`` runs the same bench
 on another commit (e.g. a worktree of main), alternating configurations in
-one session, and reports ratios.
+one session, and reports ratios. A child imports the benched checkout's
+package only: it runs in that checkout's folder with it on PYTHONPATH, sets
+aside an editable install's import hook (which would serve this checkout's
+modules wherever that one lacks them), and fails if any igrip_drake module
+came from elsewhere (StrayModules). A ray backend that checkout lacks is
+skipped, and the result says so.
 
 The ray backends are compared on identical inputs: in the render child of
 this checkout, after each timed tick, every hand's cone poses are cast by
@@ -280,8 +285,20 @@ def _CompareBackends(context, metrics, casters, clock, into: dict) -> None:
         into["struck_agree"] = into.get("struck_agree", 0) + int((same & struck).sum())
 
 
+def SupportedBackends() -> tuple[str, ...]:
+    """The ray backends of the checkout this process imports (its
+    RAY_BACKENDS; one from before them renders only)."""
+    try:
+        return tuple(_Module("igrip_drake.estimator.ray_casting").RAY_BACKENDS)
+    except (ModuleNotFoundError, AttributeError):
+        return ("render",)
+
+
 def RunChild(config: dict) -> dict:
-    """One configuration in this process: per-tick and per-stage times."""
+    """One configuration in this process: per-tick and per-stage times, or
+    {"unsupported": why} when the checkout has no such ray backend."""
+    if config["backend"] not in SupportedBackends():
+        return {"config": config, "unsupported": f"no {config['backend']!r} rays"}
     clock = CLOCKS[config.get("clock", "cpu")]
     timer, stages = InstallStageTimer(clock)
     from pydrake.systems.analysis import Simulator
@@ -331,22 +348,52 @@ def RunChild(config: dict) -> dict:
 
 
 _CHILD_CODE = """
-import ctypes, importlib.util, json, signal, sys
+import ctypes, importlib.util, json, os, signal, sys
 if sys.platform.startswith("linux"):  # die with the bench (PR_SET_PDEATHSIG)
     ctypes.CDLL(None).prctl(1, signal.SIGTERM, 0, 0, 0)
+# An editable install's import hook (setuptools' __editable__ finder) serves
+# the installed checkout's modules wherever the benched one lacks them: a
+# checkout of the flat layout would silently run this one's code.
+sys.meta_path[:] = [
+    f for f in sys.meta_path
+    if not getattr(f, "__module__", "").startswith("__editable__")
+]
 spec = importlib.util.spec_from_file_location("igrip_bench_child", sys.argv[1])
 bench = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(bench)
-print("IGRIP_BENCH " + json.dumps(bench.RunChild(json.loads(sys.argv[2]))))
+result = bench.RunChild(json.loads(sys.argv[2]))
+stray = bench.StrayModules(sys.argv[3])
+if stray:
+    sys.exit("benched code outside " + sys.argv[3] + ": " + ", ".join(stray))
+print("IGRIP_BENCH " + json.dumps(result))
 """
+
+
+def StrayModules(root: str) -> list[str]:
+    """The loaded igrip_drake modules whose file is not under `root` ("name
+    (file)"): what a bench of the checkout at `root` must not have run."""
+    top = os.path.realpath(root) + os.sep
+    stray = []
+    for name, module in sorted(sys.modules.items()):
+        path = getattr(module, "__file__", None)
+        if name.split(".")[0] == "igrip_drake" and path:
+            if not os.path.realpath(path).startswith(top):
+                stray.append(f"{name} ({path})")
+    return stray
+
+
+class BenchChildError(RuntimeError):
+    """A bench child failed (its last line of stderr says why)."""
 
 
 def RunInChild(config: dict, root: Path) -> dict:
     """Runs RunChild(config) in a fresh Python whose igrip_drake is the one
     under `root` (this file's code, that checkout's package)."""
     env = dict(os.environ, PYTHONPATH=str(root))
+    # In the child's directory, since `python -c` puts it first on sys.path.
     done = subprocess.run(
-        [sys.executable, "-c", _CHILD_CODE, __file__, json.dumps(config)],
+        [sys.executable, "-c", _CHILD_CODE, __file__, json.dumps(config), str(root)],
+        cwd=root,
         env=env,
         capture_output=True,
         text=True,
@@ -356,7 +403,7 @@ def RunInChild(config: dict, root: Path) -> dict:
         if line.startswith("IGRIP_BENCH "):
             return json.loads(line[len("IGRIP_BENCH ") :])
     tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
-    raise RuntimeError(f"bench child {config} under {root} failed: {tail}")
+    raise BenchChildError(f"bench child {config} under {root} failed: {tail}")
 
 
 @dataclasses.dataclass
@@ -366,12 +413,14 @@ class BenchParams:
     Attributes:
       hands: hand counts (1: the right hand, 2: both).
       objects: object counts (at least the default scene's 4).
-      backends: ray backends of this checkout ("render", "exact", "none":
-        no rays, what the evidence selector needs; not run on the compared
-        checkout).
+      backends: ray backends ("render", "exact", "none": no rays, what the
+        evidence selector needs), run on the compared checkout too where it
+        has them (else skipped, and the result says so).
       duration: seconds of the default session per configuration.
       compare_root: another checkout whose package is benched beside this
-        one (with the same backends, so it must have them), or None.
+        one, or None. Its child imports that checkout's igrip_drake only
+        (an editable install's import hook is set aside, and the child
+        fails if a module came from elsewhere).
       repeats: rounds over all configurations (interleaved).
       clock: "cpu" (the process's CPU time: on a shared machine, what the
         estimator costs whatever the other jobs do) or "wall".
@@ -401,8 +450,7 @@ def _Plan(params: BenchParams, here: Path) -> list[tuple[str, Path, dict]]:
                     "duration": params.duration,
                 }
                 for backend in params.backends:
-                    # "none" is newer than most compared checkouts.
-                    if params.compare_root is not None and backend != "none":
+                    if params.compare_root is not None:
                         base = dict(config, backend=backend)
                         plan.append(("base", params.compare_root, base))
                     child = dict(config, backend=backend)
@@ -461,18 +509,29 @@ def RunBench(params: BenchParams, progress=None) -> dict:
     here = Path(__file__).resolve().parents[2]
     plan = _Plan(params, here)
     grouped: dict[tuple, list[dict]] = {}
+    skipped: list[str] = []
     for i, (code, root, config) in enumerate(plan):
         if progress:
             progress(i, len(plan), code, config)
+        run = RunInChild(config, root)
+        if "unsupported" in run:
+            note = f"{code} ({root}): {run['unsupported']}"
+            skipped += [note] if note not in skipped else []
+            continue
         key = (code, config["hands"], config["objects"], config["backend"])
-        grouped.setdefault(key, []).append(RunInChild(config, root))
+        grouped.setdefault(key, []).append(run)
     if progress:
         progress(len(plan), len(plan), "", {})
     rows = []
     for (code, hands, objects, backend), runs in grouped.items():
         row = {"code": code, "hands": hands, "objects": objects, "backend": backend}
         rows.append(row | _Summary(runs))
-    return {"params": _Jsonable(params), "rows": rows, "ratios": _Ratios(rows)}
+    return {
+        "params": _Jsonable(params),
+        "rows": rows,
+        "ratios": _Ratios(rows),
+        "skipped": skipped,
+    }
 
 
 def _Jsonable(params: BenchParams) -> dict:
@@ -569,6 +628,9 @@ def FormatBench(result: dict) -> str:
     if result["ratios"]:
         lines += ["", "ratios:"]
         lines += [f"  {k}: {v:.2f}" for k, v in result["ratios"].items()]
+    if result.get("skipped"):
+        lines += ["", "skipped (that checkout has no such ray backend):"]
+        lines += [f"  {note}" for note in result["skipped"]]
     return "\n".join(lines)
 
 
@@ -630,7 +692,11 @@ def Bench(args: argparse.Namespace) -> int:
         clock=args.clock,
         layout=args.layout,
     )
-    result = RunBench(params, None if args.quiet else _Progress)
+    try:
+        result = RunBench(params, None if args.quiet else _Progress)
+    except BenchChildError as e:
+        print(f"igrip: error: {e}", file=sys.stderr)
+        return 1
     print(FormatBench(result))
     if args.json:
         path = Path(args.json)

@@ -49,12 +49,60 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
     assert result["ratios"]["this tick, render vs none 1h×5"] > 0
 
 
-def test_bench_runs_no_rays_on_this_checkout_only(tmp_path):
+def test_bench_runs_every_backend_on_both_checkouts(tmp_path):
     params = bench.BenchParams(
         hands=(1,), objects=(4,), backends=("render", "none"), compare_root=tmp_path
     )
     plan = [(code, config["backend"]) for code, _, config in bench._Plan(params, "")]
-    assert plan == [("base", "render"), ("this", "render"), ("this", "none")]
+    assert plan == [
+        ("base", "render"),
+        ("this", "render"),
+        ("base", "none"),
+        ("this", "none"),
+    ]
+
+
+def test_bench_skips_a_backend_the_compared_checkout_lacks(monkeypatch, tmp_path):
+    def Run(config, root):
+        if root == tmp_path and config["backend"] == "none":
+            return {"config": config, "unsupported": "no 'none' rays"}
+        stages = {name: [0.0] * 4 for name in STAGES}
+        return {"tick_s": [0.002] * 4, "stages": stages, "compare": {}, "peak_rss_mb": 1}
+
+    monkeypatch.setattr(bench, "RunInChild", Run)
+    params = bench.BenchParams(
+        hands=(1,), objects=(4,), backends=("render", "none"), compare_root=tmp_path
+    )
+    result = bench.RunBench(params)
+    rows = [(r["code"], r["backend"]) for r in result["rows"]]
+    assert rows == [("base", "render"), ("this", "render"), ("this", "none")]
+    assert result["skipped"] == [f"base ({tmp_path}): no 'none' rays"]
+    assert "skipped (that checkout has no such ray backend)" in bench.FormatBench(
+        result
+    )
+    assert bench.SupportedBackends() == ("render", "exact", "none")
+
+
+def test_bench_runs_the_compared_checkout_s_code_or_fails(tmp_path, capsys):
+    # A checkout with a package but none of the estimator's modules: its
+    # child must not fall back on this checkout's modules (an editable
+    # install's import hook, or this folder first on sys.path, would serve
+    # them), so the bench fails, in one line.
+    (tmp_path / "igrip_drake").mkdir()
+    (tmp_path / "igrip_drake" / "__init__.py").write_text("")
+    args = ["bench", "--hands", "1", "--objects", "4", "--backends", "render"]
+    args += ["--duration", "0.5", "--quiet", "--compare", str(tmp_path)]
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("igrip: error: bench child") and str(tmp_path) in err
+    assert "No module named 'igrip_drake." in err
+
+
+def test_bench_finds_the_modules_it_did_not_bench(tmp_path):
+    here = str(bench.Path(bench.__file__).resolve().parents[2])
+    assert bench.StrayModules(here) == []
+    stray = bench.StrayModules(str(tmp_path))
+    assert any(s.startswith("igrip_drake.study.bench (") for s in stray)
 
 
 def test_bench_imports_a_checkout_of_the_flat_layout(monkeypatch):
