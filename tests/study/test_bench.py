@@ -67,7 +67,12 @@ def test_bench_skips_a_backend_the_compared_checkout_lacks(monkeypatch, tmp_path
         if root == tmp_path and config["backend"] == "none":
             return {"config": config, "unsupported": "no 'none' rays"}
         stages = {name: [0.0] * 4 for name in STAGES}
-        return {"tick_s": [0.002] * 4, "stages": stages, "compare": {}, "peak_rss_mb": 1}
+        return {
+            "tick_s": [0.002] * 4,
+            "stages": stages,
+            "compare": {},
+            "peak_rss_mb": 1,
+        }
 
     monkeypatch.setattr(bench, "RunInChild", Run)
     params = bench.BenchParams(
