@@ -38,7 +38,7 @@ class ObjectModel:
 
     Attributes:
       name: catalogue name (e.g. "006_mustard_bottle") or a user mesh's stem.
-      visual_mesh: OBJ with normals, decimated, in R (illustration, perception).
+      visual_mesh: OBJ with normals, decimated, in R (illustration).
       proximity_mesh: watertight OBJ with normals, in R (signed distances).
       X_OR: 4x4 homogeneous pose of R in O.
       radius: the bounding cylinder's radius about the z_R axis (m).
@@ -50,6 +50,12 @@ class ObjectModel:
         is negative (the base lies below the centre of mass).
       grip_zones: the grip bands of the hand's z in R.
       rgba: display colour.
+      ray_mesh: OBJ with normals in R, the visual mesh decimated to the rays'
+        resolution (perception: what the cones' label images draw); None:
+        the visual mesh.
+      ray_cylinder: [radius, z_min_R, z_max_R] of the cylinder about z_R
+        holding ray_mesh (decimation moves vertices by up to a few
+        millimetres, some outward); None: the bounding cylinder's.
     """
 
     name: str
@@ -62,10 +68,18 @@ class ObjectModel:
     grip_zones: GripZones
     half_width: float
     rgba: tuple[float, float, float, float] = (0.7, 0.7, 0.7, 1.0)
+    ray_mesh: Path | None = None
+    ray_cylinder: tuple[float, float, float] | None = None
 
     @property
     def height(self) -> float:
         return self.z_max_R - self.z_min_R
+
+    @property
+    def perception_mesh(self) -> Path:
+        """The mesh the ray cones' label images draw (ray_mesh, or the
+        visual mesh)."""
+        return self.ray_mesh if self.ray_mesh is not None else self.visual_mesh
 
 
 @dataclasses.dataclass(frozen=True)

@@ -99,12 +99,18 @@ def ConesMeetSpheres(
 
 
 def BoundingCylinders(objects: Sequence[TrackedObject]) -> np.ndarray:
-    """(N, 3) [radius, z_min, z_max] in R of each object's bounding cylinder
-    about z_R (the model's; it holds the visual mesh's vertices)."""
-    return np.array(
-        [(o.model.radius, o.model.z_min_R, o.model.z_max_R) for o in objects],
-        dtype=float,
-    ).reshape(-1, 3)
+    """(N, 3) [radius, z_min, z_max] in R of the cylinder about z_R holding
+    each object's visual mesh (the model's bounding cylinder) and its ray
+    mesh (ObjectModel.ray_cylinder), whichever a renderer draws."""
+    rows = []
+    for o in objects:
+        m = o.model
+        radius, z_min, z_max = m.radius, m.z_min_R, m.z_max_R
+        if m.ray_cylinder is not None:
+            r, low, high = m.ray_cylinder
+            radius, z_min, z_max = max(radius, r), min(z_min, low), max(z_max, high)
+        rows.append((radius, z_min, z_max))
+    return np.array(rows, dtype=float).reshape(-1, 3)
 
 
 def VertexCylinders(vertices: Sequence[np.ndarray]) -> np.ndarray:
@@ -206,7 +212,8 @@ class RayCaster(abc.ABC):
       objects: the tracked objects, in the order of the object indices.
       params: IntentMetricsParams (cone_angle_deg, rays_across, max_range).
       cylinders: (N, 3) [radius, z_min, z_max] bounding what the backend
-        casts against (default: BoundingCylinders, the visual meshes').
+        casts against (default: BoundingCylinders, the visual and ray
+        meshes').
     """
 
     def __init__(

@@ -31,7 +31,7 @@ from embreex.mesh_construction import TriangleMesh
 from igrip_drake.estimator.objects import TrackedObject
 from igrip_drake.estimator.ray_casting import NEAR_CLIP, RayCaster, VertexCylinders
 
-MESHES = ("visual", "proximity")
+MESHES = ("rays", "visual", "proximity")
 
 
 class ExactRayCaster(RayCaster):
@@ -47,16 +47,22 @@ class ExactRayCaster(RayCaster):
     Args:
       objects: the tracked objects, in the order of the object indices.
       params: IntentMetricsParams (cone_angle_deg, rays_across, max_range).
-      mesh: which of the model's meshes: "visual" (what the render sees) or
-        "proximity" (the watertight mesh of the signed distances).
+      mesh: which of the model's meshes: "rays" (what the render draws:
+        ObjectModel.perception_mesh), "visual" (the 3000-face mesh the ray
+        mesh is decimated from) or "proximity" (the watertight mesh of the
+        signed distances).
     """
 
-    def __init__(self, objects: Sequence[TrackedObject], params, mesh: str = "visual"):
+    def __init__(self, objects: Sequence[TrackedObject], params, mesh: str = "rays"):
         if mesh not in MESHES:
             raise ValueError(f"mesh: expected one of {MESHES}, got {mesh!r}")
         meshes = []
         for o in objects:
-            path = o.model.visual_mesh if mesh == "visual" else o.model.proximity_mesh
+            path = {
+                "rays": o.model.perception_mesh,
+                "visual": o.model.visual_mesh,
+                "proximity": o.model.proximity_mesh,
+            }[mesh]
             meshes.append(trimesh.load(str(path), force="mesh", process=False))
         super().__init__(
             objects, params, VertexCylinders([np.asarray(m.vertices) for m in meshes])

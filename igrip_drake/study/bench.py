@@ -259,13 +259,17 @@ def _Casters(diagram, hands, objects, params):
     casters = {
         "render": RenderRayCaster(objects, params),
         "exact": ExactRayCaster(objects, params),
+        # The meshes the ray meshes are decimated from: their fidelity.
+        "visual": ExactRayCaster(objects, params, mesh="visual"),
     }
     return metrics, casters
 
 
 def _CompareBackends(context, metrics, casters, clock, into: dict) -> None:
-    """Casts every hand's current cones with both backends; accumulates
-    their times and the rays' agreement in `into`."""
+    """Casts every hand's current cones with both backends (and exactly
+    against the visual meshes); accumulates their times, the rays'
+    agreement, and the render's agreement with the visual meshes' rays (the
+    ray meshes' fidelity) in `into`."""
     for system in metrics:
         sub = system.GetMyContextFromRoot(context)
         poses = system.ConePoses(sub)
@@ -283,6 +287,13 @@ def _CompareBackends(context, metrics, casters, clock, into: dict) -> None:
         into["agree"] = into.get("agree", 0) + int(same.sum())
         into["struck"] = into.get("struck", 0) + int(struck.sum())
         into["struck_agree"] = into.get("struck_agree", 0) + int((same & struck).sum())
+        faithful = hits["render"] == hits["visual"]
+        struck = (hits["render"] >= 0) | (hits["visual"] >= 0)
+        into["visual_agree"] = into.get("visual_agree", 0) + int(faithful.sum())
+        into["visual_struck"] = into.get("visual_struck", 0) + int(struck.sum())
+        into["visual_struck_agree"] = into.get("visual_struck_agree", 0) + int(
+            (faithful & struck).sum()
+        )
 
 
 def SupportedBackends() -> tuple[str, ...]:
@@ -500,6 +511,9 @@ def _Summary(runs: list[dict]) -> dict:
             "rays": compare["rays"],
             "agreement": compare["agree"] / compare["rays"],
             "agreement_on_hits": compare["struck_agree"] / max(compare["struck"], 1),
+            "visual_agreement": compare["visual_agree"] / compare["rays"],
+            "visual_agreement_on_hits": compare["visual_struck_agree"]
+            / max(compare["visual_struck"], 1),
         }
     return summary
 
@@ -623,7 +637,9 @@ def FormatBench(result: dict) -> str:
                 f" render {b['render_ms_per_cast']:7.3f}"
                 f"  exact {b['exact_ms_per_cast']:7.3f}  ({b['exact_speedup']:.1f}×)"
                 f"  agree {100 * b['agreement']:.2f} % of {b['rays']} rays,"
-                f" {100 * b['agreement_on_hits']:.2f} % of rays that hit"
+                f" {100 * b['agreement_on_hits']:.2f} % of rays that hit;"
+                f" against the visual meshes {100 * b['visual_agreement']:.2f} %"
+                f" ({100 * b['visual_agreement_on_hits']:.2f} % of hits)"
             )
     if result["ratios"]:
         lines += ["", "ratios:"]

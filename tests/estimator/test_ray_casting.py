@@ -1,8 +1,14 @@
 """The ray backends' broad phase: segments against bounding cylinders."""
 
+from types import SimpleNamespace
+
 import numpy as np
 
-from igrip_drake.estimator.ray_casting import CylinderSpheres, SegmentsMeetCylinders
+from igrip_drake.estimator.ray_casting import (
+    BoundingCylinders,
+    CylinderSpheres,
+    SegmentsMeetCylinders,
+)
 
 
 def Inside(points, cylinder):
@@ -71,3 +77,18 @@ def test_cylinder_spheres_hold_the_cylinder():
         centres = np.column_stack([np.zeros((mine.sum(), 2)), z_R[mine]])
         distance = np.linalg.norm(points[:, None, :] - centres[None], axis=2)
         assert np.all((distance <= radii[mine] + 1e-12).any(axis=1))
+
+
+def test_bounding_cylinders_hold_the_visual_and_the_ray_mesh():
+    def Tracked(ray_cylinder):
+        model = SimpleNamespace(
+            radius=0.05, z_min_R=-0.1, z_max_R=0.1, ray_cylinder=ray_cylinder
+        )
+        return SimpleNamespace(model=model)
+
+    cylinders = BoundingCylinders(
+        [Tracked(None), Tracked((0.051, -0.09, 0.1)), Tracked((0.04, -0.11, 0.12))]
+    )
+    np.testing.assert_array_equal(
+        cylinders, [[0.05, -0.1, 0.1], [0.051, -0.1, 0.1], [0.05, -0.11, 0.12]]
+    )

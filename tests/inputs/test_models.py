@@ -26,6 +26,7 @@ from pydrake.multibody.parsing import PackageMap
 from igrip_drake.estimator.objects import ObjectModel
 from igrip_drake.inputs import models
 from igrip_drake.inputs.models import (
+    DEFAULT_RAY_FACES,
     CatalogueEntry,
     LoadCatalogue,
     ModelError,
@@ -226,6 +227,51 @@ def test_visual_mesh_has_normals_and_is_decimated(prepared, name):
     assert 2900 <= len(mesh.faces) <= 3000
     info = _Info(model)
     assert info["faces"]["source"] == 16384
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_ray_mesh_is_the_visual_mesh_at_the_rays_resolution(prepared, name):
+    model = prepared[name]
+    text = model.ray_mesh.read_text()
+    assert text.count("\nvn ") == text.count("\nv ") > 0  # VTK needs normals.
+    rays, visual = _ReadObj(model.ray_mesh), _ReadObj(model.visual_mesh)
+    assert 900 <= len(rays.faces) <= DEFAULT_RAY_FACES == _Info(model)["faces"]["rays"]
+    assert model.perception_mesh == model.ray_mesh
+    # Its cylinder holds it; decimation moved its surface by little.
+    radius, z_min, z_max = model.ray_cylinder
+    v = rays.vertices
+    assert np.hypot(v[:, 0], v[:, 1]).max() == pytest.approx(radius, abs=1e-7)
+    assert (v[:, 2].min(), v[:, 2].max()) == pytest.approx((z_min, z_max), abs=1e-7)
+    points, _ = trimesh.sample.sample_surface(visual, 200, seed=0)
+    gaps = [
+        np.linalg.norm(
+            trimesh.triangles.closest_point(
+                rays.triangles, np.tile(p, (len(rays.faces), 1))
+            )
+            - p,
+            axis=1,
+        ).min()
+        for p in points
+    ]
+    assert np.median(gaps) < 0.5e-3 and max(gaps) < 5e-3
+
+
+def test_ray_faces_beyond_the_visual_mesh_keep_it(catalogue, cache_dir):
+    model = PrepareObjectModel(
+        "005_tomato_soup_can", catalogue=catalogue, cache_dir=cache_dir, ray_faces=5000
+    )
+    assert model.ray_mesh.read_text().count("\nf ") == 3000
+    assert model.ray_cylinder == pytest.approx(
+        (model.radius, model.z_min_R, model.z_max_R), abs=1e-7
+    )
+    for bad in (3, 2.5, True):
+        with pytest.raises(ModelError, match="ray_faces"):
+            PrepareObjectModel(
+                "005_tomato_soup_can",
+                catalogue=catalogue,
+                cache_dir=cache_dir,
+                ray_faces=bad,
+            )
 
 
 @pytest.mark.parametrize("name", NAMES)

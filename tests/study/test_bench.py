@@ -43,6 +43,9 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
         assert row["peak_rss_mb"] > 50
     backends = rows["render"]["backends"]
     assert backends["rays"] > 0 and backends["agreement"] >= 0.99
+    # The ray meshes against the visual meshes they are decimated from.
+    assert backends["visual_agreement"] >= 0.99
+    assert backends["visual_agreement_on_hits"] >= 0.95
     assert result["ratios"]["this rays stage, render vs exact 1h×5"] > 0
     rays = {b: row["stages_ms_per_tick"]["rays"] for b, row in rows.items()}
     assert rays["none"] < 0.1 * rays["render"]  # nothing cast, nothing rendered

@@ -154,10 +154,21 @@ class ObjectPoseSource(LeafSystem):
             np.array(model.rgba)
         )
         scene_graph.AssignRole(source, visual, illustration)
+        # The renderers (the ray cones' label images) draw the ray mesh: the
+        # visual one decimated to the rays' resolution (ObjectModel.ray_mesh).
+        perceived = visual
+        if model.ray_mesh is not None:
+            perceived = scene_graph.RegisterGeometry(
+                source,
+                frame_id,
+                GeometryInstance(
+                    RigidTransform(), Mesh(str(model.ray_mesh)), f"{model.name}/rays"
+                ),
+            )
         perception = PerceptionProperties()
         perception.AddProperty("label", "id", RenderLabel(label))
         perception.AddProperty("phong", "diffuse", rgba)
-        scene_graph.AssignRole(source, visual, perception)
+        scene_graph.AssignRole(source, perceived, perception)
         proximity = scene_graph.RegisterGeometry(
             source,
             frame_id,

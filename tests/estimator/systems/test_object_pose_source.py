@@ -40,16 +40,25 @@ def test_registers_geometry_with_roles(source, scene_objects):
     assert [t.render_label for t in tracked] == [1, 2]
     for t in tracked:
         ids = inspector.GetGeometries(t.frame_id)
-        assert len(ids) == 2
+        assert len(ids) == 3
         (proximity,) = t.proximity_geometry_ids
         assert inspector.GetProximityProperties(proximity) is not None
-        roles = [
-            r
+        roles = {
+            inspector.GetName(g): [
+                r
+                for r in (Role.kIllustration, Role.kPerception)
+                if inspector.GetProperties(g, r) is not None
+            ]
             for g in ids
-            for r in (Role.kIllustration, Role.kPerception)
-            if inspector.GetProperties(g, r) is not None
-        ]
-        assert set(roles) == {Role.kIllustration, Role.kPerception}
+        }
+        # Meshcat draws the visual mesh, the renderers the ray mesh.
+        assert roles == {
+            f"{t.name}/visual": [Role.kIllustration],
+            f"{t.name}/rays": [Role.kPerception],
+            f"{t.name}/proximity": [],
+        }
+        (rays,) = [g for g in ids if inspector.GetName(g) == f"{t.name}/rays"]
+        assert str(inspector.GetShape(rays).source().path()) == str(t.model.ray_mesh)
 
 
 def Run(system, observations_per_tick):
