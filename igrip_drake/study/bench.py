@@ -686,7 +686,9 @@ def Bench(args: argparse.Namespace) -> int:
     time per stage, peak memory, and the ray backends side by side with
     their agreement. --compare ROOT runs the same bench on another checkout
     (e.g. `git worktree add /tmp/base main`) in the same session,
-    alternating, and prints the ratios.
+    alternating, and prints the ratios; that checkout's own code only
+    (its children fail if a module came from elsewhere), and a ray backend
+    it lacks is skipped and said.
     """
     from igrip_drake.app.gate import CheckNumber
 
@@ -759,7 +761,11 @@ def AddBenchParser(commands) -> argparse.ArgumentParser:
         " default) or in columns to either side",
     )
     bench.add_argument(
-        "--compare", type=InputFolder, metavar="ROOT", help="another checkout to bench"
+        "--compare",
+        type=InputFolder,
+        metavar="ROOT",
+        help="another checkout to bench beside this one (its own code only;"
+        " ray backends it lacks are skipped)",
     )
     bench.add_argument(
         "--json", type=OutputFile, metavar="PATH", help="also write the results"
