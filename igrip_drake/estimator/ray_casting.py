@@ -316,7 +316,7 @@ class RenderRayCaster(RayCaster):
 
     Without ranges, a cone none of whose rays the broad phase keeps
     (RayCaster.Candidates: their segments miss every object's bounding
-    cylinder, which holds its visual mesh) sees no object: it is not
+    cylinder, which holds its visual and ray meshes) sees no object: it is not
     rendered, and all its rays are "none" (-1), as its image would say.
     With ranges every cone is, for the depth of whatever else it sees.
 

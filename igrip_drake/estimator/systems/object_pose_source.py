@@ -68,9 +68,10 @@ class ObjectPoseSource(LeafSystem):
         - object_poses
 
     The constructor registers a geometry source with one frame per object
-    (its frame R) holding the visual mesh (illustration; perception with the
-    object's RenderLabel, for the ray cones) and the watertight proximity
-    mesh (signed distances). Each tick, a fresh detection X_WO becomes
+    (its frame R) holding the visual mesh (illustration), the ray mesh
+    (perception with the object's RenderLabel, for the ray cones; the visual
+    mesh when the model has none) and the watertight proximity mesh (signed
+    distances). Each tick, a fresh detection X_WO becomes
     X_WR = X_WO·X_OR and is blended into the held pose (first order,
     `time_constant`); a detection far from the estimate is adopted only once
     it persists (jump_count), so a wrong detection does not move the object.
