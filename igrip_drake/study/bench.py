@@ -602,12 +602,13 @@ def FormatBench(result: dict) -> str:
     """The table of `igrip bench`."""
     head = (
         f"{'code':5} {'hands':>5} {'objs':>4} {'rays':7} {'median':>7} {'p95':>7}"
-        f" {'tick/s':>7} {'RTF30':>6} {'MB':>5} |"
+        f" {'mean':>7} {'tick/s':>7} {'RTF30':>6} {'MB':>5} |"
         + "".join(f" {s[:8]:>8}" for s in STAGE_COLUMNS)
     )
     lines = [
-        f"per tick ({result['params']['clock']} ms): median, p95; tick/s and"
-        " RTF30 from the median tick; stages: mean ms per tick (exclusive)",
+        f"per tick ({result['params']['clock']} ms): median, p95 and mean (the"
+        " many ticks that cast no cone set the median); tick/s and RTF30 from"
+        " the median tick; stages: mean ms per tick (exclusive)",
         head,
         "-" * len(head),
     ]
@@ -616,7 +617,8 @@ def FormatBench(result: dict) -> str:
         lines.append(
             f"{r['code']:5} {r['hands']:5d} {r['objects']:4d} {r['backend']:7}"
             f" {r['tick_median_ms']:7.2f} {r['tick_p95_ms']:7.2f}"
-            f" {r['ticks_per_s']:7.1f} {r['realtime_factor_30hz']:6.1f}"
+            f" {r['tick_mean_ms']:7.2f} {r['ticks_per_s']:7.1f}"
+            f" {r['realtime_factor_30hz']:6.1f}"
             f" {r['peak_rss_mb']:5.0f} |"
             + "".join(
                 f" {stages[s]:8.3f}" if s in stages else f" {'-':>8}"
