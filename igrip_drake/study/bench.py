@@ -281,19 +281,16 @@ def _CompareBackends(context, metrics, casters, clock, into: dict) -> None:
             start = clock()
             hits[name], _ = caster.Cast(query, poses, ranges=False)
             into.setdefault(f"{name}_s", []).append(clock() - start)
-        same = hits["render"] == hits["exact"]
-        struck = (hits["render"] >= 0) | (hits["exact"] >= 0)
-        into["rays"] = into.get("rays", 0) + same.size
-        into["agree"] = into.get("agree", 0) + int(same.sum())
-        into["struck"] = into.get("struck", 0) + int(struck.sum())
-        into["struck_agree"] = into.get("struck_agree", 0) + int((same & struck).sum())
-        faithful = hits["render"] == hits["visual"]
-        struck = (hits["render"] >= 0) | (hits["visual"] >= 0)
-        into["visual_agree"] = into.get("visual_agree", 0) + int(faithful.sum())
-        into["visual_struck"] = into.get("visual_struck", 0) + int(struck.sum())
-        into["visual_struck_agree"] = into.get("visual_struck_agree", 0) + int(
-            (faithful & struck).sum()
-        )
+        into["rays"] = into.get("rays", 0) + hits["render"].size
+        for other, prefix in (("exact", ""), ("visual", "visual_")):
+            same = hits["render"] == hits[other]
+            struck = (hits["render"] >= 0) | (hits[other] >= 0)
+            for key, count in (
+                ("agree", same),
+                ("struck", struck),
+                ("struck_agree", same & struck),
+            ):
+                into[prefix + key] = into.get(prefix + key, 0) + int(count.sum())
 
 
 def SupportedBackends() -> tuple[str, ...]:
@@ -530,7 +527,8 @@ def RunBench(params: BenchParams, progress=None) -> dict:
         run = RunInChild(config, root)
         if "unsupported" in run:
             note = f"{code} ({root}): {run['unsupported']}"
-            skipped += [note] if note not in skipped else []
+            if note not in skipped:
+                skipped.append(note)
             continue
         key = (code, config["hands"], config["objects"], config["backend"])
         grouped.setdefault(key, []).append(run)
