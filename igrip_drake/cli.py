@@ -229,10 +229,11 @@ def _Evaluate(args: argparse.Namespace) -> int:
         CohortTasks,
         RecordingTasks,
         RunStudy,
+        StudyScenario,
     )
     from igrip_drake.study.report import WriteStudy
 
-    base = ScenarioFromArguments(args)
+    base = StudyScenario(ScenarioFromArguments(args), args.ray_backend)
     if args.recordings:
         folder = Path(args.recordings)
         if args.scenario_file is None:  # the recordings' objects and hands
@@ -260,6 +261,7 @@ def _Evaluate(args: argparse.Namespace) -> int:
             f" {params.trials_per_participant} reaches (+{params.idle_per_participant}"
             f" idle segments each), seed {params.seed}"
         )
+    source += f"; rays cast by the {base.estimator.intent_metrics.ray_backend} backend"
     print(f"igrip: evaluating {source}: {len(tasks)} tasks")
     progress = _Progress(args, "tasks", 0, log_step=0.1)
     study = RunStudy(
@@ -348,6 +350,8 @@ def _DeviceDemoCommand(commands: Commands) -> None:
 
 
 def _EvaluateCommand(commands: Commands) -> None:
+    from igrip_drake.study.cohort import STUDY_RAY_BACKENDS
+
     evaluate = AddCommand(commands, "evaluate", _Evaluate)
     AddOptions(evaluate, *SCENARIO_OPTIONS)
     evaluate.add_argument(
@@ -364,6 +368,14 @@ def _EvaluateCommand(commands: Commands) -> None:
         "--idle", type=int, default=6, metavar="N", help="idle segments per participant"
     )
     AddOptions(evaluate, "--seed")
+    evaluate.add_argument(
+        "--ray_backend",
+        choices=STUDY_RAY_BACKENDS,
+        help="how the study casts the cone rays, which the weighted sum and its"
+        " ablations replay: exact (Embree: the same rays as the render, faster;"
+        " the default unless the scenario sets another) or render (SceneGraph's"
+        " label images, the estimator's default)",
+    )
     evaluate.add_argument(
         "--jobs", type=int, metavar="N", help="processes (default: the cores)"
     )

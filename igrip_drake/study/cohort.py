@@ -256,6 +256,37 @@ def ParticipantConditions(params: CohortParams) -> list[tuple[str, str]]:
     ]
 
 
+STUDY_RAY_BACKENDS = ("exact", "render")
+"""How a study may cast the cone rays (`igrip evaluate --ray_backend`, a
+sweep's ``ray_backend``; StudyScenario). Exact is the study's default: the
+Embree caster agrees with the render ray for ray (`igrip bench`: 100.00 %
+of rays) and gives the default study the same figures in less time
+(README, Measured). The estimator's own default stays the render."""
+
+
+def StudyScenario(base: Scenario, ray_backend: str | None = None) -> Scenario:
+    """`base` with its rays cast by `ray_backend` (STUDY_RAY_BACKENDS); by
+    default (None) exact where `base` keeps the estimator's default (the
+    render), else `base`'s own choice (which CheckStudied then checks).
+    ScenarioError for a backend a study cannot use."""
+    metrics = base.estimator.intent_metrics
+    if ray_backend is None:
+        default = type(metrics)().ray_backend
+        ray_backend = (
+            STUDY_RAY_BACKENDS[0]
+            if metrics.ray_backend == default
+            else metrics.ray_backend
+        )
+    elif ray_backend not in STUDY_RAY_BACKENDS:
+        raise ScenarioError(
+            f"ray_backend: expected one of {', '.join(STUDY_RAY_BACKENDS)},"
+            f" got {ray_backend!r}"
+        )
+    metrics = dataclasses.replace(metrics, ray_backend=ray_backend)
+    estimator = dataclasses.replace(base.estimator, intent_metrics=metrics)
+    return dataclasses.replace(base, estimator=estimator)
+
+
 def CheckStudied(base: Scenario) -> None:
     """Raises ScenarioError if a study cannot score every method of METHODS
     on `base`'s frames: the weighted sum and its ablations, replayed on the

@@ -15,6 +15,7 @@ GRID.yaml (all keys optional but one of grid):
     recordings: ""               # a folder: study its recordings instead
     cohort: {participants: 2, trials_per_participant: 32,
              idle_per_participant: 3, seed: 0}
+    ray_backend: ""              # exact or render (default: cohort.StudyScenario)
     grid:                        # every combination of the values
       target_selector.commit_threshold: [0.3, 0.4, 0.5]
       target_selector.time_constant: [0.1, 0.15, 0.2]
@@ -39,12 +40,14 @@ from igrip_drake.app.scenario import (
 )
 from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
 from igrip_drake.study.cohort import (
+    STUDY_RAY_BACKENDS,
     CohortParams,
     CohortTasks,
     GatherStudy,
     PrepareModels,
     RecordingTasks,
     RunTask,
+    StudyScenario,
 )
 from igrip_drake.study.engine import MapTasks
 from igrip_drake.study.report import Summarize
@@ -73,6 +76,7 @@ class SweepSpec:
             participants=2, trials_per_participant=32, idle_per_participant=3
         )
     )
+    ray_backend: str = ""
     grid: dict[str, list[float]] = dataclasses.field(default_factory=dict)
     samples: int = 0
     seed: int = 0
@@ -96,6 +100,11 @@ def LoadSweep(path: Path) -> SweepSpec:
     for name, values in spec.grid.items():
         if not values:
             raise ScenarioError(f"{path}: grid.{name}: expected values")
+    if spec.ray_backend not in ("", *STUDY_RAY_BACKENDS):
+        raise ScenarioError(
+            f"{path}: ray_backend: expected one of"
+            f" {', '.join(STUDY_RAY_BACKENDS)}, got {spec.ray_backend!r}"
+        )
     if spec.samples < 0:
         raise ScenarioError(f"{path}: samples: expected 0 (grid) or more")
     if spec.recordings:
@@ -164,6 +173,7 @@ def RunSweep(
         base = LoadScenario(
             filename=DEFAULT_SCENARIO_FILE, scenario_name=spec.scenario_name
         )
+    base = StudyScenario(base, spec.ray_backend or None)
     points = Points(spec)
     per_point = [_Tasks(spec, PointScenario(base, p, where)) for p in points]
     tasks = [t for ts in per_point for t in ts]

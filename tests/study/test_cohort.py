@@ -334,3 +334,36 @@ def test_a_study_refuses_a_scenario_without_rays(tmp_path, capsys):
             LoadScenario(data="{estimator: {intent_metrics: {ray_backend: none}}}"),
             tmp_path,
         )
+
+
+def test_a_study_casts_exact_rays_unless_told_otherwise():
+    default = Scenario()
+    assert default.estimator.intent_metrics.ray_backend == "render"
+    studied = cohort.StudyScenario(default)
+    assert studied.estimator.intent_metrics.ray_backend == "exact"
+    assert default.estimator.intent_metrics.ray_backend == "render"  # a copy
+    render = cohort.StudyScenario(default, "render")
+    assert render.estimator.intent_metrics.ray_backend == "render"
+    # A scenario's own non-default choice stands (and "none" is then refused).
+    bare = LoadScenario(data="{estimator: {intent_metrics: {ray_backend: none}}}")
+    assert cohort.StudyScenario(bare).estimator.intent_metrics.ray_backend == "none"
+    with pytest.raises(cohort.ScenarioError, match="ray_backend: expected one of"):
+        cohort.StudyScenario(default, "none")
+
+
+def test_a_study_scores_the_same_with_either_ray_backend(tmp_path, capsys):
+    """The exact caster agrees with the render ray for ray, so a study's
+    scores (every method's, the weighted sum's included) are the same."""
+    folder = tmp_path / "recordings"
+    folder.mkdir()
+    path = folder / "mustard.jsonl"
+    assert main(["simulate", "--scenario_name", "mustard_pinch", "-o", str(path)]) == 0
+    rows = {}
+    for backend in cohort.STUDY_RAY_BACKENDS:
+        _Evaluate(
+            tmp_path / backend, "--recordings", str(folder), "--ray_backend", backend
+        )
+        assert f"rays cast by the {backend} backend" in capsys.readouterr().out
+        rows[backend] = (tmp_path / backend / "out" / "trials.csv").read_text()
+    assert rows["exact"] == rows["render"]
+    assert "weighted_sum" in rows["exact"]

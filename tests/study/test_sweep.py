@@ -86,3 +86,12 @@ def test_bad_grid_files_name_the_field(tmp_path):
     path.write_text("grids: {}\n")
     with pytest.raises(ScenarioError, match=str(path)):
         LoadSweep(path)
+
+
+def test_a_sweep_names_a_bad_ray_backend(tmp_path):
+    path = tmp_path / "grid.yaml"
+    path.write_text(
+        "ray_backend: embree\ngrid: {target_selector.commit_threshold: [0.5]}\n"
+    )
+    with pytest.raises(ScenarioError, match=f"{path}: ray_backend: expected one of"):
+        LoadSweep(path)
