@@ -40,7 +40,6 @@ from igrip_drake.app.scenario import (
 )
 from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
 from igrip_drake.study.cohort import (
-    STUDY_RAY_BACKENDS,
     CohortParams,
     CohortTasks,
     GatherStudy,
@@ -100,11 +99,10 @@ def LoadSweep(path: Path) -> SweepSpec:
     for name, values in spec.grid.items():
         if not values:
             raise ScenarioError(f"{path}: grid.{name}: expected values")
-    if spec.ray_backend not in ("", *STUDY_RAY_BACKENDS):
-        raise ScenarioError(
-            f"{path}: ray_backend: expected one of"
-            f" {', '.join(STUDY_RAY_BACKENDS)}, got {spec.ray_backend!r}"
-        )
+    try:
+        StudyScenario(Scenario(), spec.ray_backend or None)
+    except ScenarioError as e:
+        raise ScenarioError(f"{path}: {e}") from None
     if spec.samples < 0:
         raise ScenarioError(f"{path}: samples: expected 0 (grid) or more")
     if spec.recordings:
