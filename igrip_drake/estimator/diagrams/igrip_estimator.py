@@ -103,9 +103,12 @@ def AddIgripEstimator(
     ObjectPoseSource, or by a MultibodyPlant, with a perception role carrying
     their RenderLabel and a watertight proximity geometry). A VTK renderer
     named ``params.intent_metrics.renderer_name`` is added to `scene_graph`
-    if it has none of that name, unless no rays are cast (``ray_backend``
-    "none", which only the evidence selector allows). The hands'
-    ``hand_measurements`` inputs are left for the caller to connect.
+    if it has none of that name and the rays are rendered (``ray_backend``
+    "render"): another backend casts without one ("none", which only the
+    evidence selector allows, casts none), and a renderer SceneGraph holds
+    costs a pose update of every perception geometry each time the
+    objects move. The hands' ``hand_measurements`` inputs are left for the
+    caller to connect.
     `ray_caster`, called with the objects, makes each hand's ray backend
     (ray_casting.RayCaster) for a ``ray_backend`` other than "render" and
     "none", e.g. the exact one of igrip_drake.inputs.exact_rays.
@@ -125,7 +128,7 @@ def AddIgripEstimator(
             " them (only 'evidence' does not)"
         )
     renderer = params.intent_metrics.renderer_name
-    if backend != "none" and not scene_graph.HasRenderer(renderer):
+    if backend == "render" and not scene_graph.HasRenderer(renderer):
         scene_graph.AddRenderer(renderer, MakeRenderEngineVtk(RenderEngineVtkParams()))
     period = params.update_period
     num_points = params.trajectory_predictor.num_points

@@ -223,6 +223,36 @@ def test_without_rays_the_evidence_selector_decides_the_same(mustard_pinch):
     assert committed > 0
 
 
+def test_exact_rays_need_no_renderer(mustard_pinch):
+    """The exact backend casts without SceneGraph's renderer, so the
+    diagram has none (it would update every perception geometry's pose
+    whenever the objects move), and it casts the render's rays."""
+    scenario, inputs = mustard_pinch
+    exact = LoadScenario(
+        data="{estimator: {intent_metrics: {ray_backend: exact},"
+        " target_selector: {method: weighted_sum}}}",
+        defaults=scenario,
+    )
+    diagram = MakeIgripDiagram(exact, inputs=inputs)
+    assert diagram.GetSubsystemByName("scene_graph").RendererCount() == 0
+    rendered_scenario = LoadScenario(
+        data="{estimator: {target_selector: {method: weighted_sum}}}",
+        defaults=scenario,
+    )
+    rendered = RunScenario(rendered_scenario, inputs=inputs)
+    result = RunScenario(exact, inputs=inputs)
+    for hand, log in rendered.hands.items():
+        o, exact_o = log.outputs, result.hands[hand].outputs
+        n = o["object_confidences"].shape[1]
+        rays = o["last_intent_metrics"].reshape(-1, 4, n)[:, 0]
+        assert np.any(rays > 0)
+        exact_rays = exact_o["last_intent_metrics"].reshape(-1, 4, n)[:, 0]
+        np.testing.assert_allclose(exact_rays, rays, atol=0.01)
+        # The weighted sum reads the rays: its decisions are the render's.
+        for name in ("target_object_index", "grip"):
+            np.testing.assert_array_equal(exact_o[name], o[name])
+
+
 def test_the_weighted_sum_needs_rays(mustard_pinch):
     scenario, inputs = mustard_pinch
     bad = LoadScenario(
