@@ -105,10 +105,9 @@ def AddIgripEstimator(
     named ``params.intent_metrics.renderer_name`` is added to `scene_graph`
     if it has none of that name and the rays are rendered (``ray_backend``
     "render"): another backend casts without one ("none", which only the
-    evidence selector allows, casts none), and a renderer SceneGraph holds
-    costs a pose update of every perception geometry each time the
-    objects move. The hands' ``hand_measurements`` inputs are left for the
-    caller to connect.
+    evidence selector allows, casts none) and needs neither a renderer's
+    set-up nor its memory. The hands' ``hand_measurements`` inputs are left
+    for the caller to connect.
     `ray_caster`, called with the objects, makes each hand's ray backend
     (ray_casting.RayCaster) for a ``ray_backend`` other than "render" and
     "none", e.g. the exact one of igrip_drake.inputs.exact_rays.
