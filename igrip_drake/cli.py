@@ -350,8 +350,6 @@ def _DeviceDemoCommand(commands: Commands) -> None:
 
 
 def _EvaluateCommand(commands: Commands) -> None:
-    from igrip_drake.study.cohort import STUDY_RAY_BACKENDS
-
     evaluate = AddCommand(commands, "evaluate", _Evaluate)
     AddOptions(evaluate, *SCENARIO_OPTIONS)
     evaluate.add_argument(
@@ -370,7 +368,7 @@ def _EvaluateCommand(commands: Commands) -> None:
     AddOptions(evaluate, "--seed")
     evaluate.add_argument(
         "--ray_backend",
-        choices=STUDY_RAY_BACKENDS,
+        metavar="{exact,render}",  # checked by cohort.StudyScenario
         help="how the study casts the cone rays, which the weighted sum and its"
         " ablations replay: exact (Embree: the same rays as the render, faster;"
         " the default unless the scenario sets another) or render (SceneGraph's"

@@ -264,24 +264,26 @@ of rays) and gives the default study the same figures in less time
 (README, Measured). The estimator's own default stays the render."""
 
 
-def StudyScenario(base: Scenario, ray_backend: str | None = None) -> Scenario:
-    """`base` with its rays cast by `ray_backend` (STUDY_RAY_BACKENDS); by
-    default (None) exact where `base` keeps the estimator's default (the
-    render), else `base`'s own choice (which CheckStudied then checks).
-    ScenarioError for a backend a study cannot use."""
-    metrics = base.estimator.intent_metrics
-    if ray_backend is None:
-        default = type(metrics)().ray_backend
-        ray_backend = (
-            STUDY_RAY_BACKENDS[0]
-            if metrics.ray_backend == default
-            else metrics.ray_backend
-        )
-    elif ray_backend not in STUDY_RAY_BACKENDS:
+def CheckStudyRayBackend(ray_backend: str) -> None:
+    """ScenarioError unless a study can cast with `ray_backend`
+    (STUDY_RAY_BACKENDS)."""
+    if ray_backend not in STUDY_RAY_BACKENDS:
         raise ScenarioError(
             f"ray_backend: expected one of {', '.join(STUDY_RAY_BACKENDS)},"
             f" got {ray_backend!r}"
         )
+
+
+def StudyScenario(base: Scenario, ray_backend: str | None = None) -> Scenario:
+    """`base` with its rays cast by `ray_backend` (CheckStudyRayBackend); by
+    default (None) exact where `base` keeps the estimator's default (the
+    render), else `base`'s own choice (which CheckStudied then checks)."""
+    metrics = base.estimator.intent_metrics
+    if ray_backend is None:
+        keeps_default = metrics.ray_backend == type(metrics).ray_backend
+        ray_backend = STUDY_RAY_BACKENDS[0] if keeps_default else metrics.ray_backend
+    else:
+        CheckStudyRayBackend(ray_backend)
     metrics = dataclasses.replace(metrics, ray_backend=ray_backend)
     estimator = dataclasses.replace(base.estimator, intent_metrics=metrics)
     return dataclasses.replace(base, estimator=estimator)

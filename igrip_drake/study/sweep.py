@@ -40,6 +40,7 @@ from igrip_drake.app.scenario import (
 )
 from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
 from igrip_drake.study.cohort import (
+    CheckStudyRayBackend,
     CohortParams,
     CohortTasks,
     GatherStudy,
@@ -99,10 +100,11 @@ def LoadSweep(path: Path) -> SweepSpec:
     for name, values in spec.grid.items():
         if not values:
             raise ScenarioError(f"{path}: grid.{name}: expected values")
-    try:
-        StudyScenario(Scenario(), spec.ray_backend or None)
-    except ScenarioError as e:
-        raise ScenarioError(f"{path}: {e}") from None
+    if spec.ray_backend:
+        try:
+            CheckStudyRayBackend(spec.ray_backend)
+        except ScenarioError as e:
+            raise ScenarioError(f"{path}: {e}") from None
     if spec.samples < 0:
         raise ScenarioError(f"{path}: samples: expected 0 (grid) or more")
     if spec.recordings:

@@ -351,6 +351,12 @@ def test_a_study_casts_exact_rays_unless_told_otherwise():
         cohort.StudyScenario(default, "none")
 
 
+def test_evaluate_names_a_bad_ray_backend(tmp_path, capsys):
+    out = ["--out", str(tmp_path / "out"), "--quiet"]
+    assert main(["evaluate", "--ray_backend", "embree", *out]) == 2
+    assert "ray_backend: expected one of exact, render" in capsys.readouterr().err
+
+
 def test_a_study_scores_the_same_with_either_ray_backend(tmp_path, capsys):
     """The exact caster agrees with the render ray for ray, so a study's
     scores (every method's, the weighted sum's included) are the same."""
