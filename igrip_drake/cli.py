@@ -20,22 +20,26 @@ from igrip_drake.app.arguments import (
     VIEWING_OPTIONS,
     AddCommand,
     AddOptions,
+    CheckCount,
     Commands,
     ScenarioFromArguments,
 )
 from igrip_drake.app.gate import (
     CheckArguments,
+    CheckNumber,
+    InputError,
     InputFile,
     InputFolder,
     OutputFile,
     OutputFolder,
+    PrepareOutputFile,
     RemoveCreatedFolders,
 )
 from igrip_drake.app.progress import ProgressBar
 from igrip_drake.app.scenario import Recorded, ScenarioError, Simulated
 from igrip_drake.inputs.models import ModelError
 from igrip_drake.inputs.recording import RecordingError
-from igrip_drake.visualization.replay import ReplayError
+from igrip_drake.visualization.replay import MAX_SCREENSHOT_SIDE, ReplayError
 
 USER_ERRORS = (ScenarioError, RecordingError, ModelError, ReplayError)
 
@@ -149,12 +153,15 @@ def _Screenshot(args: argparse.Namespace) -> int:
     Opens a replay written by `igrip run --html` in a headless Chromium
     (Debian's `chromium`, or $IGRIP_CHROMIUM) and saves a PNG.
     """
-    from igrip_drake.visualization.replay import ScreenshotHtml
+    from igrip_drake.visualization.replay import CheckScreenshotSize, ScreenshotHtml
 
     try:
         width, height = (int(v) for v in args.size.lower().split("x"))
     except ValueError:
         raise ReplayError(f"--size: expected WIDTHxHEIGHT, got {args.size!r}") from None
+    CheckScreenshotSize((width, height))
+    CheckNumber(args.time, "--time", low=0, unit="s")
+    # The replay itself is checked (CheckReplay) once a Chromium is found.
     ScreenshotHtml(
         Path(args.replay),
         Path(args.output),
@@ -233,6 +240,7 @@ def _Evaluate(args: argparse.Namespace) -> int:
     )
     from igrip_drake.study.report import WriteStudy
 
+    _CheckStudyArguments(args)
     base = StudyScenario(ScenarioFromArguments(args), args.ray_backend)
     if args.recordings:
         folder = Path(args.recordings)
@@ -246,15 +254,13 @@ def _Evaluate(args: argparse.Namespace) -> int:
     else:
         if not isinstance(base.source, Simulated):
             raise ScenarioError("igrip evaluate simulates: use --recordings DIR")
+        cohort = {**COHORT_DEFAULTS, **_Given(args, COHORT_DEFAULTS)}
         params = CohortParams(
-            participants=args.participants,
-            trials_per_participant=args.trials,
-            idle_per_participant=args.idle,
-            seed=args.seed if args.seed is not None else 0,
+            participants=cohort["participants"],
+            trials_per_participant=cohort["trials"],
+            idle_per_participant=cohort["idle"],
+            seed=cohort["seed"],
         )
-        for name in ("participants", "trials", "idle"):
-            if getattr(args, name) < (0 if name == "idle" else 1):
-                raise ScenarioError(f"--{name}: expected a positive count")
         tasks = CohortTasks(base, params)
         source = (
             f"simulated cohort, {params.participants} participants ×"
@@ -280,6 +286,45 @@ def _Evaluate(args: argparse.Namespace) -> int:
         + (f", JSON in {args.json}" if args.json else "")
     )
     return 0
+
+
+STUDY_FILES = (
+    "report.md",
+    "trials.csv",
+    "accuracy_vs_tau.png",
+    "delays.png",
+    "summary.json",
+)
+"""The files `igrip evaluate` writes in --out (study.report.WriteStudy)."""
+
+COHORT_DEFAULTS = {"participants": 11, "trials": 128, "idle": 6, "seed": 0}
+"""The simulated cohort of `igrip evaluate`, unless its options say
+otherwise (they are None when not given: they do not apply to
+--recordings)."""
+
+
+def _Given(args: argparse.Namespace, names) -> dict:
+    """The options of `names` given on the command line (not None)."""
+    return {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+
+
+def _CheckStudyArguments(args: argparse.Namespace) -> None:
+    """evaluate's numbers and the files it will write into --out, before the
+    study runs (InputError naming the option)."""
+    given = _Given(args, COHORT_DEFAULTS)
+    if args.recordings and given:
+        options = ", ".join(f"--{name}" for name in given)
+        raise InputError(
+            f"{options}: applies to the simulated cohort only, not to"
+            " --recordings (each recording is evaluated as it is)"
+        )
+    CheckCount(given.get("participants"), "--participants")
+    CheckCount(given.get("trials"), "--trials")
+    CheckCount(given.get("idle"), "--idle", low=0)
+    CheckCount(args.jobs, "--jobs")
+    out = Path(args.out)
+    for name in STUDY_FILES:
+        PrepareOutputFile(out / name, "--out")
 
 
 def _StudySummary(g: dict) -> str:
@@ -358,12 +403,24 @@ def _EvaluateCommand(commands: Commands) -> None:
         metavar="DIR",
         help="evaluate these recordings (*.jsonl)",
     )
-    evaluate.add_argument("--participants", type=int, default=11, metavar="N")
+    cohort = COHORT_DEFAULTS
     evaluate.add_argument(
-        "--trials", type=int, default=128, metavar="N", help="reaches per participant"
+        "--participants",
+        type=int,
+        metavar="N",
+        help=f"simulated participants (default {cohort['participants']})",
     )
     evaluate.add_argument(
-        "--idle", type=int, default=6, metavar="N", help="idle segments per participant"
+        "--trials",
+        type=int,
+        metavar="N",
+        help=f"reaches per participant (default {cohort['trials']})",
+    )
+    evaluate.add_argument(
+        "--idle",
+        type=int,
+        metavar="N",
+        help=f"idle segments per participant, 0 or more (default {cohort['idle']})",
     )
     AddOptions(evaluate, "--seed")
     evaluate.add_argument(
@@ -375,7 +432,10 @@ def _EvaluateCommand(commands: Commands) -> None:
         " label images, the estimator's default)",
     )
     evaluate.add_argument(
-        "--jobs", type=int, metavar="N", help="processes (default: the cores)"
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="processes, 1 or more (default: the cores)",
     )
     evaluate.add_argument(
         "--scheduler",
@@ -415,10 +475,15 @@ def _ScreenshotCommand(commands: Commands) -> None:
         "--time",
         type=float,
         metavar="S",
-        help="the replay time to show (default: where it stands after 8 s of play)",
+        help="the replay time to show (s, ≥ 0; default: where it stands after 8 s"
+        " of play)",
     )
     screenshot.add_argument(
-        "--size", default="1280x800", metavar="WxH", help="window size in pixels"
+        "--size",
+        default="1280x800",
+        metavar="WxH",
+        help="window size in pixels, each side 1 to"
+        f" {MAX_SCREENSHOT_SIDE} (default 1280x800)",
     )
     screenshot.add_argument(
         "--show_controls", action="store_true", help="keep Meshcat's control panel"

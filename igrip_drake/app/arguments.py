@@ -163,6 +163,17 @@ def ScenarioFromArguments(
     return scenario
 
 
+def CheckCount(
+    value: int | None, what: str, *, low: int = 1, high: int | None = None
+) -> None:
+    """Raises InputError "`what`: expected LOW or more (or: LOW to HIGH), got
+    VALUE" unless `value` is None or an integer in [low, high]."""
+    if value is None or (low <= value and (high is None or value <= high)):
+        return
+    expected = f"{low} or more" if high is None else f"{low} to {high}"
+    raise InputError(f"{what}: expected {expected}, got {value}")
+
+
 def _CheckNumbers(args: argparse.Namespace) -> None:
     """The numbers of the scenario options a subcommand takes."""
     CheckNumber(getattr(args, "duration", None), "--duration", low=0, unit="s")

@@ -41,7 +41,7 @@ from igrip_drake.app.arguments import (
     ScenarioFromArguments,
 )
 from igrip_drake.app.diagrams.igrip_diagram import AddScenarioEstimator
-from igrip_drake.app.gate import InputFile
+from igrip_drake.app.gate import CheckNumber, InputError, InputFile
 from igrip_drake.app.runner import (
     RUN_REPORT_OUTPUTS,
     AddHandLoggers,
@@ -716,11 +716,134 @@ def _LcmOptions(parser) -> None:
     parser.add_argument(
         "--lcm_url",
         metavar="URL",
-        help="LCM URL (default: Drake's, $LCM_DEFAULT_URL or udpm://239.255.76.67:7667)",
+        help="LCM URL, PROVIDER://NETWORK?OPTIONS with PROVIDER one of"
+        f" {', '.join(LCM_PROVIDERS)} (default: Drake's, $LCM_DEFAULT_URL or"
+        " udpm://239.255.76.67:7667)",
     )
     parser.add_argument(
-        "--channel", default=POSES_CHANNEL, help=f"poses channel ({POSES_CHANNEL})"
+        "--channel",
+        default=POSES_CHANNEL,
+        help=f"poses channel ({POSES_CHANNEL}; 1 to {MAX_CHANNEL_LENGTH} characters)",
     )
+
+
+LCM_PROVIDERS = ("udpm", "mpudpm", "memq", "file", "tcpq")
+"""The LCM providers Drake's LCM has (an unknown one only prints an error on
+stderr and leaves DrakeLcm unusable)."""
+
+MAX_CHANNEL_LENGTH = 63
+"""LCM's longest channel name (LCM_MAX_CHANNEL_NAME_LENGTH)."""
+
+_UDPM_OPTIONS = {
+    "ttl": (0, 255),
+    "recv_buf_size": (1, 2**31 - 1),
+}
+"""The integer options of a udpm:// URL and their bounds."""
+
+
+def CheckChannel(channel: str, what: str = "--channel") -> str:
+    """`channel`, if LCM can use it as a channel name; else InputError (an
+    empty one fails a Drake assertion when subscribed or published)."""
+    if not channel:
+        raise InputError(f"{what}: expected a channel name, got an empty one")
+    if len(channel) > MAX_CHANNEL_LENGTH:
+        raise InputError(
+            f"{what}: expected at most {MAX_CHANNEL_LENGTH} characters (LCM's"
+            f" limit), got {len(channel)}"
+        )
+    return channel
+
+
+def CheckLcmUrl(url: str, what: str = "--lcm_url", *, publishes: bool = False) -> str:
+    """`url`, if it is an LCM URL DrakeLcm can open: PROVIDER://NETWORK?OPTIONS
+    with a provider of LCM_PROVIDERS; for udpm (and mpudpm) a multicast IPv4
+    address (224.0.0.0 to 239.255.255.255) and a port from 1 to 65535; for
+    file a log file, which must exist unless its mode is w or a (which
+    `publishes` requires). Else InputError: DrakeLcm does not raise on most
+    bad URLs, it prints an error and the command would run on nothing."""
+
+    def bad(expected: str) -> InputError:
+        return InputError(f"{what}: expected {expected}, got {url!r}")
+
+    provider, sep, rest = url.partition("://")
+    if not sep or provider not in LCM_PROVIDERS:
+        raise bad(
+            "PROVIDER://NETWORK?OPTIONS with PROVIDER one of"
+            f" {', '.join(LCM_PROVIDERS)} (e.g. udpm://239.255.76.67:7667, memq://)"
+        )
+    network, _, query = rest.partition("?")
+    options = {}
+    for item in query.split("&") if query else []:
+        key, eq, value = item.partition("=")
+        if not key or not eq:
+            raise bad(f"options as KEY=VALUE separated by '&' (not {item!r})")
+        options[key] = value
+    if provider in ("udpm", "mpudpm"):
+        _CheckMulticast(network, options, bad)
+    elif provider == "file":
+        _CheckLogFile(network, options, bad, what, publishes)
+    elif provider == "tcpq":
+        _, colon, port = network.rpartition(":")
+        if colon and not _IsPort(port):
+            raise bad("tcpq://HOST:PORT with a port from 1 to 65535")
+    return url
+
+
+def _CheckLogFile(path: str, options: dict, bad, what: str, publishes: bool):
+    """A file:// URL: a log file path; read (mode r, the default: it must
+    exist), or written (mode w or a, which publishing needs)."""
+    mode = options.get("mode", "r")
+    if mode not in ("r", "w", "a"):
+        raise bad("a file:// mode of r, w or a")
+    if not path:
+        raise bad("file://PATH (a log file)")
+    if publishes and mode == "r":
+        raise bad("file://PATH?mode=w to publish into a log file (mode r reads)")
+    if mode == "r":
+        from igrip_drake.app.gate import CheckInputFile
+
+        CheckInputFile(path, what)
+
+
+def _IsPort(text: str) -> bool:
+    return text.isdigit() and 1 <= int(text) <= 65535
+
+
+def _CheckMulticast(network: str, options: dict, bad) -> None:
+    """A udpm network: empty (LCM's default), ADDRESS or ADDRESS:PORT; and
+    its options' values."""
+    for key, (low, high) in _UDPM_OPTIONS.items():
+        value = options.get(key)
+        if value is not None and not (value.isdigit() and low <= int(value) <= high):
+            raise bad(f"{key}=N with N an integer from {low} to {high}")
+    if options.get("transmit_only", "true") not in ("true", "false"):
+        raise bad("transmit_only=true or transmit_only=false")
+    if not network:
+        return
+    address, colon, port = network.partition(":")
+    octets = address.split(".")
+    if not (
+        len(octets) == 4
+        and all(o.isdigit() and int(o) <= 255 for o in octets)
+        and 224 <= int(octets[0]) <= 239
+    ):
+        raise bad(
+            "a multicast IPv4 address from 224.0.0.0 to 239.255.255.255"
+            " (udpm://ADDRESS:PORT)"
+        )
+    if colon and not _IsPort(port):
+        raise bad("a port from 1 to 65535 (udpm://ADDRESS:PORT)")
+
+
+def _CheckLcmOptions(args, *, publishes: bool) -> None:
+    """--lcm_url (or $LCM_DEFAULT_URL, which DrakeLcm takes without it) and
+    --channel, before anything is read or built."""
+    if args.lcm_url is not None:
+        CheckLcmUrl(args.lcm_url, publishes=publishes)
+    elif os.environ.get("LCM_DEFAULT_URL"):
+        url = os.environ["LCM_DEFAULT_URL"]
+        CheckLcmUrl(url, "--lcm_url (default: $LCM_DEFAULT_URL)", publishes=publishes)
+    CheckChannel(args.channel)
 
 
 def _Lcm(url: str | None) -> DrakeLcm:
@@ -747,6 +870,7 @@ def _Live(args) -> int:
     from igrip_drake.inputs.recording import ReadRecording, WriteRecording
     from igrip_drake.visualization.replay import StartLocalMeshcat
 
+    _CheckLcmOptions(args, publishes=False)
     scenario = ScenarioFromArguments(args)
     scenario.hands = ScenarioHands(scenario)
     played = ReadRecording(args.play) if args.play else None
@@ -820,11 +944,10 @@ def _Publish(args) -> int:
     """
     from igrip_drake.inputs.recording import ReadRecording
 
+    _CheckLcmOptions(args, publishes=True)
+    # As `run --realtime_rate` is checked, but 0 (unpaced) is no pace here.
+    CheckNumber(args.realtime_rate, "--realtime_rate", low=0, low_open=True)
     recording = ReadRecording(args.recording)
-    if not args.realtime_rate > 0:
-        from igrip_drake.app.scenario import ScenarioError
-
-        raise ScenarioError("--realtime_rate: expected a positive rate")
     lcm = _Lcm(args.lcm_url)
     print(
         f"igrip: publishing {recording.num_frames} frames of {args.recording} on"

@@ -196,7 +196,11 @@ def LoadScenario(
         data = _ReadScenarioFile(Path(filename))
     try:
         CheckYamlNodes(
-            data, Scenario, child_name=scenario_name, infinite_ok=INFINITE_FIELDS
+            data,
+            Scenario,
+            child_name=scenario_name,
+            infinite_ok=INFINITE_FIELDS,
+            document="scenario",
         )
     except YamlNodeError as e:
         raise ScenarioError(f"{where}:{e}") from None
@@ -288,6 +292,7 @@ def _CheckSource(scenario: Scenario) -> Problems:
         yield "objects", "a simulated scene needs at least one object"
     if not 0 <= source.seed < 2**63:
         yield "source.seed", f"expected an integer in [0, 2^63), got {source.seed}"
+    yield from _BlockProblems(source.simulator, "source.simulator")
     for i, trial in enumerate(source.trials):
         if trial.hand not in scenario.hands:
             yield (
@@ -306,25 +311,26 @@ def _CheckEstimator(scenario: Scenario) -> Problems:
     estimator = scenario.estimator
     if not estimator.update_period > 0:
         yield "estimator.update_period", "expected a positive period (s)"
-    for key in ("fast_weights", "slow_weights"):
-        weights = getattr(estimator.target_selector, key)
-        if len(weights) != 4 or min(weights) < 0 or sum(weights) <= 0:
-            yield (
-                f"estimator.target_selector.{key}",
-                "expected 4 non-negative weights (rays, distance derivative,"
-                " distance, future distance) with a positive sum",
-            )
     blocks = (
+        estimator.hand_state_estimator,
         estimator.grasp_point,
         estimator.trajectory_predictor,
         estimator.intent_metrics,
+        estimator.target_selector,
+        estimator.grip_selector,
     )
     for block in blocks:
-        try:
-            block.Check()
-        except ValueError as e:  # "block.field: message"
-            field, _, message = str(e).partition(": ")
-            yield f"estimator.{field}", message
+        yield from _BlockProblems(block, "estimator")
+
+
+def _BlockProblems(block, section: str) -> Problems:
+    """The problem `block.Check()` raises ("field.path: message", the path
+    relative to `section`), as (section.field.path, message)."""
+    try:
+        block.Check()
+    except ValueError as e:
+        field, _, message = str(e).partition(": ")
+        yield f"{section}.{field}", message
 
 
 def _CheckVisualization(scenario: Scenario) -> Problems:
@@ -341,8 +347,21 @@ def _CheckVisualization(scenario: Scenario) -> Problems:
 def _CheckRun(scenario: Scenario) -> Problems:
     if scenario.duration < 0:
         yield "duration", "expected a non-negative duration (s)"
-    if not scenario.device.time_step > 0:
+    device = scenario.device
+    if not device.time_step > 0:
         yield "device.time_step", "expected a positive time step (s)"
+    # The carrier's PD gains (MultibodyPlant asserts on negative ones; with
+    # no stiffness the carrier would not follow the hand's position).
+    if not (np.isfinite(device.carrier_stiffness) and device.carrier_stiffness > 0):
+        yield (
+            "device.carrier_stiffness",
+            f"expected a positive gain (N/m), got {device.carrier_stiffness}",
+        )
+    if not (np.isfinite(device.carrier_damping) and device.carrier_damping >= 0):
+        yield (
+            "device.carrier_damping",
+            f"expected a gain of 0 or more (N·s/m), got {device.carrier_damping}",
+        )
     try:
         scenario.device.intent.Check()
     except ValueError as e:

@@ -11,7 +11,8 @@ through, and raises PyYAML's multi-line errors (a syntax error, a
 tag the schema has no use for, a scalar where a list or a mapping goes (or
 the reverse), and a number that is not finite (or too large for a float)
 raise YamlNodeError "LINE:COLUMN: FIELD: what is wrong". Unknown keys and
-the rest are left to ``yaml_load_typed``.
+the rest are left to ``yaml_load_typed``. An empty document (nothing but
+blanks and comments), which the loader takes as no data, is an error too.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ def CheckYamlNodes(
     *,
     child_name: str | None = None,
     infinite_ok: Collection[str] = (),
+    document: str = "document",
 ) -> None:
     """Checks `text` against the dataclass `schema` (or its `child_name`
     entry's), as described in the module docstring.
@@ -51,9 +53,13 @@ def CheckYamlNodes(
         missing key is left to the loader.
       infinite_ok: field paths (e.g. "estimator.intent_metrics.distance_threshold")
         whose float may be ±inf.
+      document: what the text is, for the message of an empty one (e.g.
+        "scenario").
 
     Raises:
-      YamlNodeError: the first problem, in one line.
+      YamlNodeError: the first problem, in one line; an empty document (no
+        node: nothing, or only blanks and comments) is one too, since the
+        loader would take it as no data at all.
     """
     loader = yaml.SafeLoader(text)
     try:
@@ -63,8 +69,10 @@ def CheckYamlNodes(
     except yaml.YAMLError as e:
         raise YamlNodeError(" ".join(str(e).split())) from None
     try:
-        if root is None:
-            return
+        if root is None:  # nothing but blanks and comments (or nothing)
+            raise YamlNodeError(
+                f"1:1: the {document} is empty: expected a mapping of its fields"
+            )
         walker = _Walker(loader, set(infinite_ok))
         if child_name is not None:
             root = walker.Child(root, child_name)

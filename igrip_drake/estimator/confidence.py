@@ -108,6 +108,83 @@ class TargetSelectorParams:
     """The gate's one-sided significance, in standard deviations (3: a 0.13 %
     chance per independent window that noise alone passes it)."""
 
+    def Check(self) -> None:
+        """Raises ValueError "target_selector.FIELD: what is wrong" for the
+        first field out of its range (the evidence block's included)."""
+        at = "target_selector"
+        if self.method not in SELECTOR_METHODS:
+            raise ValueError(
+                f"{at}.method: expected one of {SELECTOR_METHODS}, got {self.method!r}"
+            )
+        self.evidence.Check()
+        for key in ("fast_weights", "slow_weights"):
+            weights = getattr(self, key)
+            if len(weights) != 4 or min(weights) < 0 or sum(weights) <= 0:
+                raise ValueError(
+                    f"{at}.{key}: expected 4 non-negative weights (rays, distance"
+                    " derivative, distance, future distance) with a positive sum,"
+                    f" got {list(weights)}"
+                )
+        for names, holds, expected in _SELECTOR_BOUNDS:
+            for name in names:
+                value = getattr(self, name)
+                if not (np.isfinite(value) and holds(value)):
+                    raise ValueError(f"{at}.{name}: expected {expected}, got {value}")
+        if not self.release_threshold <= self.commit_threshold:
+            raise ValueError(
+                f"{at}.release_threshold: expected at most commit_threshold"
+                f" ({self.commit_threshold}), got {self.release_threshold}"
+            )
+
+
+_SELECTOR_BOUNDS = (
+    (
+        ("rays_saturation", "none_confidence"),
+        lambda v: 0 < v <= 1,
+        "a value in (0, 1]",
+    ),
+    (
+        (
+            "approach_speed_floor",
+            "approach_sharpness",
+            "distance_scale",
+            "future_distance_scale",
+            "speed_width",
+            "close_width",
+            "time_constant",
+            "approach_window",
+        ),
+        lambda v: v > 0,
+        "a positive value",
+    ),
+    (
+        (
+            "transport_speed",
+            "close_distance",
+            "speed_time_constant",
+            "speed_uncertainty_gain",
+            "approach_sigmas",
+        ),
+        lambda v: v >= 0,
+        "0 or more",
+    ),
+    (
+        (
+            "commit_threshold",
+            "release_threshold",
+            "commit_margin",
+            "switch_margin",
+            "commit_share",
+        ),
+        lambda v: 0 <= v <= 1,
+        "a value in [0, 1] (confidences are)",
+    ),
+)
+"""TargetSelectorParams' numbers: (names, the test, what it expects).
+Divisors and time constants > 0; the confidences' thresholds, margins and
+shares in [0, 1], as the confidences are; none_confidence > 0 (no target's
+probability when every object's confidence is 0)."""
+
 
 def MetricConfidences(
     metrics: np.ndarray,

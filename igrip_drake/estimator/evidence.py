@@ -217,7 +217,9 @@ class EvidenceParams:
     """Time (s) the commit test must hold before a commitment."""
 
     def Check(self) -> None:
-        """Raises ValueError naming the first field out of its range."""
+        """Raises ValueError "target_selector.evidence.FIELD: what is wrong"
+        for the first field out of its range."""
+        at = "target_selector.evidence"
         positive = (
             "window",
             "heading_spread_deg",
@@ -227,19 +229,39 @@ class EvidenceParams:
             "approach_window",
         )
         for name in positive:
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: expected a positive value")
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{at}.{name}: expected a positive value, got {value}")
+        # 0 turns the future distances off; nearness and arrival may be 0 too.
+        for name in ("future_distance_scale", "arrival_distance", "arrival_rate"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{at}.{name}: expected 0 or more, got {value}")
         if not 0 <= self.idle_heading_deg <= 180:
-            raise ValueError("idle_heading_deg: expected 0 to 180 (deg)")
-        if not 0 < self.no_target_prior < 1:
-            raise ValueError("no_target_prior: expected a probability in (0, 1)")
-        if not 0 < self.release_probability <= self.commit_probability < 1:
             raise ValueError(
-                "release_probability, commit_probability: expected"
-                " 0 < release ≤ commit < 1"
+                f"{at}.idle_heading_deg: expected 0 to 180 (deg),"
+                f" got {self.idle_heading_deg}"
             )
-        if self.dwell < 0 or self.approach_sigmas < 0:
-            raise ValueError("dwell, approach_sigmas: expected 0 or more")
+        if not 0 < self.no_target_prior < 1:
+            raise ValueError(
+                f"{at}.no_target_prior: expected a probability in (0, 1),"
+                f" got {self.no_target_prior}"
+            )
+        if not 0 < self.commit_probability < 1:
+            raise ValueError(
+                f"{at}.commit_probability: expected a probability in (0, 1),"
+                f" got {self.commit_probability}"
+            )
+        if not 0 < self.release_probability <= self.commit_probability:
+            raise ValueError(
+                f"{at}.release_probability: expected a probability in (0,"
+                f" commit_probability = {self.commit_probability}],"
+                f" got {self.release_probability}"
+            )
+        for name in ("dwell", "approach_sigmas"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{at}.{name}: expected 0 or more, got {value}")
 
 
 @dataclasses.dataclass

@@ -237,19 +237,7 @@ def PrepareObjectModel(
         if faces < 4:
             raise ModelError(f"{name} must be at least 4, not {faces}")
     key = str(name_or_path)
-    if key in catalogue:
-        entry = catalogue[key]
-        where = f"catalogue object '{entry.name}'"
-    else:
-        path = Path(key).expanduser()
-        if path.suffix.lower() not in MESH_SUFFIXES and not path.exists():
-            known = ", ".join(catalogue) or "none"
-            raise ModelError(
-                f"{path}: neither a catalogue object (known: {known}) nor a mesh"
-                f" file ({'/'.join(s[1:].upper() for s in MESH_SUFFIXES)})"
-            )
-        entry = CatalogueEntry(name=path.stem, source=str(path.resolve()))
-        where = f"{path}"
+    entry, where = _Entry(key, catalogue)
     _ValidateEntry(entry, where)
     try:
         source = _SourcePath(entry.source)
@@ -347,6 +335,29 @@ def _ValidateEntry(entry: CatalogueEntry, where: str) -> None:
         )
 
 
+def _Entry(key: str, catalogue: Mapping[str, CatalogueEntry]) -> tuple:
+    """(entry, where: how errors name it) of a catalogue name or a mesh
+    file; ModelError for neither (an empty name, a folder, a name that is
+    not in the catalogue and no mesh file)."""
+    mesh_types = "/".join(s[1:].upper() for s in MESH_SUFFIXES)
+    if not key.strip():
+        got = "an empty string" if not key else f"only blanks ({key!r})"
+        raise ModelError(f"expected a mesh path or a catalogue name, got {got}")
+    if key in catalogue:
+        entry = catalogue[key]
+        return entry, f"catalogue object '{entry.name}'"
+    path = Path(key).expanduser()
+    if path.is_dir():
+        raise ModelError(f"{path}: expected a mesh file ({mesh_types}), got a folder")
+    if path.suffix.lower() not in MESH_SUFFIXES and not path.exists():
+        known = ", ".join(catalogue) or "none"
+        raise ModelError(
+            f"{path}: neither a catalogue object (known: {known}) nor a mesh"
+            f" file ({mesh_types})"
+        )
+    return CatalogueEntry(name=path.stem, source=str(path.resolve())), f"{path}"
+
+
 def _SourcePath(source: str) -> Path:
     """The mesh file of a catalogue `source`; errors name that file."""
     if source.startswith("ycb:"):
@@ -356,6 +367,8 @@ def _SourcePath(source: str) -> Path:
             raise ModelError(f"{path}: unknown YCB object '{ycb_name}'")
         return path
     path = Path(source).expanduser()
+    if path.is_dir():
+        raise ModelError(f"{path}: expected a mesh file, got a folder")
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise ModelError(
             f"{path}: unsupported mesh type '{path.suffix}' (use OBJ, STL or PLY)"
@@ -384,13 +397,52 @@ def _IsSolid(mesh: trimesh.Trimesh) -> bool:
     return bool(len(mesh.faces) > 0 and mesh.is_watertight and mesh.is_volume)
 
 
+def _NotAMesh(path: Path) -> str | None:
+    """What makes `path` no mesh of its type at all, found before trimesh
+    parses it (None when it may be one): a file that is neither a binary
+    STL (an 80-byte header, a triangle count, 50 bytes a triangle) nor
+    UTF-8 text, or an OBJ that is not UTF-8 text. (trimesh would guess the
+    text's encoding with charset_normalizer, an optional module that is
+    not a dependency here, and fail on its absence instead.)"""
+    kind = path.suffix[1:].lower()
+    if kind not in ("stl", "obj"):
+        return None  # PLY: a text header, then text or binary data
+    data = _ReadBytes(path)
+    if not data.strip():
+        return f"not a valid {kind.upper()} mesh: the file is empty"
+    if kind == "stl" and len(data) >= 84:
+        triangles = int.from_bytes(data[80:84], "little")
+        if len(data) == 84 + 50 * triangles:
+            return None  # a binary STL
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        if kind == "stl":
+            return (
+                "not a valid STL mesh: neither a binary STL (its size,"
+                f" {len(data)} bytes, is not 84 + 50 per triangle of its"
+                " header) nor ASCII text"
+                f" (invalid UTF-8 at byte {e.start})"
+            )
+        return f"not a valid OBJ mesh: not text (invalid UTF-8 at byte {e.start})"
+    return None
+
+
 def _LoadMesh(path: Path) -> trimesh.Trimesh:
+    problem = _NotAMesh(path)
+    if problem is not None:
+        raise ModelError(f"{path}: {problem}")
+    kind = path.suffix[1:].upper()
     try:
         mesh = trimesh.load_mesh(path, file_type=path.suffix[1:].lower())
+    except ImportError as e:  # an optional module trimesh tried on odd input
+        raise ModelError(
+            f"{path}: not a valid {kind} mesh (trimesh cannot parse it)"
+        ) from e
     except Exception as e:  # trimesh raises many types on bad files.
         detail = " ".join(str(e).split())
         raise ModelError(
-            f"{path}: cannot read the mesh ({type(e).__name__}: {detail})"
+            f"{path}: not a valid {kind} mesh ({type(e).__name__}: {detail})"
         ) from e
     if isinstance(mesh, trimesh.Scene):
         mesh = mesh.to_mesh() if mesh.geometry else None

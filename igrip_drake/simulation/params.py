@@ -10,6 +10,7 @@ W frame, SI units (m, s); angles in degrees where the name says so.
 """
 
 import dataclasses
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -428,6 +429,34 @@ class ReachSimulatorParams:
     session_tail: float = 0.1
     """Time (s) recorded after the last trial ends."""
 
+    def Check(self) -> None:
+        """Raises ValueError "FIELD: what is wrong", FIELD relative to these
+        params (e.g. "measurement.frame_rate"), for the first field outside
+        its bounds: the *_LIMITS tables below (rates, time constants and
+        divisors > 0; durations, distances, sigmas and factors ≥ 0; shares
+        and probabilities in [0, 1], [0, 1) where 1 breaks the model;
+        ranges [low, high] with low ≤ high; counts ≥ 1), the regime's name,
+        and cameras that look somewhere."""
+        CheckLimits(self.participant, PARTICIPANT_LIMITS, "participant")
+        for name in SPEED_REGIMES:
+            regime = getattr(self.regimes, name)
+            CheckLimits(regime, SPEED_REGIME_LIMITS, f"regimes.{name}")
+        if self.regime not in SPEED_REGIMES:
+            raise ValueError(
+                f"regime: expected one of {SPEED_REGIMES}, got {self.regime!r}"
+            )
+        CheckLimits(self.manipulation, MANIPULATION_LIMITS, "manipulation")
+        CheckLimits(self.measurement, MEASUREMENT_LIMITS, "measurement")
+        CheckLimits(self, SIMULATOR_LIMITS)
+        for side in ("left", "right"):
+            if list(getattr(self, f"camera_position_{side}")) == list(
+                self.camera_target
+            ):
+                raise ValueError(
+                    f"camera_position_{side}: expected a point other than"
+                    f" camera_target (the camera looks at it), got {self.camera_target}"
+                )
+
 
 # --- Checks and draws. ---
 
@@ -442,6 +471,231 @@ def Point(values: Sequence[float], name: str) -> np.ndarray:
     if len(values) != 3:
         raise ValueError(f"{name} must be [x, y, z], got {list(values)}")
     return np.array(values, dtype=float)
+
+
+# --- The parameters' bounds (ReachSimulatorParams.Check). ---
+
+
+@dataclasses.dataclass(frozen=True)
+class Bound:
+    """An interval of allowed values: low and high (±inf: none), each
+    included unless `*_open`."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+
+    def Holds(self, value: float) -> bool:
+        if not math.isfinite(value):
+            return False
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return above and below
+
+    def Text(self) -> str:
+        if self.high == math.inf:
+            return f"{'>' if self.low_open else '≥'} {self.low:g}"
+        if self.low == -math.inf:
+            return f"{'<' if self.high_open else '≤'} {self.high:g}"
+        left, right = "(" if self.low_open else "[", ")" if self.high_open else "]"
+        return f"in {left}{self.low:g}, {self.high:g}{right}"
+
+
+ANY = Bound()
+NON_NEGATIVE = Bound(0.0)
+POSITIVE = Bound(0.0, low_open=True)
+UNIT = Bound(0.0, 1.0)
+UNIT_OPEN = Bound(0.0, 1.0, high_open=True)
+AT_LEAST_ONE = Bound(1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Limit:
+    """What one field of a simulator params block holds: a "value", a
+    "range" [low, high] (low ≤ high), a "count" (a whole number) or a
+    "point" [x, y, z]; the bound of its values (of both ends of a range) and
+    the unit shown in messages."""
+
+    kind: str
+    bound: Bound = ANY
+    unit: str = ""
+
+    def Problem(self, value) -> str | None:
+        """What is wrong with `value`, or None."""
+        unit = f" ({self.unit})" if self.unit else ""
+        if self.kind == "point":
+            ok = _Numbers(value, 3)
+            return None if ok else f"expected [x, y, z]{unit}, got {value!r}"
+        if self.kind == "range":
+            ok = _Numbers(value, 2) and value[0] <= value[1]
+            ok = ok and all(self.bound.Holds(v) for v in value)
+            if ok:
+                return None
+            return (
+                f"expected a range [low, high] with low ≤ high, both"
+                f" {self.bound.Text()}{unit}, got {value!r}"
+            )
+        whole = self.kind != "count" or (
+            isinstance(value, int) and not isinstance(value, bool)
+        )
+        if whole and _Numbers([value], 1) and self.bound.Holds(value):
+            return None
+        what = "a whole number" if self.kind == "count" else "a value"
+        return f"expected {what} {self.bound.Text()}{unit}, got {value!r}"
+
+
+def _Numbers(values, size: int) -> bool:
+    """Whether `values` is a list of `size` finite numbers."""
+    try:
+        return len(values) == size and all(
+            not isinstance(v, bool) and math.isfinite(v) for v in values
+        )
+    except TypeError:
+        return False
+
+
+def _Range(bound: Bound = ANY, unit: str = "") -> Limit:
+    return Limit("range", bound, unit)
+
+
+def _Value(bound: Bound = ANY, unit: str = "") -> Limit:
+    return Limit("value", bound, unit)
+
+
+PARTICIPANT_LIMITS = {
+    "duration_cv": _Range(NON_NEGATIVE),
+    "peak_time_fraction": _Range(UNIT),
+    "bow_fraction": _Range(NON_NEGATIVE),
+    "lift": _Range(NON_NEGATIVE, "m"),
+    "correction_probability": _Range(UNIT),
+    "start_jitter": _Range(NON_NEGATIVE, "m"),
+    "rest_duration": _Range(NON_NEGATIVE, "s"),
+    "lateral_noise": _Range(NON_NEGATIVE, "m"),
+    "depth_noise_fraction": _Range(NON_NEGATIVE),
+    "noise_correlation_time": _Range(POSITIVE, "s"),
+    "outlier_fraction": _Range(UNIT_OPEN),
+    "dropout_fraction": _Range(UNIT_OPEN),
+    "latency": _Range(NON_NEGATIVE, "s"),
+    "object_position_noise": _Range(NON_NEGATIVE, "m"),
+    "object_rotation_noise_deg": _Range(NON_NEGATIVE, "deg"),
+    "object_miss_probability": _Range(UNIT),
+}
+"""ParticipantParams: each a range of its Participant characteristic."""
+
+SPEED_REGIME_LIMITS = {
+    "duration_median": _Range(POSITIVE, "s"),
+    "peak_speed_limits": _Range(POSITIVE, "m/s"),
+    "duration_limits": _Range(POSITIVE, "s"),
+    "return_duration": _Range(POSITIVE, "s"),
+}
+
+MANIPULATION_LIMITS = {
+    "duration": _Range(POSITIVE, "s"),
+    "object_distance": _Range(NON_NEGATIVE, "m"),
+    "work_height": _Range(NON_NEGATIVE, "m"),
+    # [lateral, forward]; the planner reads it as a range (lateral ≤ forward).
+    "work_area": _Range(NON_NEGATIVE, "m"),
+    "approach_duration": _Range(POSITIVE, "s"),
+    "burst_duration": _Range(POSITIVE, "s"),
+    "pause_duration": _Range(NON_NEGATIVE, "s"),
+    "pause_drift": _Range(NON_NEGATIVE, "m"),
+    "peak_speed": _Range(NON_NEGATIVE, "m/s"),
+    "extent": _Range(NON_NEGATIVE, "m"),
+    "frequency": _Range(POSITIVE, "Hz"),
+    "components": Limit("count", AT_LEAST_ONE),
+    "elongation": _Range(NON_NEGATIVE),
+    "vertical_share": _Value(NON_NEGATIVE),
+    "fade": _Value(POSITIVE, "s"),
+    "shift_probability": _Value(UNIT),
+    "shift_distance": _Range(NON_NEGATIVE, "m"),
+    "shift_duration": _Range(POSITIVE, "s"),
+    "candidates": Limit("count", AT_LEAST_ONE),
+    "shift_weight": _Value(NON_NEGATIVE),
+    "component_weight": _Range(POSITIVE),
+    "move_bow": _Value(NON_NEGATIVE),
+    "pause_vertical_share": _Value(NON_NEGATIVE),
+}
+
+MEASUREMENT_LIMITS = {
+    "frame_rate": _Value(POSITIVE, "Hz"),
+    "timestamp_jitter": _Value(NON_NEGATIVE, "s"),
+    # Below half a period, the capture times stay strictly increasing.
+    "timestamp_jitter_clip": _Value(Bound(0.0, 0.5, high_open=True)),
+    "latency_jitter": _Value(NON_NEGATIVE, "s"),
+    "latency_jitter_clip": _Value(NON_NEGATIVE, "sigmas"),
+    "field_of_view_deg": _Value(Bound(0.0, 360.0, low_open=True), "deg"),
+    "far_side_noise_factor": _Value(NON_NEGATIVE),
+    "far_side_dropout_factor": _Value(NON_NEGATIVE),
+    "grasp_dropout_factor": _Value(NON_NEGATIVE),
+    "grasp_window": _Value(NON_NEGATIVE, "s"),
+    "dropout_burst_length": _Range(AT_LEAST_ONE, "frames"),
+    "outlier_magnitude": _Range(NON_NEGATIVE, "m"),
+    "outlier_lateral_share": _Value(NON_NEGATIVE),
+    "confidence_near": _Value(UNIT),
+    "confidence_far": _Value(UNIT),
+    "confidence_noise": _Value(NON_NEGATIVE),
+    "confidence_limits": _Range(UNIT),
+    "object_rate": _Value(POSITIVE, "Hz"),
+    "object_noise_correlation": _Value(UNIT),
+    "object_occlusion_factor": _Value(NON_NEGATIVE),
+    "object_miss_limit": _Value(UNIT),
+}
+
+SIMULATOR_LIMITS = {
+    "rest_position_left": Limit("point", unit="m"),
+    "rest_position_right": Limit("point", unit="m"),
+    "camera_position_left": Limit("point", unit="m"),
+    "camera_position_right": Limit("point", unit="m"),
+    "camera_target": Limit("point", unit="m"),
+    "reference_distance": _Value(POSITIVE, "m"),
+    "duration_distance_exponent": _Value(NON_NEGATIVE),
+    "peak_time_jitter": _Value(NON_NEGATIVE),
+    "peak_time_limits": _Range(UNIT),
+    "bow_scale": _Range(NON_NEGATIVE),
+    "lift_scale": _Range(NON_NEGATIVE),
+    "pinch_rise_share": _Value(UNIT),
+    "correction_amplitude": _Range(NON_NEGATIVE, "m"),
+    "correction_undershoot_probability": _Value(UNIT),
+    "correction_along": _Range(UNIT),
+    "correction_scatter": _Value(NON_NEGATIVE),
+    "correction_duration": _Range(POSITIVE, "s"),
+    "correction_overlap": _Range(NON_NEGATIVE, "s"),
+    "palmar_height_fraction": _Range(NON_NEGATIVE),
+    "palmar_clearance": _Range(NON_NEGATIVE, "m"),
+    "pinch_height_fraction": _Range(NON_NEGATIVE),
+    "pinch_offset": _Range(NON_NEGATIVE, "m"),
+    "approach_angle_jitter_deg": _Value(NON_NEGATIVE, "deg"),
+    "approach_angle_clip": _Value(NON_NEGATIVE, "sigmas"),
+    "simulated_stop_short": _Range(NON_NEGATIVE, "m"),
+    "hand_point_offset": _Range(NON_NEGATIVE, "m"),
+    "hold_duration": _Range(NON_NEGATIVE, "s"),
+    "pause_duration": _Range(NON_NEGATIVE, "s"),
+    "return_lift": _Range(NON_NEGATIVE, "m"),
+    "return_bow_share": _Value(NON_NEGATIVE),
+    "rest_height_jitter": _Value(NON_NEGATIVE, "m"),
+    "rest_duration_variation": _Value(NON_NEGATIVE, "s"),
+    "rest_duration_limits": _Range(NON_NEGATIVE, "s"),
+    "idle_duration": _Range(POSITIVE, "s"),
+    "empty_reach_distance": _Range(POSITIVE, "m"),
+    "empty_reach_clearance": _Value(NON_NEGATIVE, "m"),
+    "empty_reach_bearing_deg": _Range(ANY, "deg"),
+    "empty_reach_height": _Range(NON_NEGATIVE, "m"),
+    "empty_reach_min_y": _Value(ANY, "m"),
+    "empty_reach_candidates": Limit("count", AT_LEAST_ONE),
+    "session_tail": _Value(NON_NEGATIVE, "s"),
+}
+"""ReachSimulatorParams' own numbers (its blocks and `regime` aside)."""
+
+
+def CheckLimits(params, limits: dict[str, Limit], section: str = "") -> None:
+    """Raises ValueError "section.field: what is wrong" for the first field
+    of `params` outside its limit (`section` empty: "field: ...")."""
+    for name, limit in limits.items():
+        problem = limit.Problem(getattr(params, name))
+        if problem is not None:
+            where = f"{section}.{name}" if section else name
+            raise ValueError(f"{where}: {problem}")
 
 
 def DrawParticipant(

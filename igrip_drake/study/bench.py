@@ -109,6 +109,8 @@ OLD_LAYOUT = {
 the estimator/inputs/app split (e.g. 7bdab27), so that ``--compare`` can
 bench a checkout of that era."""
 MAX_OBJECTS = 4 + 28
+MAX_HANDS = 2
+"""BenchScene's hands: the right one, then the left one."""
 PERIOD_HZ = 30.0
 
 
@@ -697,8 +699,23 @@ def Bench(args: argparse.Namespace) -> int:
     if root is not None and not (root / "igrip_drake").is_dir():
         print(f"igrip: error: --compare {root}: no igrip_drake there", file=sys.stderr)
         return 2
-    if min(args.objects) < 4 or max(args.objects) > MAX_OBJECTS:
-        print("igrip: error: --objects: between 4 and 32", file=sys.stderr)
+    for option, values, low, high in (
+        ("--hands", args.hands, 1, MAX_HANDS),
+        ("--objects", args.objects, 4, MAX_OBJECTS),
+    ):
+        if min(values) < low or max(values) > high:
+            got = ",".join(str(v) for v in values)
+            print(
+                f"igrip: error: {option}: expected counts from {low} to {high},"
+                f" got {got}",
+                file=sys.stderr,
+            )
+            return 2
+    if args.repeats < 1:
+        print(
+            f"igrip: error: --repeats: expected 1 or more, got {args.repeats}",
+            file=sys.stderr,
+        )
         return 2
     params = BenchParams(
         hands=args.hands,
@@ -730,9 +747,19 @@ def AddBenchParser(commands) -> argparse.ArgumentParser:
     from igrip_drake.app.gate import InputFolder, OutputFile
 
     bench = AddCommand(commands, "bench", Bench)
-    bench.add_argument("--hands", type=_Counts, default=(1, 2), metavar="1,2")
     bench.add_argument(
-        "--objects", type=_Counts, default=(4, 8, 16, 32), metavar="4,8,16,32"
+        "--hands",
+        type=_Counts,
+        default=(1, 2),
+        metavar="1,2",
+        help=f"hand counts, 1 (the right hand) to {MAX_HANDS} (default 1,2)",
+    )
+    bench.add_argument(
+        "--objects",
+        type=_Counts,
+        default=(4, 8, 16, 32),
+        metavar="4,8,16,32",
+        help=f"object counts, 4 to {MAX_OBJECTS} (default 4,8,16,32)",
     )
     bench.add_argument(
         "--backends",
@@ -745,7 +772,13 @@ def AddBenchParser(commands) -> argparse.ArgumentParser:
     bench.add_argument(
         "--duration", type=float, default=10.0, metavar="S", help="s of data (10)"
     )
-    bench.add_argument("--repeats", type=int, default=1, metavar="N")
+    bench.add_argument(
+        "--repeats",
+        type=int,
+        default=1,
+        metavar="N",
+        help="rounds over all configurations, 1 or more (default 1)",
+    )
     bench.add_argument(
         "--clock",
         choices=tuple(CLOCKS),

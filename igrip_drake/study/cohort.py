@@ -18,7 +18,9 @@ small objects, whose objects are generated cylinders ("small_1" ...).
 """
 
 import dataclasses
+import math
 import os
+import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -256,6 +258,45 @@ def ParticipantConditions(params: CohortParams) -> list[tuple[str, str]]:
     ]
 
 
+def CheckCohortParams(params: CohortParams, where: str = "cohort") -> None:
+    """Raises ScenarioError "`where`.FIELD: expected ..., got ..." unless
+    the cohort can be simulated and scored: a participant or more, each
+    with a reach or more (and no negative idle count), chunks of a reach or
+    more, a seed in [0, 2^63), and known speed regimes and layouts (a list
+    of each, not empty)."""
+    counts = (
+        ("participants", params.participants, 1),
+        ("trials_per_participant", params.trials_per_participant, 1),
+        ("idle_per_participant", params.idle_per_participant, 0),
+        ("trials_per_chunk", params.trials_per_chunk, 1),
+    )
+    for name, value, least in counts:
+        if value < least:
+            expected = "a positive count" if least else "0 or more"
+            raise ScenarioError(f"{where}.{name}: expected {expected}, got {value}")
+    if not 0 <= params.seed < 2**63:
+        raise ScenarioError(
+            f"{where}.seed: expected an integer in [0, 2^63), got {params.seed}"
+        )
+    for name, known in (("regimes", SPEED_REGIMES), ("layouts", LAYOUT_KINDS)):
+        values = getattr(params, name)
+        if not values:
+            raise ScenarioError(
+                f"{where}.{name}: expected at least one of {', '.join(known)}"
+            )
+        for i, value in enumerate(values):
+            if value not in known:
+                raise ScenarioError(
+                    f"{where}.{name}[{i}]: expected one of {', '.join(known)},"
+                    f" got {value!r}"
+                )
+    if "small_line" in params.layouts and params.layout.small_count < 1:
+        raise ScenarioError(
+            f"{where}.layout.small_count: expected a positive count (the"
+            f" small_line layout), got {params.layout.small_count}"
+        )
+
+
 STUDY_RAY_BACKENDS = ("exact", "render")
 """How a study may cast the cone rays (`igrip evaluate --ray_backend`, a
 sweep's ``ray_backend``; StudyScenario). Exact is the study's default: the
@@ -292,13 +333,23 @@ def StudyScenario(base: Scenario, ray_backend: str | None = None) -> Scenario:
 def CheckStudied(base: Scenario) -> None:
     """Raises ScenarioError if a study cannot score every method of METHODS
     on `base`'s frames: the weighted sum and its ablations, replayed on the
-    logs, read the rays, which ray_backend "none" does not cast."""
+    logs, read the rays, which ray_backend "none" does not cast, and
+    integrate over the selector's (positive) time constants."""
     if base.estimator.intent_metrics.ray_backend == "none":
         raise ScenarioError(
             "estimator.intent_metrics.ray_backend: 'none' casts no rays, and"
             " a study replays the weighted sum and its ablations, which read"
             " them: use 'render' or 'exact'"
         )
+    selector = base.estimator.target_selector
+    for name in ("time_constant", "approach_window"):
+        value = getattr(selector, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ScenarioError(
+                f"estimator.target_selector.{name}: expected a positive time (s),"
+                f" got {value:g}: a study replays the weighted sum, which"
+                " integrates over it"
+            )
 
 
 def CohortTasks(base: Scenario, params: CohortParams) -> list[_Task]:
@@ -306,6 +357,7 @@ def CohortTasks(base: Scenario, params: CohortParams) -> list[_Task]:
     if not isinstance(base.source, Simulated):
         raise ValueError("the cohort simulates: the base scenario's source is unused")
     CheckStudied(base)
+    CheckCohortParams(params)
     seeds = np.random.SeedSequence(params.seed).spawn(params.participants)
     conditions = ParticipantConditions(params)
     tasks = []
@@ -336,12 +388,20 @@ def CohortTasks(base: Scenario, params: CohortParams) -> list[_Task]:
     return tasks
 
 
-def RecordingTasks(base: Scenario, folder: Path) -> list[_Task]:
-    """One task per recording (*.jsonl) in `folder`, each checked first.
+def RecordingTasks(
+    base: Scenario,
+    folder: Path,
+    notice: Callable[[str], None] | None = None,
+) -> list[_Task]:
+    """One task per recording (*.jsonl) in `folder` that has something to
+    score, each checked first.
 
     The objects are the base scenario's (catalogue names or user meshes)
     when it lists any, else each recording's own from the catalogue; its
-    hands, if it lists any, else each recording's.
+    hands, if it lists any, else each recording's. A recording with no
+    ground-truth trial of those hands (no reach, no idle segment) would be
+    run for nothing: it is left out, and `notice` (default: a line on
+    stderr) says which.
 
     Raises:
       FileNotFoundError: no recordings in `folder`.
@@ -349,14 +409,26 @@ def RecordingTasks(base: Scenario, folder: Path) -> list[_Task]:
         run: a recording that cannot be read, a hand it lacks, objects
         other than the scenario's (so a trial's target that is not one of
         them), or, without the scenario's, not in the catalogue; a
-        scenario a study cannot score (CheckStudied).
+        scenario a study cannot score (CheckStudied); no recording with a
+        trial to score (naming the folder and the recordings).
     """
     CheckStudied(base)
     files = sorted(folder.glob("*.jsonl"))
     if not files:
         raise FileNotFoundError(f"{folder}: no recordings (*.jsonl) there")
-    for f in files:
-        _CheckRecording(base, f)
+    scored = [f for f in files if _CheckRecording(base, f)]
+    unscored = [f.name for f in files if f not in scored]
+    hands = f" of the hand(s) {', '.join(base.hands)}" if base.hands else ""
+    if not scored:
+        raise ScenarioError(
+            f"{folder}: no ground-truth trial{hands} to score (a reach or an idle"
+            f" segment; README, Recordings) in {_Names(unscored)}"
+        )
+    if unscored:
+        (notice or _Notice)(
+            f"igrip: {folder}: leaving out {len(unscored)} of {len(files)}"
+            f" recording(s) without ground-truth trials{hands}: {_Names(unscored)}"
+        )
     return [
         _Task(
             scenario=dataclasses.replace(base, source=Recorded(file=str(f.resolve()))),
@@ -364,13 +436,24 @@ def RecordingTasks(base: Scenario, folder: Path) -> list[_Task]:
             label=f.name,
             recording=str(f.resolve()),
         )
-        for f in files
+        for f in scored
     ]
 
 
-def _CheckRecording(base: Scenario, path: Path) -> None:
+def _Names(names: Sequence[str], most: int = 5) -> str:
+    """Some file names, the first `most` of them and how many more."""
+    shown = ", ".join(names[:most])
+    return shown + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
+def _Notice(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def _CheckRecording(base: Scenario, path: Path) -> int:
     """Raises ScenarioError (or RecordingError) if `path` cannot be run with
-    the base scenario's objects and hands."""
+    the base scenario's objects and hands; returns how many of its trials
+    (reaches and idle segments) are of the hands a run estimates."""
     recording = ReadRecording(path)
     CheckRecordingFits(base, path, recording)
     names = [o.name for o in base.objects]
@@ -383,6 +466,17 @@ def _CheckRecording(base: Scenario, path: Path) -> None:
                 f"{path}: object {name!r} is not in the catalogue: give a"
                 " --scenario_file whose objects name it (and its mesh)"
             )
+    times = recording.times
+    for k, trial in enumerate(recording.trials):
+        if trial.contact_time < times[0] or trial.onset_time > times[-1]:
+            raise ScenarioError(
+                f"{path}: trial {k + 1} ({trial.kind}, {trial.hand} hand): its"
+                f" onset to contact, {trial.onset_time:.3f} to"
+                f" {trial.contact_time:.3f} s, is outside the recording's frames"
+                f" ({times[0]:.3f} to {times[-1]:.3f} s)"
+            )
+    hands = ScenarioHands(base, recording.hands)
+    return sum(trial.hand in hands for trial in recording.trials)
 
 
 def SimulateTask(task: _Task) -> tuple[SimulatedSession, list[PlacedObject]]:
@@ -900,7 +994,9 @@ def _ScoreIdle(
     """Every method's commitments in every idle window."""
     idle = []
     for hand, kind, t_start, t_end in _IdleWindows(recording, list(result.hands)):
-        log = result.hands[hand]
+        log = result.hands.get(hand)
+        if log is None:  # an idle segment of a hand the run does not estimate
+            continue
         for method in METHODS:
             committed = targets[(hand, method)] >= 0
             idle.append(
@@ -1002,8 +1098,10 @@ def GatherStudy(
     reaches = [s for r in results for s in r.reaches]
     idle = [s for r in results for s in r.idle]
     calibration = (
-        np.concatenate([r.calibration[0] for r in results]),
-        np.concatenate([r.calibration[1] for r in results]),
+        np.concatenate([r.calibration[0] for r in results]) if results else np.zeros(0),
+        np.concatenate([r.calibration[1] for r in results])
+        if results
+        else np.zeros(0, dtype=bool),
     )
     return StudyResult(
         reaches,

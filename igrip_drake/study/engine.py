@@ -132,8 +132,9 @@ def MapTasks(
     Args:
       function: a module-level function (it is pickled to the workers).
       tasks: picklable task descriptions.
-      jobs: local processes (default: the cores; 1 runs in this process).
-        Ignored with a scheduler.
+      jobs: local processes, 1 or more (default: the cores; 1 runs in this
+        process). Ignored with a scheduler (but checked: ScenarioError
+        "--jobs: ..." if less than 1, before any task runs).
       scheduler: a Dask scheduler's address ("tcp://host:8786") or a
         distributed.Client; None runs locally.
       progress: called with (done, total) after each task.
@@ -141,6 +142,8 @@ def MapTasks(
     Returns:
       (results, the number of workers that ran them).
     """
+    if jobs is not None and not jobs >= 1:
+        raise ScenarioError(f"--jobs: expected 1 or more, got {jobs}")
     if scheduler is not None:
         return _MapDask(function, tasks, scheduler, progress)
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))

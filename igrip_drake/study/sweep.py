@@ -26,20 +26,27 @@ GRID.yaml (all keys optional but one of grid):
 import csv
 import dataclasses
 import itertools
+import math
 import time
 from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
+from igrip_drake.app.gate import CheckInputFile, CheckInputFolder, CheckScenarioFiles
 from igrip_drake.app.scenario import (
     DEFAULT_SCENARIO_FILE,
     LoadScenario,
     Scenario,
     ScenarioError,
+    Simulated,
 )
+from igrip_drake.app.scenario import _Validate as ValidateScenario
 from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
+from igrip_drake.inputs.recording import RecordingError
 from igrip_drake.study.cohort import (
+    CheckCohortParams,
+    CheckStudied,
     CheckStudyRayBackend,
     CohortParams,
     CohortTasks,
@@ -107,10 +114,13 @@ def LoadSweep(path: Path) -> SweepSpec:
             raise ScenarioError(f"{path}: {e}") from None
     if spec.samples < 0:
         raise ScenarioError(f"{path}: samples: expected 0 (grid) or more")
+    CheckCohortParams(spec.cohort, f"{path}: cohort")
     if spec.recordings:
-        spec.recordings = str((path.parent / spec.recordings).resolve())
+        folder = (path.parent / Path(spec.recordings).expanduser()).resolve()
+        spec.recordings = str(CheckInputFolder(folder, f"{path}: recordings"))
     if spec.scenario_file:
-        spec.scenario_file = str((path.parent / spec.scenario_file).resolve())
+        file = (path.parent / Path(spec.scenario_file).expanduser()).resolve()
+        spec.scenario_file = str(CheckInputFile(file, f"{path}: scenario_file"))
     return spec
 
 
@@ -154,28 +164,78 @@ def _Replaced(params, point: dict[str, float], where: str):
     return params
 
 
-def _Tasks(spec: SweepSpec, scenario: Scenario) -> list:
-    if spec.recordings:
-        return RecordingTasks(scenario, Path(spec.recordings))
-    return CohortTasks(scenario, spec.cohort)
+def _PointName(point: dict[str, float], i: int, n: int) -> str:
+    values = ", ".join(f"{k}={v:g}" for k, v in point.items())
+    return f"grid point {i + 1} of {n} ({values})"
+
+
+def _BaseScenario(spec: SweepSpec, where: str) -> Scenario:
+    """The sweep's scenario, checked (its fields, the files it names) and
+    cast by the sweep's ray backend; ScenarioError names `where`."""
+    file = spec.scenario_file or DEFAULT_SCENARIO_FILE
+    field = "scenario_file" if spec.scenario_file else "scenario_name"
+    try:
+        base = LoadScenario(filename=file, scenario_name=spec.scenario_name)
+        CheckScenarioFiles(base, str(file), source=not spec.recordings)
+        base = StudyScenario(base, spec.ray_backend or None)
+    except ScenarioError as e:
+        raise ScenarioError(f"{where}: {field}: {e}") from None
+    if not spec.recordings and not isinstance(base.source, Simulated):
+        raise ScenarioError(
+            f"{where}: {field}: {file}: the cohort simulates, and the scenario's"
+            " source is not !Simulated: give recordings: DIR, or a simulated"
+            " scenario"
+        )
+    return base
+
+
+def SweepTasks(spec: SweepSpec, where: str = "sweep") -> tuple[list, list[list]]:
+    """(points, each point's tasks), every point's scenario checked as
+    `igrip run` checks a scenario, and the recordings (if any) read and
+    checked, before any task runs; ScenarioError (RecordingError, ModelError)
+    names `where` (the grid file), the point and the field."""
+    base = _BaseScenario(spec, where)
+    points = Points(spec)
+    scenarios = []
+    for i, point in enumerate(points):
+        scenario = PointScenario(base, point, where)
+        name = f"{where}: {_PointName(point, i, len(points))}"
+        ValidateScenario(scenario, name)
+        try:
+            CheckStudied(scenario)
+        except ScenarioError as e:
+            raise ScenarioError(f"{name}: {e}") from None
+        scenarios.append(scenario)
+    if not spec.recordings:
+        return points, [CohortTasks(s, spec.cohort) for s in scenarios]
+    try:  # read and checked once: the points differ in the estimator only
+        tasks = RecordingTasks(scenarios[0], Path(spec.recordings))
+    except (FileNotFoundError, ScenarioError, RecordingError) as e:
+        raise ScenarioError(f"{where}: recordings: {e}") from None
+    per_point = [
+        [
+            dataclasses.replace(
+                t, scenario=dataclasses.replace(t.scenario, estimator=s.estimator)
+            )
+            for t in tasks
+        ]
+        for s in scenarios
+    ]
+    return points, per_point
 
 
 def RunSweep(
-    spec: SweepSpec, *, where: str = "sweep", jobs=None, scheduler=None, progress=None
+    spec: SweepSpec,
+    *,
+    where: str = "sweep",
+    jobs=None,
+    scheduler=None,
+    progress=None,
+    prepared: tuple[list, list[list]] | None = None,
 ) -> list[dict]:
     """Every point's study; returns one row per point: its parameters and
-    FIGURES (i-GRIP's)."""
-    if spec.scenario_file:
-        base = LoadScenario(
-            filename=spec.scenario_file, scenario_name=spec.scenario_name
-        )
-    else:
-        base = LoadScenario(
-            filename=DEFAULT_SCENARIO_FILE, scenario_name=spec.scenario_name
-        )
-    base = StudyScenario(base, spec.ray_backend or None)
-    points = Points(spec)
-    per_point = [_Tasks(spec, PointScenario(base, p, where)) for p in points]
+    FIGURES (i-GRIP's). `prepared`: SweepTasks(spec, where), if done."""
+    points, per_point = prepared or SweepTasks(spec, where)
     tasks = [t for ts in per_point for t in ts]
     PrepareModels(tasks)
     start = time.perf_counter()
@@ -243,14 +303,20 @@ def FormatSweep(rows: list[dict]) -> str:
     for r, d, s in zip(rows, delay, strict, strict=True):
         cells = [f"{r[p]:g}" for p in params]
         cells += [
-            f"{100 * r['target_success_paper']:.1f} %",
-            f"{r['mean_delay_target_s']:.3f}",
-            f"{100 * r['strict_success']:.1f} %",
-            f"{r['false_activations_per_min']:.3f}",
+            _Cell(r["target_success_paper"], "{:.1f} %", 100),
+            _Cell(r["mean_delay_target_s"], "{:.3f}"),
+            _Cell(r["strict_success"], "{:.1f} %", 100),
+            _Cell(r["false_activations_per_min"], "{:.3f}"),
             ("d" if d else "") + ("s" if s else ""),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def _Cell(value: float, form: str, scale: float = 1.0) -> str:
+    """A figure of the table; "–" where there is none (NaN: no reach was
+    decided, no idle minute)."""
+    return form.format(scale * value) if math.isfinite(value) else "–"
 
 
 def _Plot(rows: list[dict], path: Path) -> None:

@@ -19,14 +19,16 @@ def Sweep(args) -> int:
     from igrip_drake.study.sweep import (
         FormatSweep,
         LoadSweep,
-        Points,
         RunSweep,
+        SweepTasks,
         WriteSweep,
     )
 
     path = Path(args.grid)
     spec = LoadSweep(path)
-    points = Points(spec)
+    # Every point's scenario, the cohort and the recordings: checked first.
+    prepared = SweepTasks(spec, str(path))
+    points = prepared[0]
     print(f"igrip: sweeping {len(points)} point(s) of {', '.join(spec.grid)}")
     progress = None if args.quiet else ProgressBar("points", log_step=0.1)
     start = time.perf_counter()
@@ -37,6 +39,7 @@ def Sweep(args) -> int:
         jobs=args.jobs,
         scheduler=args.scheduler,
         progress=progress,
+        prepared=prepared,
     )
     written = WriteSweep(rows, Path(args.out))
     print(FormatSweep(rows))

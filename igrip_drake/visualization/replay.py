@@ -3,6 +3,7 @@ screenshot by a headless Chromium."""
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import subprocess
@@ -46,8 +47,62 @@ SEEK_SCRIPT = """<script>
 """
 
 
+REPLAY_MARKER = 'igrip-drake: "replay.html#t=12.5"'
+"""A line of SEEK_SCRIPT: what marks a page as one of igrip's replays."""
+
+MAX_SCREENSHOT_SIDE = 8192
+"""The largest screenshot width or height (pixels): a bigger window (or an
+empty one) leaves a headless Chromium running until its timeout."""
+
+_REPLAY_TAIL = 1 << 16
+"""How much of a replay's end (bytes) holds SEEK_SCRIPT (before </body>)."""
+
+
 class ReplayError(Exception):
     """A replay or screenshot that could not be made (one-line message)."""
+
+
+def CheckReplay(html: str | Path) -> Path:
+    """`html`, if it is an HTML replay written by WriteReplay (`igrip run
+    --html`): HTML from its first line and SEEK_SCRIPT near its end
+    (anything else leaves Chromium waiting until its timeout). Else
+    ReplayError "replay: PATH: expected ..., got ..."."""
+    html = Path(html)
+
+    def bad(got: str) -> ReplayError:
+        return ReplayError(
+            f"replay: {html}: expected an HTML replay (written by `igrip run"
+            f" --html`), got {got}"
+        )
+
+    try:
+        size = html.stat().st_size
+        with open(html, "rb") as f:
+            head = f.read(1024)
+            f.seek(max(0, size - _REPLAY_TAIL))
+            tail = f.read()
+    except FileNotFoundError:
+        raise ReplayError(f"replay: {html}: no such file") from None
+    except IsADirectoryError:
+        raise ReplayError(f"replay: {html}: is a folder, not a file") from None
+    if size == 0:
+        raise bad("an empty file")
+    start = head.lstrip().lower()
+    if not (start.startswith(b"<!doctype html") or start.startswith(b"<html")):
+        raise bad("a file that is not HTML")
+    if REPLAY_MARKER.encode() not in tail:
+        raise bad("an HTML page without its seek script")
+    return html
+
+
+def CheckScreenshotSize(size: tuple[int, int]) -> None:
+    """ReplayError unless both sides are 1 to MAX_SCREENSHOT_SIDE pixels."""
+    if not all(1 <= side <= MAX_SCREENSHOT_SIDE for side in size):
+        width, height = size
+        raise ReplayError(
+            f"--size: expected WIDTHxHEIGHT, each from 1 to {MAX_SCREENSHOT_SIDE}"
+            f" pixels, got {width}x{height}"
+        )
 
 
 def StartLocalMeshcat(*, viewed: bool) -> Meshcat:
@@ -140,27 +195,29 @@ def ScreenshotHtml(
     to software rendering) and no network beyond the page itself.
 
     Args:
-      html: the replay (or any Meshcat page saved with StaticHtml).
+      html: the replay (WriteReplay's: CheckReplay).
       png: the screenshot to write.
-      time: the replay time to show (s); None lets the animation play for
-        the virtual time budget.
-      size: the window, in pixels.
+      time: the replay time to show (s, finite, ≥ 0); None lets the
+        animation play for the virtual time budget.
+      size: the window, in pixels (1 to MAX_SCREENSHOT_SIDE each).
       hide_controls: hide Meshcat's control panel.
       budget_ms: Chromium's virtual time budget: how long the page runs
         before the shot (ms of page time).
       chromium: the browser; FindChromium() if None.
 
     Raises:
-      ReplayError: no Chromium, or it failed to write the PNG.
+      ReplayError: no Chromium, not a replay, a bad size or time (before
+        Chromium starts), or it failed to write the PNG.
     """
     browser = chromium or FindChromium()
     if browser is None:
         raise ReplayError(
             "no Chromium found (install Debian's `chromium`, or set $IGRIP_CHROMIUM)"
         )
-    html = Path(html).resolve()
-    if not html.is_file():
-        raise ReplayError(f"{html}: no such file")
+    CheckScreenshotSize(size)
+    if time is not None and not (math.isfinite(time) and time >= 0):
+        raise ReplayError(f"--time: expected a finite number ≥ 0 (s), got {time:g}")
+    html = CheckReplay(Path(html).resolve())
     fragment = []
     if time is not None:
         fragment.append(f"t={time:g}")

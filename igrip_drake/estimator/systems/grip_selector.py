@@ -53,6 +53,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem, ValueProducer
 
+from igrip_drake.estimator.fields import CheckFiniteNonNegative
 from igrip_drake.estimator.objects import TrackedObject, WorldPoses
 from igrip_drake.estimator.wires import (
     FUTURE_POINT_SIZE,
@@ -105,6 +106,29 @@ class GripSelectorParams:
     max_lookahead: float = 0.4
     arrival_slope: float = -0.4
     time_constant: float = 0.05
+
+    def Check(self) -> None:
+        """Raises ValueError "grip_selector.FIELD: what is wrong" for the
+        first field out of its range."""
+        if self.reference_point not in REFERENCE_POINTS:
+            raise ValueError(
+                f"grip_selector.reference_point: expected one of {REFERENCE_POINTS},"
+                f" got {self.reference_point!r}"
+            )
+        if not np.isfinite(self.arrival_slope):
+            raise ValueError(
+                "grip_selector.arrival_slope: expected a finite slope,"
+                f" got {self.arrival_slope}"
+            )
+        # 0 clearance stops at the cylinder, 0 lookahead does not extrapolate.
+        CheckFiniteNonNegative(
+            self, "grip_selector", ("approach_clearance", "max_lookahead")
+        )
+        if not (np.isfinite(self.time_constant) and self.time_constant > 0):
+            raise ValueError(
+                "grip_selector.time_constant: expected a positive time (s),"
+                f" got {self.time_constant}"
+            )
 
 
 def ArrivalHeights(
@@ -368,11 +392,7 @@ class GripSelector(LeafSystem):
         grasp_offset: float = 0.0,
     ):
         super().__init__()
-        if params.reference_point not in REFERENCE_POINTS:
-            raise ValueError(
-                f"grip_selector.reference_point: expected one of {REFERENCE_POINTS},"
-                f" got {params.reference_point!r}"
-            )
+        params.Check()
         if not (np.isfinite(grasp_offset) and grasp_offset >= 0.0):
             raise ValueError(
                 "GripSelector: grasp_offset: expected a finite distance >= 0 (m),"

@@ -88,24 +88,46 @@ class HandStateEstimatorParams:
     outlier_look_frames: int = 3
 
     def Check(self) -> None:
-        """Raises ValueError naming the field when a noise is negative or not
-        finite."""
+        """Raises ValueError "hand_state_estimator.FIELD: what is wrong" for
+        the first field out of its range: a noise or σ negative or not
+        finite, a share outside [0, 1), a count below 1, a time or a gate
+        that is not positive."""
         CheckFiniteNonNegative(
             self,
             "hand_state_estimator",
-            ("measurement_noise", "correlated_noise", "noise_correlation_time"),
+            (
+                "measurement_noise",
+                "correlated_noise",
+                "noise_correlation_time",
+                "initial_velocity_std",
+                "initial_acceleration_std",
+            ),
         )
+        # A filter without process noise stops following the hand, a gate
+        # of 0 rejects every measurement, and with reset_after 0 tracking is
+        # lost between any two frames.
+        for name, unit in (
+            ("jerk_psd", "m²/s⁵"),
+            ("gate_chi2", "χ²"),
+            ("reset_after", "s"),
+        ):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(
+                    f"hand_state_estimator.{name}: expected a positive value"
+                    f" ({unit}), got {value}"
+                )
+        for name in ("max_consecutive_rejections", "outlier_look_frames"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 1):
+                raise ValueError(
+                    f"hand_state_estimator.{name}: expected a whole number"
+                    f" ≥ 1, got {value}"
+                )
         if not 0.0 <= self.outlier_fraction < 1.0:
             raise ValueError(
                 "hand_state_estimator.outlier_fraction: expected a share in [0, 1),"
                 f" got {self.outlier_fraction}"
-            )
-        if not (
-            isinstance(self.outlier_look_frames, int) and self.outlier_look_frames >= 1
-        ):
-            raise ValueError(
-                "hand_state_estimator.outlier_look_frames: expected a whole number"
-                f" ≥ 1, got {self.outlier_look_frames}"
             )
         if not (np.isfinite(self.outlier_spread) and self.outlier_spread > 0.0):
             raise ValueError(

@@ -122,16 +122,7 @@ class TargetSelector(LeafSystem):
                     f"half_widths: expected {num_objects} widths of 0 or more (m)"
                 )
         self._half_widths = half_widths
-        if params.method not in SELECTOR_METHODS:
-            raise ValueError(
-                f"target_selector.method: expected one of {SELECTOR_METHODS},"
-                f" got {params.method!r}"
-            )
-        params.evidence.Check()
-        if not params.approach_window > 0:
-            raise ValueError(
-                "target_selector.approach_window: expected a positive value"
-            )
+        params.Check()
         self._params = params
         self._update_period = update_period
         self._n = n = num_objects

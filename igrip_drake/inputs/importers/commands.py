@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from igrip_drake.inputs.importers.common import Numbers
+from igrip_drake.inputs.importers.common import (
+    BOP_SCENE_FILES,
+    CheckInputPath,
+    Numbers,
+    PrepareOutputPath,
+    RemoveFolders,
+)
 from igrip_drake.inputs.recording import RecordingError
 
 
@@ -36,7 +42,7 @@ def AddImportCommands(commands) -> None:
     csv.add_argument("--time_unit", default="s", choices=("s", "ms"))
     csv.add_argument("--delimiter", default=",")
     _Common(csv, "csv")
-    csv.set_defaults(handler=_Csv)
+    csv.set_defaults(handler=_Checked(_Csv))
     mp = kinds.add_parser(
         "mediapipe",
         help="HandLandmarker results (JSON Lines), optionally with BOP object poses",
@@ -60,11 +66,13 @@ def AddImportCommands(commands) -> None:
         help="BOP obj_id → object name (default: YCB-Video's)",
     )
     _Common(mp, "camera")
-    mp.set_defaults(handler=_MediaPipe)
+    mp.set_defaults(handler=_Checked(_MediaPipe))
 
 
 def _Common(parser, frame: str) -> None:
-    parser.add_argument("--output", "-o", required=True, metavar="PATH")
+    parser.add_argument(
+        "--output", "-o", required=True, metavar="PATH", help="the recording to write"
+    )
     parser.add_argument("--trials", metavar="JSONL", help="ground-truth trial lines")
     parser.add_argument("--frame_name", default=frame)
     parser.add_argument(
@@ -83,6 +91,38 @@ def _FrameOptions(args) -> dict[str, str | None]:
     }
 
 
+def _Checked(handler):
+    """`handler` once the paths are checked, as `igrip`'s input gate
+    (app/gate.py, which this layer may not import) checks an OutputFile,
+    InputFile and InputFolder, before anything is parsed: the input and
+    --trials readable files, --bop_scene a readable folder, --output a file
+    that can be written (its missing folders made, and removed again if the
+    import fails)."""
+
+    def Checked(args) -> int:
+        CheckInputPath(args.input, "input")
+        if args.trials is not None:
+            CheckInputPath(args.trials, "--trials")
+        if getattr(args, "bop_scene", None) is not None:
+            scene = CheckInputPath(args.bop_scene, "--bop_scene", folder=True)
+            for name in BOP_SCENE_FILES:
+                if not (scene / name).is_file():
+                    raise RecordingError(
+                        f"--bop_scene: {scene}: no {name} (a BOP scene folder"
+                        f" holds {' and '.join(BOP_SCENE_FILES)})"
+                    )
+        created: list[Path] = []
+        PrepareOutputPath(args.output, "--output", created)
+        try:
+            return handler(args)
+        except BaseException:
+            RemoveFolders(created)
+            raise
+
+    Checked.__doc__ = handler.__doc__
+    return Checked
+
+
 def _Csv(args) -> int:
     from igrip_drake.inputs.importers.csv_import import CsvMapping, ImportCsv
 
@@ -97,6 +137,10 @@ def _Csv(args) -> int:
         if not name or len(items) not in (3, 7):
             raise RecordingError(
                 f"--object: expected NAME=X,Y,Z[,QW,QX,QY,QZ], got {spec!r}"
+            )
+        if name in objects:
+            raise RecordingError(
+                f"--object: expected each object once, got {name!r} twice"
             )
         objects[name] = items
     mapping = CsvMapping(

@@ -61,6 +61,7 @@ def ImportCsv(
         raise RecordingError(
             f"--delimiter: expected one character, got {mapping.delimiter!r}"
         )
+    trial_lines = ReadTrials(trials)  # (small: read before the data)
     rows = _Rows(source, mapping.delimiter)
     if not rows:
         raise RecordingError(f"{source}: empty file")
@@ -76,6 +77,8 @@ def ImportCsv(
         for n, cs in mapping.objects.items()
     }
     frames = _Frames(source, rows, time, hands, objects, mapping.time)
+    if not frames:
+        raise RecordingError(f"{source}: no frames: only the header row")
     header = Header(
         {"length": mapping.length_unit, "time": mapping.time_unit},
         FrameHeader(
@@ -85,7 +88,7 @@ def ImportCsv(
         list(objects),
         {"source": f"igrip import csv {source.name}"},
     )
-    return WriteLines(output, header, frames, ReadTrials(trials))
+    return WriteLines(output, header, frames, trial_lines)
 
 
 def _Rows(source: Path, delimiter: str) -> list[list[str]]:

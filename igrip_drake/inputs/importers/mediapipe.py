@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from igrip_drake.inputs.importers.common import (
+    BOP_SCENE_FILES,
     Clip,
     Fail,
     FrameHeader,
@@ -127,6 +128,7 @@ def ImportMediaPipe(
         raise RecordingError("--landmarks: expected 'image' or 'world'")
     if options.camera is not None:
         _CheckCamera(options.camera, "--intrinsics/--image_size")
+    trial_lines = ReadTrials(trials)  # (small: read before the data)
     bop = ReadBopScene(options.bop_dir, options.bop_objects) if options.bop_dir else {}
     names = sorted({n for poses in bop.values() for n in poses})
     frames, seen, previous = [], set(), -math.inf
@@ -148,6 +150,8 @@ def ImportMediaPipe(
         frame = _Frame(value, at, options, bop)
         seen |= set(frame["hands"])
         frames.append(frame)
+    if not frames:
+        raise RecordingError(f"{source}: no frames: no result lines")
     header = Header(
         {"length": "m", "time": "ms"},
         FrameHeader(
@@ -157,7 +161,7 @@ def ImportMediaPipe(
         [n for n in names if n != _CAMERA],
         {"source": f"igrip import mediapipe {source.name}"},
     )
-    return WriteLines(output, header, frames, ReadTrials(trials))
+    return WriteLines(output, header, frames, trial_lines)
 
 
 _CAMERA = "\0camera"  # key of a BOP image's intrinsics among its poses
@@ -335,6 +339,12 @@ def ReadBopScene(folder: Path, objects: dict[int, str]) -> dict:
     """image_id -> {object name: {"p": p_CO (m), "q": q_CO}, _CAMERA: Camera}
     from a BOP scene's scene_gt.json (cam_R_m2c, cam_t_m2c in mm) and
     scene_camera.json (cam_K); an obj_id not in `objects` is an error."""
+    for name in BOP_SCENE_FILES:
+        if not (folder / name).is_file():
+            raise RecordingError(
+                f"{folder}: no {name} (a BOP scene folder holds"
+                f" {' and '.join(BOP_SCENE_FILES)})"
+            )
     gt = _ReadJson(folder / "scene_gt.json")
     cameras = _ReadJson(folder / "scene_camera.json")
     scene = {}
@@ -373,8 +383,9 @@ def _BopPose(entry, i: int, where: str, objects: dict[int, str]) -> tuple[str, d
 
 
 def _ReadJson(path: Path) -> dict:
+    text = "\n".join(ReadText(path))  # its RecordingError is a ValueError
     try:
-        value = json.loads("\n".join(ReadText(path)))
+        value = json.loads(text)
     except json.JSONDecodeError as e:
         raise RecordingError(f"{path}:{e.lineno}: invalid JSON ({e.msg})") from None
     except (ValueError, RecursionError) as e:  # e.g. a 5000-digit integer

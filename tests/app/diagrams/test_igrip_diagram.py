@@ -1,3 +1,4 @@
+import dataclasses
 import os
 import subprocess
 import sys
@@ -113,9 +114,12 @@ def test_params_a_constructor_rejects_are_one_line_scenario_errors(mustard_pinch
     from pydrake.geometry import Meshcat
 
     scenario, inputs = mustard_pinch
-    bad = LoadScenario(
-        data="{estimator: {grip_selector: {reference_point: knee}}}",
-        defaults=scenario,
+    # LoadScenario rejects it first (tests/app/test_scenario_checks.py); a
+    # scenario built in code reaches the constructor, which says the same.
+    estimator = scenario.estimator
+    grip = dataclasses.replace(estimator.grip_selector, reference_point="knee")
+    bad = dataclasses.replace(
+        scenario, estimator=dataclasses.replace(estimator, grip_selector=grip)
     )
     with pytest.raises(ScenarioError, match="estimator.grip_selector.reference_point"):
         MakeIgripDiagram(bad, inputs=inputs)
