@@ -24,24 +24,24 @@ from igrip_drake.app.arguments import (
     Commands,
     ScenarioFromArguments,
 )
-from igrip_drake.app.gate import (
+from igrip_drake.app.gate import CheckNumber, InputError
+from igrip_drake.app.progress import ProgressBar
+from igrip_drake.app.scenario import Recorded, ScenarioError, Simulated
+from igrip_drake.inputs.models import ModelError
+from igrip_drake.inputs.paths import (
     CheckArguments,
-    CheckNumber,
-    InputError,
     InputFile,
     InputFolder,
     OutputFile,
     OutputFolder,
+    PathError,
     PrepareOutputFile,
     RemoveCreatedFolders,
 )
-from igrip_drake.app.progress import ProgressBar
-from igrip_drake.app.scenario import Recorded, ScenarioError, Simulated
-from igrip_drake.inputs.models import ModelError
 from igrip_drake.inputs.recording import RecordingError
 from igrip_drake.visualization.replay import MAX_SCREENSHOT_SIDE, ReplayError
 
-USER_ERRORS = (ScenarioError, RecordingError, ModelError, ReplayError)
+USER_ERRORS = (ScenarioError, RecordingError, ModelError, ReplayError, PathError)
 
 
 def _Progress(
@@ -288,15 +288,6 @@ def _Evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-STUDY_FILES = (
-    "report.md",
-    "trials.csv",
-    "accuracy_vs_tau.png",
-    "delays.png",
-    "summary.json",
-)
-"""The files `igrip evaluate` writes in --out (study.report.WriteStudy)."""
-
 COHORT_DEFAULTS = {"participants": 11, "trials": 128, "idle": 6, "seed": 0}
 """The simulated cohort of `igrip evaluate`, unless its options say
 otherwise (they are None when not given: they do not apply to
@@ -322,6 +313,8 @@ def _CheckStudyArguments(args: argparse.Namespace) -> None:
     CheckCount(given.get("trials"), "--trials")
     CheckCount(given.get("idle"), "--idle", low=0)
     CheckCount(args.jobs, "--jobs")
+    from igrip_drake.study.report import STUDY_FILES
+
     out = Path(args.out)
     for name in STUDY_FILES:
         PrepareOutputFile(out / name, "--out")
@@ -329,24 +322,26 @@ def _CheckStudyArguments(args: argparse.Namespace) -> None:
 
 def _StudySummary(g: dict) -> str:
     """i-GRIP's figures of a study summary, beside the paper's (PAPER)."""
-    from igrip_drake.study.report import PAPER
+    from igrip_drake.study.report import PAPER, Figure
 
-    def pct(x):
-        return f"{100 * x:5.1f} %"
+    # As the report writes them: "–" where nothing was scored (no reach, no
+    # decided reach, no idle minute).
+    def figure(key: str) -> str:
+        return Figure(key, g[key])
 
     return (
         f"i-GRIP on {g['trials']} reaches ({g['idle_minutes']:.1f} min idle):\n"
-        f"  paper rule (longest streak) target {pct(g['target_success_paper'])}"
-        f"  grip {pct(g['grip_success_paper'])}"
+        f"  paper rule (longest streak) target {figure('target_success_paper')}"
+        f"  grip {figure('grip_success_paper')}"
         f"  (paper: {100 * PAPER['target_success_paper']:.1f} %"
         f" / {100 * PAPER['grip_success_paper']:.1f} %)\n"
-        f"  mean delay   target {g['mean_delay_target_s']:.2f} s"
-        f"  grip {g['mean_delay_grip_s']:.2f} s"
+        f"  mean delay   target {figure('mean_delay_target_s')}"
+        f"  grip {figure('mean_delay_grip_s')}"
         f"  (paper: {PAPER['mean_delay_target_s']:.2f} s"
         f" / {PAPER['mean_delay_grip_s']:.2f} s)\n"
-        f"  strict       {pct(g['strict_success'])}"
-        f"  joint strict {pct(g['joint_success_strict'])}\n"
-        f"  false activations {g['false_activations_per_min']:.3f} per minute idle"
+        f"  strict       {figure('strict_success')}"
+        f"  joint strict {figure('joint_success_strict')}\n"
+        f"  false activations {figure('false_activations_per_min')} per minute idle"
     )
 
 
@@ -355,12 +350,12 @@ def _Models(args: argparse.Namespace) -> int:
     from igrip_drake.inputs.models import LoadCatalogue, PrepareObjectModel
 
     names = args.names or list(LoadCatalogue())
+    models = [PrepareObjectModel(name) for name in names]  # a bad one: no table
     print(
         f"{'object':22} {'height':>7} {'radius':>7} {'width/2':>7}"
         "  palmar z (m)     pinch z (m)"
     )
-    for name in names:
-        m = PrepareObjectModel(name)
+    for m in models:
         palmar = "[{:+.3f}, {:+.3f}]".format(*m.grip_zones.palmar)
         pinch = "[{:+.3f}, {:+.3f}]".format(*m.grip_zones.pinch)
         print(

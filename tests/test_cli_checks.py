@@ -10,9 +10,9 @@ import pytest
 
 from igrip_drake.app import live
 from igrip_drake.app.gate import InputError
-from igrip_drake.cli import STUDY_FILES, main
+from igrip_drake.cli import main
 from igrip_drake.inputs import recording
-from igrip_drake.study import bench, cohort, engine, report
+from igrip_drake.study import bench, cohort, engine, report, sweep
 from igrip_drake.visualization import replay
 
 
@@ -57,6 +57,9 @@ def files(tmp_path):
     (tmp_path / "page.html").write_text("<!DOCTYPE html><html><body></body></html>")
     (tmp_path / "replay.html").write_text(_Replay())
     (tmp_path / "recordings").mkdir()
+    (tmp_path / "grid.yaml").write_text(
+        "grid: {target_selector.commit_threshold: [0.4]}\n"
+    )
     return tmp_path
 
 
@@ -217,6 +220,11 @@ CASES = [
         )
         for jobs in ("-2", "0")
     ],
+    (
+        "sweep --jobs -1",
+        ["sweep", "{d}/grid.yaml", "--quiet", "--jobs", "-1"],
+        "--jobs: expected 1 or more, got -1",
+    ),
     # 6. A fixed output name in --out that is a folder.
     *[
         (
@@ -224,7 +232,15 @@ CASES = [
             [*EVALUATE, *COHORT, "--out", "{d}/taken"],
             f"--out: {{d}}/taken/{name}: {FOLDER}",
         )
-        for name in STUDY_FILES
+        for name in report.STUDY_FILES
+    ],
+    *[
+        (
+            f"sweep --out with a folder {name}",
+            ["sweep", "{d}/grid.yaml", "--quiet", "--out", "{d}/taken"],
+            f"--out: {{d}}/taken/{name}: {FOLDER}",
+        )
+        for name in sweep.SWEEP_FILES
     ],
     # 7. Counts, rates and cohort options.
     (
@@ -261,6 +277,11 @@ CASES = [
         )
         for rate in ("inf", "nan", "0", "-1")
     ],
+    (
+        "soak --minutes inf",
+        ["soak", "--minutes", "inf"],
+        "--minutes: expected a finite number ≥ 1 (min), got inf",
+    ),
 ]
 
 
@@ -382,7 +403,7 @@ def test_the_study_files_are_those_the_report_writes():
     WritePlots write into the folder."""
     source = inspect.getsource(report)
     written = set(re.findall(r'folder / "([^"]+)"', source))
-    assert written == set(STUDY_FILES)
+    assert written == set(report.STUDY_FILES)
 
 
 def test_help_states_the_limits(capsys):
@@ -393,3 +414,19 @@ def test_help_states_the_limits(capsys):
         main(["bench", "--help"])
     out = " ".join(capsys.readouterr().out.split())
     assert "1 (the right hand) to 2" in out and "1 or more" in out
+
+
+def test_a_study_that_scored_nothing_says_so_without_nan():
+    """No reach, no decided reach, no idle minute: "–", as the report
+    writes it."""
+    from igrip_drake.cli import _StudySummary
+
+    figures = dict.fromkeys(report.GROUP_KEYS, float("nan"))
+    text = _StudySummary({**figures, "trials": 0, "idle_minutes": 0.0})
+    assert "nan" not in text and text.count("–") == 7, text
+
+
+def test_a_bad_model_name_prints_no_table(capsys):
+    assert main(["models", "003_cracker_box", "no_such_object"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "no_such_object" in err, (out, err)

@@ -16,13 +16,7 @@ import inspect
 from collections.abc import Callable
 from pathlib import Path
 
-from igrip_drake.app.gate import (
-    CheckNumber,
-    CheckScenarioFiles,
-    InputError,
-    InputFile,
-    OutputFile,
-)
+from igrip_drake.app.gate import CheckNumber, CheckScenarioFiles, InputError
 from igrip_drake.app.scenario import (
     DEFAULT_SCENARIO_FILE,
     LoadScenario,
@@ -32,6 +26,7 @@ from igrip_drake.app.scenario import (
     Simulated,
 )
 from igrip_drake.estimator.confidence import SELECTOR_METHODS
+from igrip_drake.inputs.paths import InputFile, OutputFile
 
 OPTIONS: dict[str, dict] = {
     "--scenario_file": dict(

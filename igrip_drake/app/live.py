@@ -41,7 +41,7 @@ from igrip_drake.app.arguments import (
     ScenarioFromArguments,
 )
 from igrip_drake.app.diagrams.igrip_diagram import AddScenarioEstimator
-from igrip_drake.app.gate import CheckNumber, InputError, InputFile
+from igrip_drake.app.gate import CheckNumber, InputError
 from igrip_drake.app.runner import (
     RUN_REPORT_OUTPUTS,
     AddHandLoggers,
@@ -58,6 +58,7 @@ from igrip_drake.app.systems.hand_log_writer import AddHandLogWriter
 from igrip_drake.app.systems.intent_signal import IntentSignal
 from igrip_drake.estimator.objects import PlacedObject
 from igrip_drake.estimator.params import EstimatorParams
+from igrip_drake.inputs.paths import InputFile
 from igrip_drake.inputs.recording import Recording
 from igrip_drake.inputs.systems.lcm_pose_source import (
     HAND_LINKS,
@@ -800,7 +801,7 @@ def _CheckLogFile(path: str, options: dict, bad, what: str, publishes: bool):
     if publishes and mode == "r":
         raise bad("file://PATH?mode=w to publish into a log file (mode r reads)")
     if mode == "r":
-        from igrip_drake.app.gate import CheckInputFile
+        from igrip_drake.inputs.paths import CheckInputFile
 
         CheckInputFile(path, what)
 

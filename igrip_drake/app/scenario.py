@@ -223,7 +223,7 @@ def LoadScenario(
         scenario.base_dir = str(Path(filename).resolve().parent)
     if not isinstance(scenario.source, Recorded):  # a recording's: on reading
         scenario.hands = ScenarioHands(scenario)
-    _Validate(scenario, where)
+    ValidateScenario(scenario, where)
     return scenario
 
 
@@ -240,7 +240,7 @@ def _ReadScenarioFile(path: Path) -> str:
         raise ScenarioError(f"{path}: not a UTF-8 text file") from None
 
 
-def _Validate(scenario: Scenario, where: str) -> None:
+def ValidateScenario(scenario: Scenario, where: str) -> None:
     """Checks what neither the schema nor the systems' constructors check
     (those raise ScenarioError when the diagram is built); raises the first
     problem as one ScenarioError line naming `where` and the field."""

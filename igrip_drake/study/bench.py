@@ -744,7 +744,7 @@ def Bench(args: argparse.Namespace) -> int:
 def AddBenchParser(commands) -> argparse.ArgumentParser:
     """Adds `igrip bench` to the CLI's subparsers."""
     from igrip_drake.app.arguments import AddCommand
-    from igrip_drake.app.gate import InputFolder, OutputFile
+    from igrip_drake.inputs.paths import InputFolder, OutputFile
 
     bench = AddCommand(commands, "bench", Bench)
     bench.add_argument(

@@ -325,7 +325,7 @@ def _Rate3(x: float) -> str:
     return "–" if not np.isfinite(x) else f"{x:.3f}"
 
 
-def _Figure(key: str, value) -> str:
+def Figure(key: str, value) -> str:
     """A summary figure as every table writes it, by the unit its key names:
     seconds ("..._s"), per-minute rates and the accuracy-versus-τ area to
     three decimals, the reach count and switches per reach as numbers, the
@@ -361,7 +361,7 @@ def _Header(cells) -> list[str]:
 
 
 def _Paper(key: str) -> str:
-    return _Figure(key, PAPER[key]) if key in PAPER else ""
+    return Figure(key, PAPER[key]) if key in PAPER else ""
 
 
 _HEADLINE = (
@@ -401,7 +401,7 @@ def _HeadlineTable(summary: dict) -> list[str]:
     ]
     for label, key in _HEADLINE:
         paper = _Paper(key) or "–"
-        lines.append(_Row([label, _Figure(key, g[key]), paper, GOALS.get(key, "")]))
+        lines.append(_Row([label, Figure(key, g[key]), paper, GOALS.get(key, "")]))
     manipulation = g["manipulation_minutes"]
     lines += [
         "",
@@ -445,7 +445,7 @@ def _HeadlineByGroup(summary: dict) -> list[str]:
     ]
     for label, key in rows:
         cells = [groups[f][v]["methods"]["igrip"][key] for f, v, _ in columns]
-        figures = [_Figure(key, x) for x in [g[key], *cells]]
+        figures = [Figure(key, x) for x in [g[key], *cells]]
         lines.append(_Row([label, *figures]))
     lines += [
         "",
@@ -484,9 +484,7 @@ def _MethodsTable(summary: dict) -> list[str]:
         *_Header(["method", *(title for title, _ in _METHOD_COLUMNS)]),
     ]
     for name, s in summary["methods"].items():
-        lines.append(
-            _Row([name, *(_Figure(key, s[key]) for _, key in _METHOD_COLUMNS)])
-        )
+        lines.append(_Row([name, *(Figure(key, s[key]) for _, key in _METHOD_COLUMNS)]))
     return [*lines, ""]
 
 
@@ -508,8 +506,7 @@ def _MethodsByGroup(summary: dict) -> list[str]:
         ]
         for method in summary["methods"]:
             cells = [
-                _Figure(key, groups[f][v]["methods"][method][key])
-                for f, v, _ in columns
+                Figure(key, groups[f][v]["methods"][method][key]) for f, v, _ in columns
             ]
             lines.append(_Row([method, *cells]))
         lines.append("")
@@ -633,7 +630,7 @@ def _BreakdownTable(summary: dict) -> list[str]:
             lines.append(
                 _Row(
                     [factor, value or "–", s["trials"]]
-                    + [_Figure(key, s[key]) for key in _BREAKDOWN_KEYS]
+                    + [Figure(key, s[key]) for key in _BREAKDOWN_KEYS]
                 )
             )
     lines += [
@@ -678,7 +675,7 @@ def _FalseActivationsTable(summary: dict) -> list[str]:
         lines.append(
             _Row(
                 [kind, f"{s['idle_minutes']:.1f}", s["false_activations"]]
-                + [_Figure("false_activations_per_min", s["false_activations_per_min"])]
+                + [Figure("false_activations_per_min", s["false_activations_per_min"])]
                 + by_group
             )
         )
@@ -798,6 +795,17 @@ def WritePlots(study: StudyResult, summary: dict, folder: Path) -> None:
     fig.tight_layout()
     fig.savefig(folder / "delays.png", dpi=120)
     plt.close(fig)
+
+
+STUDY_FILES = (
+    "report.md",
+    "trials.csv",
+    "accuracy_vs_tau.png",
+    "delays.png",
+    "summary.json",
+)
+"""The files WriteStudy writes in its folder (`igrip evaluate` checks each
+of them before the study runs)."""
 
 
 def WriteStudy(study: StudyResult, folder: Path, json_path: Path | None) -> dict:

@@ -100,11 +100,11 @@ def Soak(args: argparse.Namespace) -> int:
     than --tolerance.
     """
     from igrip_drake.app.arguments import ScenarioFromArguments
+    from igrip_drake.app.gate import CheckNumber
     from igrip_drake.app.runner import RUN_REPORT_OUTPUTS, RunScenario
     from igrip_drake.app.scenario import LoadScenarioInputs, ScenarioError
 
-    if not (math.isfinite(args.minutes) and args.minutes >= 1):
-        raise ScenarioError("--minutes: expected at least 1 minute")
+    CheckNumber(args.minutes, "--minutes", low=1, unit="min")
     if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
         raise ScenarioError("--tolerance: expected a fraction ≥ 0 (0.1 is 10 %)")
     scenario = SoakScenario(ScenarioFromArguments(args), args.minutes)

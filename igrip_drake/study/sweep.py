@@ -33,16 +33,17 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
-from igrip_drake.app.gate import CheckInputFile, CheckInputFolder, CheckScenarioFiles
+from igrip_drake.app.gate import CheckScenarioFiles
 from igrip_drake.app.scenario import (
     DEFAULT_SCENARIO_FILE,
     LoadScenario,
     Scenario,
     ScenarioError,
     Simulated,
+    ValidateScenario,
 )
-from igrip_drake.app.scenario import _Validate as ValidateScenario
 from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
+from igrip_drake.inputs.paths import CheckInputFile, CheckInputFolder, PathError
 from igrip_drake.inputs.recording import RecordingError
 from igrip_drake.study.cohort import (
     CheckCohortParams,
@@ -178,7 +179,7 @@ def _BaseScenario(spec: SweepSpec, where: str) -> Scenario:
         base = LoadScenario(filename=file, scenario_name=spec.scenario_name)
         CheckScenarioFiles(base, str(file), source=not spec.recordings)
         base = StudyScenario(base, spec.ray_backend or None)
-    except ScenarioError as e:
+    except (ScenarioError, PathError) as e:
         raise ScenarioError(f"{where}: {field}: {e}") from None
     if not spec.recordings and not isinstance(base.source, Simulated):
         raise ScenarioError(
@@ -278,18 +279,23 @@ def ParetoFront(rows: list[dict], better_low: str, better_high: str) -> list[boo
     return front
 
 
+SWEEP_FILES = ("points.csv", "points.md", "tradeoff.png")
+"""The table, its Markdown and the plot WriteSweep writes in its folder
+(`igrip sweep` checks each of them before the sweep runs)."""
+
+
 def WriteSweep(rows: list[dict], folder: Path) -> list[Path]:
     """points.csv, points.md and tradeoff.png (false activations per minute
     against mean delay and against strict success, Pareto fronts ringed)."""
     folder.mkdir(parents=True, exist_ok=True)
     names = list(rows[0])
-    with open(folder / "points.csv", "w", newline="") as f:
+    with open(folder / SWEEP_FILES[0], "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=names)
         writer.writeheader()
         writer.writerows(rows)
-    (folder / "points.md").write_text(FormatSweep(rows) + "\n")
-    _Plot(rows, folder / "tradeoff.png")
-    return [folder / "points.csv", folder / "points.md", folder / "tradeoff.png"]
+    (folder / SWEEP_FILES[1]).write_text(FormatSweep(rows) + "\n")
+    _Plot(rows, folder / SWEEP_FILES[2])
+    return [folder / name for name in SWEEP_FILES]
 
 
 def FormatSweep(rows: list[dict]) -> str:

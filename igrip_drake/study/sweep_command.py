@@ -15,8 +15,11 @@ def Sweep(args) -> int:
     against mean delay and strict success, the Pareto fronts marked. The
     figures do not depend on the workers.
     """
+    from igrip_drake.app.arguments import CheckCount
     from igrip_drake.app.progress import ProgressBar
+    from igrip_drake.inputs.paths import PrepareOutputFile
     from igrip_drake.study.sweep import (
+        SWEEP_FILES,
         FormatSweep,
         LoadSweep,
         RunSweep,
@@ -24,6 +27,9 @@ def Sweep(args) -> int:
         WriteSweep,
     )
 
+    CheckCount(args.jobs, "--jobs")
+    for name in SWEEP_FILES:  # before the work they would lose
+        PrepareOutputFile(Path(args.out) / name, "--out")
     path = Path(args.grid)
     spec = LoadSweep(path)
     # Every point's scenario, the cohort and the recordings: checked first.
@@ -53,7 +59,7 @@ def Sweep(args) -> int:
 def AddSweepParser(commands) -> None:
     """Adds `igrip sweep` to the CLI's subparsers."""
     from igrip_drake.app.arguments import AddCommand
-    from igrip_drake.app.gate import InputFile, OutputFolder
+    from igrip_drake.inputs.paths import InputFile, OutputFolder
 
     sweep = AddCommand(commands, "sweep", Sweep)
     sweep.add_argument("grid", type=InputFile, metavar="GRID.yaml")

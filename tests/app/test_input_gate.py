@@ -8,7 +8,7 @@ import os
 import pytest
 import trimesh
 
-from igrip_drake.app import gate, runner, scenario
+from igrip_drake.app import runner, scenario
 from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
 from igrip_drake.cli import main
 from igrip_drake.estimator.systems.intent_metrics import (
@@ -18,6 +18,7 @@ from igrip_drake.estimator.systems.intent_metrics import (
 from igrip_drake.estimator.systems.trajectory_predictor import (
     TrajectoryPredictorParams,
 )
+from igrip_drake.inputs import paths
 from igrip_drake.inputs.recording import ReadRecording
 
 MUSTARD = ["--scenario_name", "mustard_pinch", "--quiet", "--duration", "0.5"]
@@ -490,11 +491,11 @@ def test_output_folders_are_created_and_probes_leave_nothing(files, tmp_path, ca
     assert "no objects" in capsys.readouterr().err
     assert not (tmp_path / "logs").exists()
     probe = tmp_path / "deep" / "log.csv"
-    assert gate.PrepareOutputFile(probe, "--log_file") == probe
+    assert paths.PrepareOutputFile(probe, "--log_file") == probe
     assert probe.parent.is_dir() and not probe.exists()
     kept = tmp_path / "kept.csv"
     kept.write_text("data\n")
-    gate.PrepareOutputFile(kept, "--log_file")
+    paths.PrepareOutputFile(kept, "--log_file")
     assert kept.read_text() == "data\n"
 
 

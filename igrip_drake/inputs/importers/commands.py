@@ -4,13 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from igrip_drake.inputs.importers.common import (
-    BOP_SCENE_FILES,
-    CheckInputPath,
-    Numbers,
-    PrepareOutputPath,
-    RemoveFolders,
-)
+from igrip_drake.inputs.importers.common import Numbers
+from igrip_drake.inputs.paths import InputFile, InputFolder, OutputFile
 from igrip_drake.inputs.recording import RecordingError
 
 
@@ -25,7 +20,7 @@ def AddImportCommands(commands) -> None:
     )
     kinds = parser.add_subparsers(dest="kind", required=True)
     csv = kinds.add_parser("csv", help="one row per frame, columns mapped by options")
-    csv.add_argument("input", metavar="CSV")
+    csv.add_argument("input", metavar="CSV", type=InputFile)
     csv.add_argument("--time", required=True, metavar="COL", help="capture time column")
     for hand in ("left", "right"):
         csv.add_argument(
@@ -42,12 +37,12 @@ def AddImportCommands(commands) -> None:
     csv.add_argument("--time_unit", default="s", choices=("s", "ms"))
     csv.add_argument("--delimiter", default=",")
     _Common(csv, "csv")
-    csv.set_defaults(handler=_Checked(_Csv))
+    csv.set_defaults(handler=_Csv)
     mp = kinds.add_parser(
         "mediapipe",
         help="HandLandmarker results (JSON Lines), optionally with BOP object poses",
     )
-    mp.add_argument("input", metavar="JSONL")
+    mp.add_argument("input", metavar="JSONL", type=InputFile)
     mp.add_argument("--landmarks", default="image", choices=("image", "world"))
     mp.add_argument("--intrinsics", metavar="FX,FY,CX,CY", help="pixels (or BOP's)")
     mp.add_argument("--image_size", metavar="W,H", help="pixels")
@@ -57,7 +52,10 @@ def AddImportCommands(commands) -> None:
         help="the images were mirrored (selfie view): keep MediaPipe's handedness",
     )
     mp.add_argument(
-        "--bop_scene", metavar="DIR", help="scene_gt.json + scene_camera.json"
+        "--bop_scene",
+        metavar="DIR",
+        type=InputFolder,
+        help="scene_gt.json + scene_camera.json",
     )
     mp.add_argument(
         "--bop_objects",
@@ -66,14 +64,21 @@ def AddImportCommands(commands) -> None:
         help="BOP obj_id → object name (default: YCB-Video's)",
     )
     _Common(mp, "camera")
-    mp.set_defaults(handler=_Checked(_MediaPipe))
+    mp.set_defaults(handler=_MediaPipe)
 
 
 def _Common(parser, frame: str) -> None:
     parser.add_argument(
-        "--output", "-o", required=True, metavar="PATH", help="the recording to write"
+        "--output",
+        "-o",
+        required=True,
+        metavar="PATH",
+        type=OutputFile,
+        help="the recording to write",
     )
-    parser.add_argument("--trials", metavar="JSONL", help="ground-truth trial lines")
+    parser.add_argument(
+        "--trials", metavar="JSONL", type=InputFile, help="ground-truth trial lines"
+    )
     parser.add_argument("--frame_name", default=frame)
     parser.add_argument(
         "--frame_translation", metavar="X,Y,Z", help="p_WF (the data's length unit)"
@@ -89,38 +94,6 @@ def _FrameOptions(args) -> dict[str, str | None]:
         "frame_translation": args.frame_translation,
         "frame_quaternion": args.frame_quaternion,
     }
-
-
-def _Checked(handler):
-    """`handler` once the paths are checked, as `igrip`'s input gate
-    (app/gate.py, which this layer may not import) checks an OutputFile,
-    InputFile and InputFolder, before anything is parsed: the input and
-    --trials readable files, --bop_scene a readable folder, --output a file
-    that can be written (its missing folders made, and removed again if the
-    import fails)."""
-
-    def Checked(args) -> int:
-        CheckInputPath(args.input, "input")
-        if args.trials is not None:
-            CheckInputPath(args.trials, "--trials")
-        if getattr(args, "bop_scene", None) is not None:
-            scene = CheckInputPath(args.bop_scene, "--bop_scene", folder=True)
-            for name in BOP_SCENE_FILES:
-                if not (scene / name).is_file():
-                    raise RecordingError(
-                        f"--bop_scene: {scene}: no {name} (a BOP scene folder"
-                        f" holds {' and '.join(BOP_SCENE_FILES)})"
-                    )
-        created: list[Path] = []
-        PrepareOutputPath(args.output, "--output", created)
-        try:
-            return handler(args)
-        except BaseException:
-            RemoveFolders(created)
-            raise
-
-    Checked.__doc__ = handler.__doc__
-    return Checked
 
 
 def _Csv(args) -> int:
@@ -160,6 +133,7 @@ def _MediaPipe(args) -> int:
     from igrip_drake.inputs.importers.mediapipe import (
         YCBV_OBJECTS,
         Camera,
+        CheckBopScene,
         ImportMediaPipe,
         MediaPipeOptions,
     )
@@ -183,6 +157,8 @@ def _MediaPipe(args) -> int:
                     f"--bop_objects: expected ID=NAME,..., got {item!r}"
                 )
             objects[int(key)] = name
+    if args.bop_scene:  # before the landmarks are read
+        CheckBopScene(Path(args.bop_scene), "--bop_scene")
     options = MediaPipeOptions(
         landmarks=args.landmarks,
         camera=camera,

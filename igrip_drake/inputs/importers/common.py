@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -17,9 +16,6 @@ from igrip_drake.inputs.recording import (
     Recording,
     RecordingError,
 )
-
-BOP_SCENE_FILES = ("scene_gt.json", "scene_camera.json")
-"""The files of a BOP scene folder that `import mediapipe --bop_scene` reads."""
 
 
 def Fail(where: str, field: str, message: str) -> RecordingError:
@@ -44,70 +40,6 @@ def Numbers(text: str, count: int, option: str) -> list[float]:
             f"{option}: expected {count} comma-separated numbers, got {text!r}"
         )
     return values
-
-
-def CheckInputPath(path: str | Path, what: str, folder: bool = False) -> Path:
-    """`path`, if it is a readable file (a folder if `folder`); else
-    RecordingError "`what`: PATH: ..." (app/gate.py's CheckInputFile and
-    CheckInputFolder, in this layer)."""
-    path = Path(path).expanduser()
-    kind = "folder" if folder else "file"
-    if not path.exists():
-        raise RecordingError(OneLine(f"{what}: {path}: no such {kind}"))
-    if path.is_dir() != folder:
-        other = "file" if folder else "folder"
-        raise RecordingError(OneLine(f"{what}: {path}: is a {other}, not a {kind}"))
-    if not os.access(path, os.R_OK | (os.X_OK if folder else 0)):
-        raise RecordingError(OneLine(f"{what}: {path}: not readable"))
-    return path
-
-
-def PrepareOutputPath(path: str | Path, what: str, created: list[Path]) -> Path:
-    """`path`, once its folder exists (the folders made are appended to
-    `created`, the outermost first) and a file can be written there (tried:
-    created, and removed again if it was not there); else RecordingError
-    "`what`: PATH: ..." (app/gate.py's PrepareOutputFile, in this layer)."""
-    path = Path(path).expanduser()
-    if path.is_dir():
-        raise RecordingError(
-            OneLine(f"{what}: {path}: is a folder; expected a file name")
-        )
-    folder = path.parent
-    missing = [f for f in (folder, *folder.parents) if not f.exists()]
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        created.extend(reversed(missing))
-    except OSError as e:
-        reason = e.strerror or str(e)
-        if isinstance(e, (FileExistsError, NotADirectoryError)):
-            reason = "a file is in the way"
-        raise RecordingError(
-            OneLine(f"{what}: {path}: cannot create the folder ({reason})")
-        ) from None
-    existed = path.exists()
-    try:
-        with open(path, "a"):
-            pass
-    except OSError as e:
-        reason = e.strerror or str(e)
-        if isinstance(e, FileNotFoundError) and folder.is_dir():
-            # (e.g. /proc: the folder is there, and takes no new file)
-            reason = f"{folder} takes no new file"
-        raise RecordingError(
-            OneLine(f"{what}: {path}: cannot write ({reason})")
-        ) from None
-    if not existed:
-        path.unlink(missing_ok=True)
-    return path
-
-
-def RemoveFolders(created: Sequence[Path]) -> None:
-    """Removes the folders PrepareOutputPath made that are still empty."""
-    for folder in reversed(created):
-        try:
-            folder.rmdir()
-        except OSError:
-            pass  # not empty (written into), or gone
 
 
 def FrameHeader(name: str, translation: str | None, quaternion: str | None) -> dict:

@@ -28,7 +28,6 @@ from pathlib import Path
 import numpy as np
 
 from igrip_drake.inputs.importers.common import (
-    BOP_SCENE_FILES,
     Clip,
     Fail,
     FrameHeader,
@@ -335,16 +334,27 @@ def _Translation(
     return T
 
 
+BOP_SCENE_FILES = ("scene_gt.json", "scene_camera.json")
+"""The files of a BOP scene folder that ReadBopScene reads."""
+
+
+def CheckBopScene(folder: Path, what: str = "") -> None:
+    """RecordingError naming `folder` (after `what`, the option that named
+    it, if given) unless it holds BOP_SCENE_FILES."""
+    where = f"{what}: {folder}" if what else str(folder)
+    for name in BOP_SCENE_FILES:
+        if not (folder / name).is_file():
+            raise RecordingError(
+                f"{where}: no {name} (a BOP scene folder holds"
+                f" {' and '.join(BOP_SCENE_FILES)})"
+            )
+
+
 def ReadBopScene(folder: Path, objects: dict[int, str]) -> dict:
     """image_id -> {object name: {"p": p_CO (m), "q": q_CO}, _CAMERA: Camera}
     from a BOP scene's scene_gt.json (cam_R_m2c, cam_t_m2c in mm) and
     scene_camera.json (cam_K); an obj_id not in `objects` is an error."""
-    for name in BOP_SCENE_FILES:
-        if not (folder / name).is_file():
-            raise RecordingError(
-                f"{folder}: no {name} (a BOP scene folder holds"
-                f" {' and '.join(BOP_SCENE_FILES)})"
-            )
+    CheckBopScene(folder)
     gt = _ReadJson(folder / "scene_gt.json")
     cameras = _ReadJson(folder / "scene_camera.json")
     scene = {}
