@@ -140,13 +140,17 @@ def Points(spec: SweepSpec) -> list[dict[str, float]]:
     ]
 
 
-def PointScenario(base: Scenario, point: dict[str, float], where: str) -> Scenario:
-    """`base` with the point's estimator parameters (dotted paths)."""
-    estimator = _Replaced(base.estimator, point, where)
+def PointScenario(
+    base: Scenario, point: dict[str, float], where: str, sampled: bool = False
+) -> Scenario:
+    """`base` with the point's estimator parameters (dotted paths). An
+    integer parameter takes a grid's value only if it is a whole number
+    (ScenarioError otherwise), a `sampled` point's rounded."""
+    estimator = _Replaced(base.estimator, point, where, sampled)
     return dataclasses.replace(base, estimator=estimator)
 
 
-def _Replaced(params, point: dict[str, float], where: str):
+def _Replaced(params, point: dict[str, float], where: str, sampled: bool):
     params = dataclasses.replace(params)
     for path, value in point.items():
         *blocks, leaf = path.split(".")
@@ -161,6 +165,13 @@ def _Replaced(params, point: dict[str, float], where: str):
         current = getattr(holder, leaf, None)
         if not isinstance(current, (int, float)) or isinstance(current, bool):
             raise ScenarioError(f"{where}: grid.{path}: not a numeric parameter")
+        if isinstance(current, int):
+            if not (sampled or float(value).is_integer()):
+                raise ScenarioError(
+                    f"{where}: grid.{path}: expected whole numbers (an integer"
+                    f" parameter), got {value:g}"
+                )
+            value = round(value)
         setattr(holder, leaf, type(current)(value))
     return params
 
@@ -199,7 +210,7 @@ def SweepTasks(spec: SweepSpec, where: str = "sweep") -> tuple[list, list[list]]
     points = Points(spec)
     scenarios = []
     for i, point in enumerate(points):
-        scenario = PointScenario(base, point, where)
+        scenario = PointScenario(base, point, where, sampled=spec.samples > 0)
         name = f"{where}: {_PointName(point, i, len(points))}"
         ValidateScenario(scenario, name)
         try:

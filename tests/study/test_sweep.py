@@ -6,15 +6,17 @@ import math
 
 import pytest
 
-from igrip_drake.app.scenario import ScenarioError
+from igrip_drake.app.scenario import DEFAULT_SCENARIO_FILE, LoadScenario, ScenarioError
 from igrip_drake.study.cohort import CohortParams
 from igrip_drake.study.sweep import (
     FIGURES,
     LoadSweep,
     ParetoFront,
     Points,
+    PointScenario,
     RunSweep,
     SweepSpec,
+    SweepTasks,
     WriteSweep,
 )
 
@@ -95,3 +97,19 @@ def test_a_sweep_names_a_bad_ray_backend(tmp_path):
     )
     with pytest.raises(ScenarioError, match=f"{path}: ray_backend: expected one of"):
         LoadSweep(path)
+
+
+def test_an_integer_parameter_takes_whole_numbers(tmp_path):
+    path = tmp_path / "grid.yaml"
+    path.write_text("grid: {trajectory_predictor.num_points: [4, 5.5]}\n")
+    spec = LoadSweep(path)
+    with pytest.raises(
+        ScenarioError, match=r"grid.trajectory_predictor.num_points: expected whole"
+    ):
+        SweepTasks(spec, str(path))
+    base = LoadScenario(filename=DEFAULT_SCENARIO_FILE, scenario_name="default")
+    point = {"trajectory_predictor.num_points": 5.6}
+    sampled = PointScenario(base, point, str(path), sampled=True)
+    assert sampled.estimator.trajectory_predictor.num_points == 6  # rounded
+    grid = PointScenario(base, {"trajectory_predictor.num_points": 7.0}, str(path))
+    assert grid.estimator.trajectory_predictor.num_points == 7
