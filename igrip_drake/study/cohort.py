@@ -18,7 +18,6 @@ small objects, whose objects are generated cylinders ("small_1" ...).
 """
 
 import dataclasses
-import math
 import os
 import sys
 import threading
@@ -333,23 +332,19 @@ def StudyScenario(base: Scenario, ray_backend: str | None = None) -> Scenario:
 def CheckStudied(base: Scenario) -> None:
     """Raises ScenarioError if a study cannot score every method of METHODS
     on `base`'s frames: the weighted sum and its ablations, replayed on the
-    logs, read the rays, which ray_backend "none" does not cast, and
-    integrate over the selector's (positive) time constants."""
+    logs, read the rays, which ray_backend "none" does not cast, and with
+    the selector's parameters (checked here too: a scenario built in code
+    has not been through the scenario checks)."""
     if base.estimator.intent_metrics.ray_backend == "none":
         raise ScenarioError(
             "estimator.intent_metrics.ray_backend: 'none' casts no rays, and"
             " a study replays the weighted sum and its ablations, which read"
             " them: use 'render' or 'exact'"
         )
-    selector = base.estimator.target_selector
-    for name in ("time_constant", "approach_window"):
-        value = getattr(selector, name)
-        if not (math.isfinite(value) and value > 0):
-            raise ScenarioError(
-                f"estimator.target_selector.{name}: expected a positive time (s),"
-                f" got {value:g}: a study replays the weighted sum, which"
-                " integrates over it"
-            )
+    try:
+        base.estimator.target_selector.Check()
+    except ValueError as e:  # "target_selector.FIELD: ..."
+        raise ScenarioError(f"estimator.{e}") from None
 
 
 def CohortTasks(base: Scenario, params: CohortParams) -> list[_Task]:
