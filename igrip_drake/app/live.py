@@ -58,7 +58,7 @@ from igrip_drake.app.systems.hand_log_writer import AddHandLogWriter
 from igrip_drake.app.systems.intent_signal import IntentSignal
 from igrip_drake.estimator.objects import PlacedObject
 from igrip_drake.estimator.params import EstimatorParams
-from igrip_drake.inputs.paths import InputFile
+from igrip_drake.inputs.paths import CheckInputFile, InputFile
 from igrip_drake.inputs.recording import Recording
 from igrip_drake.inputs.systems.lcm_pose_source import (
     HAND_LINKS,
@@ -801,8 +801,6 @@ def _CheckLogFile(path: str, options: dict, bad, what: str, publishes: bool):
     if publishes and mode == "r":
         raise bad("file://PATH?mode=w to publish into a log file (mode r reads)")
     if mode == "r":
-        from igrip_drake.inputs.paths import CheckInputFile
-
         CheckInputFile(path, what)
 
 

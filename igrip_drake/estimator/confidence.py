@@ -10,7 +10,11 @@ import numpy as np
 
 from igrip_drake.estimator import evidence
 from igrip_drake.estimator.evidence import NO_TARGET, EvidenceParams
-from igrip_drake.estimator.fields import ListField
+from igrip_drake.estimator.fields import (
+    CheckFiniteNonNegative,
+    CheckFinitePositive,
+    ListField,
+)
 from igrip_drake.estimator.wires import STATE_SIZE
 
 SELECTOR_METHODS = ("evidence", "weighted_sum")
@@ -125,6 +129,8 @@ class TargetSelectorParams:
                     " derivative, distance, future distance) with a positive sum,"
                     f" got {list(weights)}"
                 )
+        CheckFinitePositive(self, at, _POSITIVE)
+        CheckFiniteNonNegative(self, at, _NON_NEGATIVE)
         for names, holds, expected in _SELECTOR_BOUNDS:
             for name in names:
                 value = getattr(self, name)
@@ -137,36 +143,33 @@ class TargetSelectorParams:
             )
 
 
+_POSITIVE = (
+    "approach_speed_floor",
+    "approach_sharpness",
+    "distance_scale",
+    "future_distance_scale",
+    "speed_width",
+    "close_width",
+    "time_constant",
+    "approach_window",
+)
+"""TargetSelectorParams' divisors and time constants."""
+
+_NON_NEGATIVE = (
+    "transport_speed",
+    "close_distance",
+    "speed_time_constant",
+    "speed_uncertainty_gain",
+    "approach_sigmas",
+)
+"""TargetSelectorParams' speeds, distances and gains that may be 0 (a
+speed_time_constant of 0 is off)."""
+
 _SELECTOR_BOUNDS = (
     (
         ("rays_saturation", "none_confidence"),
         lambda v: 0 < v <= 1,
         "a value in (0, 1]",
-    ),
-    (
-        (
-            "approach_speed_floor",
-            "approach_sharpness",
-            "distance_scale",
-            "future_distance_scale",
-            "speed_width",
-            "close_width",
-            "time_constant",
-            "approach_window",
-        ),
-        lambda v: v > 0,
-        "a positive value",
-    ),
-    (
-        (
-            "transport_speed",
-            "close_distance",
-            "speed_time_constant",
-            "speed_uncertainty_gain",
-            "approach_sigmas",
-        ),
-        lambda v: v >= 0,
-        "0 or more",
     ),
     (
         (
@@ -180,10 +183,10 @@ _SELECTOR_BOUNDS = (
         "a value in [0, 1] (confidences are)",
     ),
 )
-"""TargetSelectorParams' numbers: (names, the test, what it expects).
-Divisors and time constants > 0; the confidences' thresholds, margins and
-shares in [0, 1], as the confidences are; none_confidence > 0 (no target's
-probability when every object's confidence is 0)."""
+"""TargetSelectorParams' bounded numbers: (names, the test, what it
+expects). The confidences' thresholds, margins and shares in [0, 1], as the
+confidences are; none_confidence > 0 (no target's probability when every
+object's confidence is 0)."""
 
 
 def MetricConfidences(

@@ -165,6 +165,7 @@ import dataclasses
 
 import numpy as np
 
+from igrip_drake.estimator.fields import CheckFiniteNonNegative, CheckFinitePositive
 from igrip_drake.estimator.wires import NUM_METRICS, STATE_SIZE
 
 NO_TARGET = -1
@@ -228,15 +229,17 @@ class EvidenceParams:
             "leak_time_constant",
             "approach_window",
         )
-        for name in positive:
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{at}.{name}: expected a positive value, got {value}")
-        # 0 turns the future distances off; nearness and arrival may be 0 too.
-        for name in ("future_distance_scale", "arrival_distance", "arrival_rate"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{at}.{name}: expected 0 or more, got {value}")
+        CheckFinitePositive(self, at, positive)
+        # 0 turns the future distances off; nearness, arrival and the dwell
+        # may be 0 too.
+        non_negative = (
+            "future_distance_scale",
+            "arrival_distance",
+            "arrival_rate",
+            "dwell",
+            "approach_sigmas",
+        )
+        CheckFiniteNonNegative(self, at, non_negative)
         if not 0 <= self.idle_heading_deg <= 180:
             raise ValueError(
                 f"{at}.idle_heading_deg: expected 0 to 180 (deg),"
@@ -258,10 +261,6 @@ class EvidenceParams:
                 f" commit_probability = {self.commit_probability}],"
                 f" got {self.release_probability}"
             )
-        for name in ("dwell", "approach_sigmas"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{at}.{name}: expected 0 or more, got {value}")
 
 
 @dataclasses.dataclass

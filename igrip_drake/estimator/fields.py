@@ -1,6 +1,6 @@
 """The params dataclasses' fields: one way to give a field a list default
 (a fresh list per instance, as dataclasses require), and one way to check
-fields that must be finite and non-negative."""
+fields that must be finite and non-negative (or positive)."""
 
 import dataclasses
 import math
@@ -20,4 +20,16 @@ def CheckFiniteNonNegative(params, section: str, names) -> None:
         if not (math.isfinite(value) and value >= 0):
             raise ValueError(
                 f"{section}.{name}: expected a finite value ≥ 0, got {value}"
+            )
+
+
+def CheckFinitePositive(params, section: str, names) -> None:
+    """Raises ValueError naming `section.name` for the first of `names`
+    whose value in `params` is not positive or not finite (a divisor, a
+    time constant, a rate)."""
+    for name in names:
+        value = getattr(params, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(
+                f"{section}.{name}: expected a positive value, got {value}"
             )

@@ -692,7 +692,8 @@ def Bench(args: argparse.Namespace) -> int:
     (its children fail if a module came from elsewhere), and a ray backend
     it lacks is skipped and said.
     """
-    from igrip_drake.app.gate import CheckNumber
+    from igrip_drake.app.arguments import CheckCount
+    from igrip_drake.app.gate import CheckNumber, InputError
 
     CheckNumber(args.duration, "--duration", low=0, low_open=True, unit="s")
     root = Path(args.compare) if args.compare else None
@@ -705,18 +706,10 @@ def Bench(args: argparse.Namespace) -> int:
     ):
         if min(values) < low or max(values) > high:
             got = ",".join(str(v) for v in values)
-            print(
-                f"igrip: error: {option}: expected counts from {low} to {high},"
-                f" got {got}",
-                file=sys.stderr,
+            raise InputError(
+                f"{option}: expected counts from {low} to {high}, got {got}"
             )
-            return 2
-    if args.repeats < 1:
-        print(
-            f"igrip: error: --repeats: expected 1 or more, got {args.repeats}",
-            file=sys.stderr,
-        )
-        return 2
+    CheckCount(args.repeats, "--repeats")
     params = BenchParams(
         hands=args.hands,
         objects=args.objects,

@@ -15,7 +15,6 @@ from igrip_drake.app.scenario import (
 )
 from igrip_drake.app.yaml_nodes import CheckYamlNodes, YamlNodeError
 from igrip_drake.cli import main
-from igrip_drake.estimator.params import EstimatorParams
 from igrip_drake.simulation import params as simulation_params
 from igrip_drake.simulation.params import (
     ManipulationParams,
@@ -263,18 +262,8 @@ def test_every_shipped_scenario_passes(name):
 
 
 def test_the_defaults_pass():
-    LoadScenario(data="{}")
+    LoadScenario(data="{}")  # every block's Check(), the estimator's included
     ReachSimulatorParams().Check()
-    estimator = EstimatorParams()
-    for block in (
-        estimator.hand_state_estimator,
-        estimator.grasp_point,
-        estimator.trajectory_predictor,
-        estimator.intent_metrics,
-        estimator.target_selector,
-        estimator.grip_selector,
-    ):
-        block.Check()
 
 
 @pytest.mark.parametrize(

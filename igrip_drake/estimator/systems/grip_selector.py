@@ -53,7 +53,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem, ValueProducer
 
-from igrip_drake.estimator.fields import CheckFiniteNonNegative
+from igrip_drake.estimator.fields import CheckFiniteNonNegative, CheckFinitePositive
 from igrip_drake.estimator.objects import TrackedObject, WorldPoses
 from igrip_drake.estimator.wires import (
     FUTURE_POINT_SIZE,
@@ -124,11 +124,7 @@ class GripSelectorParams:
         CheckFiniteNonNegative(
             self, "grip_selector", ("approach_clearance", "max_lookahead")
         )
-        if not (np.isfinite(self.time_constant) and self.time_constant > 0):
-            raise ValueError(
-                "grip_selector.time_constant: expected a positive time (s),"
-                f" got {self.time_constant}"
-            )
+        CheckFinitePositive(self, "grip_selector", ("time_constant",))
 
 
 def ArrivalHeights(

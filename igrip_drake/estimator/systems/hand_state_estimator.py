@@ -15,7 +15,7 @@ from pydrake.systems.framework import (
 )
 
 from igrip_drake.estimator import motion_model
-from igrip_drake.estimator.fields import CheckFiniteNonNegative
+from igrip_drake.estimator.fields import CheckFiniteNonNegative, CheckFinitePositive
 from igrip_drake.estimator.wires import (
     MEASUREMENT_BUFFER,
     MEASUREMENT_SIZE,
@@ -106,17 +106,9 @@ class HandStateEstimatorParams:
         # A filter without process noise stops following the hand, a gate
         # of 0 rejects every measurement, and with reset_after 0 tracking is
         # lost between any two frames.
-        for name, unit in (
-            ("jerk_psd", "m²/s⁵"),
-            ("gate_chi2", "χ²"),
-            ("reset_after", "s"),
-        ):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise ValueError(
-                    f"hand_state_estimator.{name}: expected a positive value"
-                    f" ({unit}), got {value}"
-                )
+        CheckFinitePositive(
+            self, "hand_state_estimator", ("jerk_psd", "gate_chi2", "reset_after")
+        )
         for name in ("max_consecutive_rejections", "outlier_look_frames"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 1):
